@@ -1,0 +1,11 @@
+# Two-inertia drivetrain of the nutrunner (report section 6).
+source: >-
+  Report, 'Initial assumptions' (k_t, d_t, d_j) and section 6.1, eq. (22)-(23)
+  (J1, J2).  J1 and J2 are the report's own numbers: the drawings it computed
+  them from are not available, so they cannot be re-derived here.
+values:
+  transmission_stiffness:  {value: 739,       unit: "Nm/rad",   symbol: k_t, note: "planetary stages, seen from the output side"}
+  transmission_damping:    {value: 1.5,       unit: "Nm*s/rad", symbol: d_t, note: "relative damping across the gears, output side"}
+  joint_damping:           {value: 1.5,       unit: "Nm*s/rad", symbol: d_j, note: "absolute linear friction in the screw/nut joint"}
+  input_inertia:           {value: 13.567e-6, unit: "kg*m^2",   symbol: J_1, note: "rotor + first gear + input shaft + J_g2/n1^2, eq. (22); unit not printed in the report, kg m^2 implied"}
+  output_inertia:          {value: 2.426e-6,  unit: "kg*m^2",   symbol: J_2, note: "output shaft, eq. (23); unit not printed in the report, kg m^2 implied"}

@@ -1,0 +1,510 @@
+# Every numeric result the report states, as printed (value and unit).
+# These are the report's claims, NOT workbook results: notebooks and
+# `python -m nutrunner_helpers report` compare the workbook's own computed
+# values against them.
+#
+# Fields: section, figure, quantity, value and unit (as printed), si_unit
+# (what the loader converts to), display_unit (what tables show), tolerance
+# (relative; for a printed 0 it is absolute, in display units), description,
+# and explanation (the physics of the difference, shown when it differs).
+source: "Report (seed/000_f31c94614d289202.txt), sections 2-11; figure numbers as captioned"
+results:
+  no_load_current:
+    section: "2.1"
+    figure: "Fig. 8"
+    quantity: "no-load current of the model at 24 V"
+    value: 0.456
+    unit: "A"
+    si_unit: "A"
+    display_unit: "A"
+    tolerance: 0.03
+    description: "steady current of the simulated motor without load"
+    explanation: >-
+      With viscous friction only, the model's no-load current is Cv*omega/kM = 0.30 A; the
+      datasheet's 0.527 A also carries the static friction C0 (I0 = (C0 + Cv n0)/kM = 0.51 A).
+      0.456 A is neither, and the stated model cannot reach it.
+  peak_angular_acceleration:
+    section: "2.2"
+    figure: "Fig. 9"
+    quantity: "peak angular acceleration, 24 V step"
+    value: 170
+    unit: "·10³rad/s²"
+    si_unit: "rad/s^2"
+    display_unit: "rad/s^2"
+    tolerance: 0.05
+    description: "largest domega/dt of the models after the step"
+    explanation: >-
+      The inductance delays the current, so the model peaks below the datasheet's
+      alpha_max = M_H/J = 203e3 rad/s^2, which assumes the full stall current at once.
+  no_load_speed:
+    section: "2.3"
+    figure: "Fig. 10"
+    quantity: "no-load speed of the model at 24 V"
+    value: 9700
+    unit: "min⁻¹"
+    si_unit: "rad/s"
+    display_unit: "rpm"
+    tolerance: 0.005
+    description: "the report says the model matches the datasheet's 9700 rpm 'exactly'"
+    explanation: >-
+      The model settles at kM*U/(kM*kE + R*Cv) = 990.6 rad/s = 9460 rpm, 2.5 % below 9700 rpm:
+      it lacks C0, and the datasheet's n0 = (U_N - I0 R)/kE uses the measured I0. Not 'exact'.
+  mechanical_time_constant:
+    section: "2.3"
+    figure: "Fig. 10"
+    quantity: "mechanical time constant (63 % of the final speed)"
+    value: 4.9
+    unit: "ms"
+    si_unit: "s"
+    display_unit: "ms"
+    tolerance: 0.02
+    description: "time to 63 % of the no-load speed after the 24 V step"
+    explanation: ""
+  speed_pi_peak_current:
+    section: "3"
+    figure: "Fig. 11"
+    quantity: "peak current, PI speed control, 12 rad/s step"
+    value: 7
+    unit: "A"
+    si_unit: "A"
+    display_unit: "A"
+    tolerance: 0.05
+    description: "largest current with P = 0.22, I = 6.46 (limit 500 % of 7.45 A)"
+    explanation: ""
+  speed_pi_peak_voltage:
+    section: "3"
+    figure: "Fig. 11"
+    quantity: "peak voltage, PI speed control, 12 rad/s step"
+    value: 5.7
+    unit: "V"
+    si_unit: "V"
+    display_unit: "V"
+    tolerance: 0.05
+    description: "largest controller voltage with P = 0.22, I = 6.46"
+    explanation: >-
+      The largest voltage this PI can ask for is P*12 rad/s = 2.64 V, at t = 0; the integral
+      then adds only I*int(e) dt (a few mV) while the error dies in about 5 ms. 5.7 V would
+      need P of about 0.48 V s/rad.
+  speed_pi_overshoot:
+    section: "3"
+    figure: "Fig. 11"
+    quantity: "overshoot of the rotor speed"
+    value: 0
+    unit: "%"
+    si_unit: ""
+    display_unit: "%"
+    tolerance: 0.5
+    description: "overshoot over the 12 rad/s reference (absolute tolerance 0.5 %)"
+    explanation: ""
+  pole_1:
+    section: "4.1"
+    figure: "eq. (14)"
+    quantity: "slow (dominant) pole of the motor"
+    value: -221.2
+    unit: "1/s"
+    si_unit: "1/s"
+    display_unit: "1/s"
+    tolerance: 0.001
+    description: "root of eq. (13)"
+    explanation: ""
+  pole_2:
+    section: "4.1"
+    figure: "eq. (14)"
+    quantity: "fast (electrical) pole of the motor"
+    value: -2793.1
+    unit: "1/s"
+    si_unit: "1/s"
+    display_unit: "1/s"
+    tolerance: 0.001
+    description: "root of eq. (13)"
+    explanation: ""
+  gear_ratio:
+    section: "5"
+    figure: "eq. (20)"
+    quantity: "total gear ratio n = 55 N m / stall torque"
+    value: 20.87286
+    unit: ""
+    si_unit: ""
+    display_unit: ""
+    tolerance: 0.00001
+    description: "smallest ratio that gives 55 N m at stall"
+    explanation: ""
+  stage_ratio:
+    section: "5"
+    figure: "eq. (21)"
+    quantity: "ratio per planetary stage, sqrt(n)"
+    value: 4.568683
+    unit: ""
+    si_unit: ""
+    display_unit: ""
+    tolerance: 0.00001
+    description: "two equal stages"
+    explanation: ""
+  rundown_time_constant:
+    section: "6.2"
+    figure: "Fig. 18"
+    quantity: "time constant of the drivetrain, 1 V step"
+    value: 0.004
+    unit: "s"
+    si_unit: "s"
+    display_unit: "ms"
+    tolerance: 0.15
+    description: "63 % time of the output speed (printed with one digit)"
+    explanation: ""
+  rundown_output_speed:
+    section: "6.2"
+    figure: "Fig. 18"
+    quantity: "saturated output speed, 1 V step"
+    value: 0.86
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.01
+    description: "steady output-shaft speed per volt"
+    explanation: ""
+  rundown_output_speed_fig19:
+    section: "6.2"
+    figure: "Fig. 19"
+    quantity: "output speed, 1 V step (Fig. 19 reading)"
+    value: 0.9
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.05
+    description: "the same speed read off Fig. 19 as 'approximately 0.9'"
+    explanation: ""
+  rundown_motor_speed:
+    section: "6.2"
+    figure: "Fig. 19"
+    quantity: "saturated motor speed, 1 V step"
+    value: 18
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.01
+    description: "steady motor-side speed per volt"
+    explanation: ""
+  bare_motor_time_constant:
+    section: "6.2"
+    figure: "Fig. 18"
+    quantity: "time constant of the bare motor (Task 1)"
+    value: 0.005
+    unit: "s"
+    si_unit: "s"
+    display_unit: "ms"
+    tolerance: 0.05
+    description: "'the equivalent DC motor's mechanical time constant is 0.005 seconds'"
+    explanation: ""
+  bare_motor_output_speed:
+    section: "6.2"
+    figure: "Fig. 18"
+    quantity: "bare motor speed over n, 1 V step"
+    value: 1.98
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.01
+    description: "phi1'/n of the Task 1 motor without the drivetrain"
+    explanation: ""
+  rundown_settling_time:
+    section: "6.2"
+    figure: "Fig. 19"
+    quantity: "time to reach the saturated speed (2 % band)"
+    value: 0.023
+    unit: "s"
+    si_unit: "s"
+    display_unit: "ms"
+    tolerance: 0.5
+    description: "'the initial acceleration ... occurs over less than 0.023 seconds' (an upper bound)"
+    explanation: >-
+      The report gives an upper bound: the model settles to 2 % in about 10 ms, well inside
+      'less than 0.023 s'. The claim holds; the number is not a measurement.
+  rundown_angle_speed_crossing:
+    section: "6.2"
+    figure: "Fig. 19"
+    quantity: "time at which phi1 [rad] meets phi1' [rad/s], 1 V step"
+    value: 1
+    unit: "s"
+    si_unit: "s"
+    display_unit: "s"
+    tolerance: 0.02
+    description: "'phi1 intersects phi1' at approximately one second' (numbers in rad and rad/s)"
+    explanation: ""
+  rundown_pi_ramp_error:
+    section: "7"
+    figure: "Fig. 20"
+    quantity: "tracking error on the ramps"
+    value: 2.3
+    unit: "%"
+    si_unit: ""
+    display_unit: "%"
+    tolerance: 0.1
+    description: "error at the end of a ramp, % of the flat speed, P = 1.2, I = 51"
+    explanation: >-
+      The report does not give its profile. The lag behind a ramp of slope rdot is
+      rdot*(1/K_v + d_j/k_t) with K_v = I*G(0) = 918 1/s: it scales with the slope, so
+      2.3 % means a ramp of about 0.14 s to the flat speed, ours takes 0.2 s.
+  rundown_pi_flat_error:
+    section: "7"
+    figure: "Fig. 20"
+    quantity: "tracking error on the flat section"
+    value: 0
+    unit: "%"
+    si_unit: ""
+    display_unit: "%"
+    tolerance: 0.05
+    description: "error at the end of the flat section (absolute tolerance 0.05 %)"
+    explanation: ""
+  screw_joint_stiffness:
+    section: "8.1"
+    figure: "eq. (41)"
+    quantity: "rotational stiffness of the screw k_j"
+    value: 4
+    unit: "N*m/rad"
+    si_unit: "N*m/rad"
+    display_unit: "N*m/rad"
+    tolerance: 0.01
+    description: "k_j = E A/L (p/2 pi)^2; printed as '4 Nm/rad^2' (a unit error: it is N m/rad)"
+    explanation: >-
+      E A/L (p/2 pi)^2 = 3.979 N m/rad; the report rounds it to 4 (0.5 % high) and prints
+      the unit as N m/rad^2, but energy per rad^2 is N m/rad.
+  clamping_torque_24V:
+    section: "8.3"
+    figure: "Fig. 21"
+    quantity: "steady-state torque at 24 V"
+    value: 55
+    unit: "Nm"
+    si_unit: "N*m"
+    display_unit: "N*m"
+    tolerance: 0.01
+    description: "torque on the nut at rest with 24 V applied"
+    explanation: ""
+  clamping_angle:
+    section: "8.3"
+    figure: "eq. (49)"
+    quantity: "clamping angle at 24 V"
+    value: 13.75
+    unit: "rad"
+    si_unit: "rad"
+    display_unit: "rad"
+    tolerance: 0.005
+    description: "Delta phi2 = T/k_j"
+    explanation: >-
+      The model's stall torque is n kM U/R = 55.10 N m (it has no static friction C0) over
+      k_j = 3.979 N m/rad: 13.85 rad. 13.75 rad is 55/4, with k_j rounded to 4.
+  clamping_angle_revolutions:
+    section: "8.3"
+    figure: "eq. (49)"
+    quantity: "clamping angle at 24 V in turns"
+    value: 2.18
+    unit: "rotations"
+    si_unit: "rad"
+    display_unit: "revolution"
+    tolerance: 0.005
+    description: "the same angle in rotations"
+    explanation: >-
+      13.85 rad is 2.20 turns. Even the report's own 13.75 rad is 2.19 turns, not 2.18.
+  clamp_p_peak_speed:
+    section: "9.1"
+    figure: "Fig. 22"
+    quantity: "peak output speed, P control"
+    value: 2.6
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.02
+    description: "P = 24/(3n): 24 V at standstill"
+    explanation: ""
+  clamp_pi_error:
+    section: "9.2"
+    figure: "Fig. 23"
+    quantity: "output speed error, PI (I = 1200)"
+    value: 0.53
+    unit: "%"
+    si_unit: ""
+    display_unit: "%"
+    tolerance: 0.05
+    description: "steady error left by the PI against the rising spring torque"
+    explanation: ""
+  clamp_pi_speed:
+    section: "9.2"
+    figure: "Fig. 23 / K_pf = 3/2.984"
+    quantity: "output speed held by the PI"
+    value: 2.984
+    unit: "rad/s"
+    si_unit: "rad/s"
+    display_unit: "rad/s"
+    tolerance: 0.001
+    description: "the speed the prefilter 3/2.984 corrects for"
+    explanation: ""
+  prefilter_gain:
+    section: "9.2"
+    figure: "Fig. 24"
+    quantity: "prefilter gain K_pf = reference / held speed"
+    value: 1.0067
+    unit: ""
+    si_unit: ""
+    display_unit: ""
+    tolerance: 0.0005
+    description: "the report writes K_pf = 3/2.984 and prints 1.0067"
+    explanation: >-
+      3/2.984 = 1.0054, not 1.0067; the model's PI holds 2.984 rad/s, so K_pf = 1.0054.
+  prefilter_kp:
+    section: "9.2"
+    figure: "Fig. 24"
+    quantity: "proportional gain with prefilter, P/K_pf"
+    value: 0.381
+    unit: "V*s/rad"
+    si_unit: "V*s/rad"
+    display_unit: "V*s/rad"
+    tolerance: 0.005
+    description: "P = 24/(3n) divided by K_pf so that the start stays at 24 V"
+    explanation: ""
+  clamp_prefilter_error:
+    section: "9.2"
+    figure: "Fig. 24"
+    quantity: "output speed error, PI with prefilter (report's gains)"
+    value: 0
+    unit: "%"
+    si_unit: ""
+    display_unit: "%"
+    tolerance: 0.05
+    description: "P = 0.381, I = 1200, K_pf = 1.0067 (absolute tolerance 0.05 %)"
+    explanation: >-
+      With the printed K_pf = 1.0067 the speed settles 0.12 % above 3 rad/s: the gain is
+      0.13 % too high. With 3/2.984 = 1.0054 the error is 0.0 %.
+  stress_25Nm:
+    section: "10.1"
+    figure: "Fig. 25"
+    quantity: "screw stress at the 25 N m stop, no friction"
+    value: 2000
+    unit: "MPa"
+    si_unit: "Pa"
+    display_unit: "MPa"
+    tolerance: 0.05
+    description: "sigma = F/A with F = k_s p/(2 pi) phi2"
+    explanation: ""
+  angle_25Nm:
+    section: "10.1"
+    figure: "Fig. 25"
+    quantity: "output angle at the 25 N m stop, no friction"
+    value: 5.1
+    unit: "rad"
+    si_unit: "rad"
+    display_unit: "rad"
+    tolerance: 0.02
+    description: "clamping angle when the output torque reaches 25 N m"
+    explanation: ""
+  aim_torque_yield:
+    section: "10.1"
+    figure: ""
+    quantity: "aim torque that just reaches yield, no friction"
+    value: 11
+    unit: "Nm"
+    si_unit: "N*m"
+    display_unit: "N*m"
+    tolerance: 0.03
+    description: "stop torque at which sigma = 640 MPa"
+    explanation: ""
+  stress_25Nm_friction:
+    section: "10.2"
+    figure: "Fig. 25"
+    quantity: "screw stress at the 25 N m stop, mu = 0.1"
+    value: 680
+    unit: "MPa"
+    si_unit: "Pa"
+    display_unit: "MPa"
+    tolerance: 0.02
+    description: "with Coulomb thread friction mu F r_s"
+    explanation: ""
+  angle_25Nm_friction:
+    section: "10.2"
+    figure: "Fig. 25"
+    quantity: "output angle at the 25 N m stop, mu = 0.1"
+    value: 1.7
+    unit: "rad"
+    si_unit: "rad"
+    display_unit: "rad"
+    tolerance: 0.02
+    description: "clamping angle with friction"
+    explanation: ""
+  aim_torque_friction:
+    section: "10.3"
+    figure: ""
+    quantity: "aim torque that keeps the stress just below 640 MPa, mu = 0.1"
+    value: 23.8
+    unit: "Nm"
+    si_unit: "N*m"
+    display_unit: "N*m"
+    tolerance: 0.005
+    description: "printed as 'T_aim = 23.8 MPa' (a unit error: a torque)"
+    explanation: >-
+      The stress reaches 640 MPa at a 23.72 N m stop, so 23.8 N m is 0.3 % too high to stay
+      below yield; and a torque is not in MPa.
+  stress_aim_friction:
+    section: "10.3"
+    figure: ""
+    quantity: "screw stress at the 23.8 N m stop, mu = 0.1"
+    value: 630
+    unit: "MPa"
+    si_unit: "Pa"
+    display_unit: "MPa"
+    tolerance: 0.01
+    description: "the report says 'close to yielding but below'"
+    explanation: >-
+      At a 23.8 N m stop the model's screw carries 642 MPa, just above the 640 MPa yield:
+      stress is linear in the stop torque (about 27 MPa per N m here), and 630 MPa would
+      need a stop near 23.4 N m.
+  twist_load_side:
+    section: "10.4"
+    figure: ""
+    quantity: "transmission twist at the end, load side, phi1/n - phi2"
+    value: 0.0147
+    unit: "rad"
+    si_unit: "rad"
+    display_unit: "rad"
+    tolerance: 0.02
+    description: "twist of the elastic gears when the 23.8 N m target is reached"
+    explanation: >-
+      The gears carry the output torque, so the twist is about T/k_t = 23.8/739 = 0.032 rad;
+      0.0147 rad would carry only 10.9 N m through k_t = 739 N m/rad.
+  twist_motor_side:
+    section: "10.4"
+    figure: ""
+    quantity: "transmission twist at the end, motor side, phi1 - n phi2"
+    value: 0.308
+    unit: "rad"
+    si_unit: "rad"
+    display_unit: "rad"
+    tolerance: 0.02
+    description: "the same twist seen on the motor side (n times the load side)"
+    explanation: >-
+      n times the load-side twist: 20.87 * 0.032 = 0.67 rad. The report's pair is
+      consistent with itself (0.308/0.0147 = n) but carries less than half the torque.
+  clamping_energy:
+    section: "11"
+    figure: "Fig. 26"
+    quantity: "electrical energy of one clamping, eq. (54)"
+    value: 11.8
+    unit: "mWh"
+    si_unit: "J"
+    display_unit: "mWh"
+    tolerance: 0.03
+    description: "int V i dt over the clamping phase (final settings: mu = 0.1, 23.8 N m, prefilter PI)"
+    explanation: >-
+      The copper loss alone is above 11.8 mWh: holding 23.8 N m needs T/(n kM) = 47 A in
+      R = 0.22 ohm, and the start draws 24 V/R = 109 A. With eq. (52) the model uses about
+      three times the report's energy; the split closes the balance to 1e-5.
+  nuts_per_charge:
+    section: "11"
+    figure: "eq. (55)"
+    quantity: "nuts per battery charge, 24 V 2.5 Ah"
+    value: 2542
+    unit: ""
+    si_unit: ""
+    display_unit: ""
+    tolerance: 0.03
+    description: "battery energy over twice the clamping energy"
+    explanation: >-
+      Eq. (55) with the model's clamping energy; it scales as 1/E, so the three-times larger
+      energy gives about a third of the nuts.

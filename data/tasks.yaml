@@ -1,0 +1,45 @@
+# Settings of each task of the report: inputs, references, limits and the
+# controller gains the report used.  Results are NOT here: they are computed.
+source: "Report, sections 1-11 (task statements and the gains the report chose)"
+limits:
+  voltage_min:       {value: 0,   unit: "V",  note: "no reverse polarity (section 7)"}
+  voltage_max:       {value: 24,  unit: "V",  note: "the battery voltage"}
+  current_max_ratio: {value: 500, unit: "%",  note: "of the datasheet's rated current (section 3)"}
+motor_step:            # sections 1-2
+  voltage: {value: 24,  unit: "V"}
+  t_end:   {value: 60,  unit: "ms"}
+speed_pi:              # section 3: PI on the rotor speed, sensor on the rotor
+  reference: {value: 12,   unit: "rad/s"}
+  kp:        {value: 0.22, unit: "V*s/rad",  note: "P = 0.22"}
+  ki:        {value: 6.46, unit: "V/rad",    note: "I = 6.46"}
+  t_end:     {value: 0.3,  unit: "s"}
+rundown_step:          # section 6: open-loop 1 V step on the two-inertia model
+  voltage: {value: 1,   unit: "V"}
+  t_end:   {value: 1.2, unit: "s"}
+rundown_pi:            # section 7: PI on the motor-side speed, reference scaled by n
+  kp: {value: 1.2, unit: "V*s/rad", note: "P = 1.2"}
+  ki: {value: 51,  unit: "V/rad",   note: "I = 51"}
+  # The report does not give its velocity profile.  This one is ours: a
+  # rundown of an M8 nut at 10 rad/s (95 rpm) at the output.  It stays below
+  # both limits of the tool: the joint damping d_j = 1.5 N m s/rad needs
+  # d_j*omega2/(n*kM) = 30 A of motor current at 10 rad/s, so the 500 % current
+  # limit (37 A) caps a steady rundown at about 12.5 rad/s, and the 24 V supply
+  # at about 20 rad/s.  Angle run down: 10 rad/s * (0.2 s + 1.0 s) = 12 rad,
+  # about 1.9 turns of the nut.
+  profile_time:  {value: [0, 0.2, 1.2, 1.4, 1.6], unit: "s"}
+  profile_speed: {value: [0, 10,  10,  0,   0],   unit: "rad/s", note: "output-shaft speed"}
+clamping_open_loop:    # section 8: 24 V on the clamping model, steady state
+  voltage: {value: 24, unit: "V"}
+clamping_control:      # section 9: hold 3 rad/s at the output until the torque target
+  reference:     {value: 3,    unit: "rad/s", note: "output-shaft speed"}
+  target_torque: {value: 25,   unit: "Nm"}
+  ki_pi:         {value: 1200, unit: "V/rad",   note: "I = 1200 (P = 24/(3n) kept)"}
+  kp_prefilter:  {value: 0.381, unit: "V*s/rad", note: "P = 0.381 with the prefilter"}
+  ki_prefilter:  {value: 1200,  unit: "V/rad",   note: "I = 1200 with the prefilter"}
+  prefilter_gain: {value: 1.0067, unit: "",      note: "K_pf = 1.0067 as printed"}
+  t_max:         {value: 3.0,  unit: "s", note: "give up if the target is not reached by then (25 N m without friction takes about 1.8 s at 3 rad/s)"}
+stress_friction:       # section 10
+  target_torque_first: {value: 25,   unit: "Nm"}
+  target_torque_final: {value: 23.8, unit: "Nm", note: "printed as '23.8 MPa' in section 10.3"}
+energy:                # section 11
+  phases_per_clamping: {value: 2, unit: "", note: "rundown + alignment assumed to cost as much as clamping (eq. 55)"}

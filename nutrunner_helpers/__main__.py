@@ -1,0 +1,37 @@
+"""Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m nutrunner_helpers",
+                                     description="Nutrunner workbook tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    rep = sub.add_parser("report", help="every result of the report, recomputed side by side")
+    rep.add_argument("--format", choices=["table", "json", "markdown"], default="table")
+    rep.add_argument("--motor", default="024B", help="winding variant: 024B, 036B or 048B")
+    rep.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
+    args = parser.parse_args(argv)
+
+    from .parameters import ParameterError, load_parameters
+    from .report import format_rows, report_rows, supply_from_motor
+
+    try:
+        params = load_parameters(args.motor, args.data)
+        if params.motor.variant != "024B" or args.motor:
+            params = supply_from_motor(params) if params.motor.variant != "024B" else params
+        rows = report_rows(params)
+    except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyError, ValueError) as exc:
+        print(f"error: {str(exc).strip(chr(39))}", file=sys.stderr)
+        return 2
+    print(format_rows(rows, args.format, params.motor.variant))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,212 @@
+"""The reproduction report: every result of the report, recomputed.
+
+:func:`workbook_values` recomputes each entry of ``data/report_results.yaml``
+with the same task functions the notebooks call (:mod:`nutrunner_helpers.tasks`);
+:func:`report_rows` puts the report's value beside it with the relative
+difference and a status.  ``python -m nutrunner_helpers report`` prints it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from types import MappingProxyType
+
+import numpy as np
+
+from . import motor as _motor
+from . import screw as _screw
+from . import tasks as T
+from .parameters import Parameters, load_parameters
+from .units import convert
+
+__all__ = ["supply_from_motor", "workbook_values", "report_rows", "format_rows", "TASK_OF_SECTION"]
+
+TASK_OF_SECTION = {
+    "2": "02 motor verification", "3": "03 speed PI", "4": "04 model reduction",
+    "5": "05 gear ratio", "6": "06 rundown model", "7": "07 rundown speed control",
+    "8": "08 clamping model", "9": "09 clamping control", "10": "10 stress and friction",
+    "11": "11 energy",
+}
+
+
+def supply_from_motor(params: Parameters) -> Parameters:
+    """The same parameters with the supply set to the motor's nominal voltage.
+
+    For another winding (``--motor 036B``) the tool runs at that winding's
+    ``U_N``: the voltage limit, the motor step and the clamping voltage change.
+    """
+    u = params.motor.U_N
+    tasks = {k: dict(v) for k, v in params.tasks.items()}
+    tasks["limits"]["voltage_max"] = u
+    tasks["motor_step"]["voltage"] = u
+    tasks["clamping_open_loop"]["voltage"] = u
+    frozen = MappingProxyType({k: MappingProxyType(v) for k, v in tasks.items()})
+    return dataclasses.replace(params, tasks=frozen)
+
+
+def workbook_values(params: Parameters) -> dict:
+    """Recompute every result of ``report_results.yaml``; SI floats by key."""
+    v = {}
+    ver = T.motor_verification(params)
+    v["no_load_current"] = ver["no_load_current"]
+    v["peak_angular_acceleration"] = ver["peak_acceleration"]
+    v["no_load_speed"] = ver["no_load_speed"]
+    v["mechanical_time_constant"] = ver["time_constant"]
+
+    _, met = T.speed_pi(params)
+    v["speed_pi_peak_current"] = met["peak_current"]
+    v["speed_pi_peak_voltage"] = met["peak_voltage"]
+    v["speed_pi_overshoot"] = met["overshoot"] / 100.0
+
+    poles = _motor.motor_poles(params.motor)
+    v["pole_1"], v["pole_2"] = float(poles[0]), float(poles[1])
+
+    g = T.gear_ratios(params)
+    v["gear_ratio"], v["stage_ratio"] = g["n"], g["n_stage"]
+
+    res, rd = T.rundown_step(params)
+    v["rundown_time_constant"] = rd["time_constant"]
+    v["rundown_output_speed"] = rd["speed_out"]
+    v["rundown_output_speed_fig19"] = rd["speed_out"]
+    v["rundown_motor_speed"] = rd["speed_motor"]
+    v["bare_motor_time_constant"] = rd["bare_motor_tau"]
+    v["bare_motor_output_speed"] = rd["bare_motor_speed_out"]
+    v["rundown_settling_time"] = rd["settling_time_2pct"]
+    diff = res["angle_motor"] - res["speed_motor"]
+    k = int(np.flatnonzero((diff[:-1] < 0) & (diff[1:] >= 0))[0]) + 1
+    v["rundown_angle_speed_crossing"] = float(np.interp(0.0, diff[k - 1:k + 1], res.t[k - 1:k + 1]))
+
+    _, met = T.rundown_pi(params)
+    pieces = met["pieces"]
+    v["rundown_pi_ramp_error"] = max(abs(p["error_percent"]) for p in pieces if p["kind"] != "flat") / 100
+    v["rundown_pi_flat_error"] = abs(pieces[1]["error_percent"]) / 100
+
+    ss = T.clamping_steady_state(params)
+    v["screw_joint_stiffness"] = ss["k_j"]
+    v["clamping_torque_24V"] = ss["torque"]
+    v["clamping_angle"] = ss["phi2"]
+    v["clamping_angle_revolutions"] = ss["phi2"]
+
+    _, mp = T.clamping_run(params, T.clamping_controller(params, "P"))
+    v["clamp_p_peak_speed"] = mp["peak_speed_out"]
+    _, mpi = T.clamping_run(params, T.clamping_controller(params, "PI"))
+    v["clamp_pi_error"] = mpi["speed_error"] / 100
+    v["clamp_pi_speed"] = mpi["speed_out_end"]
+    ref = params.tasks["clamping_control"]["reference"]
+    kpf = ref / mpi["speed_out_end"]
+    v["prefilter_gain"] = kpf
+    v["prefilter_kp"] = T.clamping_controller(params, "P").kp / kpf
+    ctrl_pf = T.clamping_controller(params, "PI+prefilter")
+    _, mpf = T.clamping_run(params, ctrl_pf)
+    v["clamp_prefilter_error"] = abs(mpf["speed_error"]) / 100
+
+    first = params.tasks["stress_friction"]["target_torque_first"]
+    _, m0 = T.clamping_run(params, ctrl_pf, first, mu=0.0)
+    v["stress_25Nm"], v["angle_25Nm"] = m0["stress"], m0["angle"]
+    v["aim_torque_yield"] = T.aim_torque_for_stress(params, ctrl_pf, mu=0.0)
+    mu = params.screw.mu
+    _, m1 = T.clamping_run(params, ctrl_pf, first, mu=mu)
+    v["stress_25Nm_friction"], v["angle_25Nm_friction"] = m1["stress"], m1["angle"]
+    v["aim_torque_friction"] = T.aim_torque_for_stress(params, ctrl_pf, mu=mu)
+    _, mf = T.final_tightening(params)
+    v["stress_aim_friction"] = mf["stress"]
+    v["twist_load_side"] = mf["twist_out"]
+    v["twist_motor_side"] = mf["twist_motor"]
+
+    en = T.clamping_energy(params)
+    v["clamping_energy"] = en["energy"]
+    v["nuts_per_charge"] = en["nuts"]
+    return v
+
+
+def report_rows(params: Parameters | None = None) -> list[dict]:
+    """One row per report result: workbook value, report value, status, note.
+
+    Values are in each result's display unit.  ``status`` is ``reproduced``
+    when within the result's tolerance, else ``differs`` with the physical
+    explanation from ``report_results.yaml`` in ``note``.
+    """
+    params = params or load_parameters()
+    values = workbook_values(params)
+    rows = []
+    for key, rr in params.report.items():
+        if key not in values:
+            raise KeyError(f"report_results.yaml: {key}: the workbook has no computation for it")
+        unit = rr.display_unit
+        wb = float(convert(values[key], rr.si_unit or "dimensionless", unit or "dimensionless"))
+        rep = float(convert(rr.value, rr.si_unit or "dimensionless", unit or "dimensionless"))
+        if rep == 0:
+            rel = None
+            ok = abs(wb) <= rr.tolerance
+        else:
+            rel = (wb - rep) / abs(rep)
+            ok = abs(rel) <= rr.tolerance
+        note = "" if ok else (rr.explanation or "differs beyond the stated tolerance")
+        rows.append({
+            "key": key, "task": TASK_OF_SECTION.get(rr.section.split(".")[0], rr.section),
+            "quantity": rr.quantity, "unit": _pretty_unit(unit), "workbook": wb, "report": rep,
+            "rel_diff": rel, "status": "reproduced" if ok else "differs", "note": " ".join(note.split()),
+            "tolerance": rr.tolerance, "section": rr.section, "figure": rr.figure,
+        })
+    return rows
+
+
+def _pretty_unit(unit: str) -> str:
+    return {"": "-", "N*m": "N·m", "N*m/rad": "N·m/rad", "V*s/rad": "V·s/rad",
+            "rad/s^2": "rad/s²", "revolution": "rev"}.get(unit, unit)
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    if x == 0:
+        return "0"
+    mag = abs(x)
+    if mag >= 1e5 or mag < 1e-3:
+        return f"{x:.4g}"
+    return f"{x:.4g}" if mag < 1000 else f"{x:.0f}"
+
+
+def format_rows(rows: list[dict], fmt: str = "table", motor: str = "024B") -> str:
+    """Render rows as ``table`` (plain text), ``markdown`` or ``json``."""
+    if fmt == "json":
+        keep = ("key", "task", "quantity", "unit", "workbook", "report", "rel_diff", "status", "note")
+        clean = []
+        for r in rows:
+            d = {k: r[k] for k in keep}
+            for k in ("workbook", "report", "rel_diff"):
+                if d[k] is not None and not math.isfinite(d[k]):
+                    d[k] = None
+            clean.append(d)
+        return json.dumps({"motor": motor, "results": clean}, indent=1, ensure_ascii=False)
+    head = ["key", "task", "quantity", "unit", "workbook", "report", "rel. diff", "status"]
+    body = []
+    for r in rows:
+        rel = "-" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.2f} %"
+        status = r["status"] if r["status"] == "reproduced" else f"differs: {r['note']}"
+        body.append([r["key"], r["task"], r["quantity"], r["unit"], _fmt(r["workbook"]),
+                     _fmt(r["report"]), rel, status])
+    if fmt == "markdown":
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(c.replace("|", "/") for c in row) + " |" for row in body]
+        n_ok = sum(r["status"] == "reproduced" for r in rows)
+        lines.append("")
+        lines.append(f"Motor {motor}: {n_ok} of {len(rows)} results reproduced, "
+                     f"{len(rows) - n_ok} differ.")
+        return "\n".join(lines)
+    if fmt != "table":
+        raise ValueError(f"unknown format {fmt!r}; use table, json or markdown")
+    short = [row[:7] + [row[7] if len(row[7]) < 60 else row[7][:57] + "..."] for row in body]
+    widths = [max(len(h), *(len(r[i]) for r in short)) for i, h in enumerate(head)]
+    widths[2] = min(widths[2], 44)
+    out = ["  ".join(h.ljust(w) for h, w in zip(head, widths))]
+    out.append("  ".join("-" * w for w in widths))
+    for row in short:
+        cells = [c if len(c) <= w else c[: w - 1] + "…" for c, w in zip(row, widths)]
+        out.append("  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip())
+    n_ok = sum(r["status"] == "reproduced" for r in rows)
+    out.append("")
+    out.append(f"motor {motor}: {n_ok} of {len(rows)} results reproduced, {len(rows) - n_ok} differ "
+               "(full notes: --format markdown or json)")
+    return "\n".join(out)

@@ -1,0 +1,323 @@
+"""The report's tasks as functions: one place that turns parameters into results.
+
+The notebooks call these, and so does the reproduction report
+(:mod:`nutrunner_helpers.report`), so every number the workbook states has one
+implementation.  Inputs are a :class:`~nutrunner_helpers.parameters.Parameters`
+object and, where a student may vary them, gains or settings; outputs are SI.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import motor as _motor
+from . import screw as _screw
+from .control import PIController, Reference
+from .drivetrain import drivetrain_model, gear_ratio, stage_ratio
+from .energy import electrical_energy, energy_split, nuts_per_charge
+from .metrics import loop_metrics, ramp_and_flat_errors, time_to_fraction
+from .simulation import ClosedLoop, drivetrain_loop, motor_speed_loop, simulate
+
+__all__ = [
+    "limits", "current_limit", "motor_step", "motor_verification", "speed_pi",
+    "reduced_motor_step", "gear_ratios", "rundown_step", "rundown_profile", "rundown_pi",
+    "clamping_steady_state", "clamping_controller", "clamping_run", "aim_torque_for_stress",
+    "final_tightening", "clamping_energy",
+]
+
+
+def limits(params) -> tuple[float, float]:
+    """Supply limits (u_min, u_max) [V] from ``tasks.yaml``."""
+    lim = params.tasks["limits"]
+    return lim["voltage_min"], lim["voltage_max"]
+
+
+def current_limit(params) -> float:
+    """500 % of the rated current [A] (``tasks.yaml`` times the datasheet)."""
+    return params.tasks["limits"]["current_max_ratio"] * params.motor.I_N
+
+
+# -- sections 1-2: the motor ------------------------------------------------
+def motor_step(params, voltage: float | None = None, t_end: float | None = None,
+               n_samples: int = 3000):
+    """Open-loop voltage step on the motor with inductance (states omega, i).
+
+    Returns a :class:`SimResult` with ``speed_motor``, ``current``,
+    ``voltage`` and ``acceleration`` [rad/s^2] (exact, from the states:
+    ``(kM i - Cv omega)/J``).
+    """
+    task = params.tasks["motor_step"]
+    voltage = task["voltage"] if voltage is None else voltage
+    t_end = task["t_end"] if t_end is None else t_end
+    A, B, _, _ = _motor.motor_matrices(params.motor, inductance=True)
+    ctrl = PIController(kp=1.0, ki=0.0, u_min=-1e9, u_max=1e9)
+    loop = ClosedLoop(A=A, B=B[:, 0], E=np.zeros(2), c_meas=np.zeros(2), controller=ctrl,
+                      reference=Reference.constant(voltage), kind="motor",
+                      state_names=("omega", "i"), i_phi=0, i_omega=0, params=params)
+    res = simulate(loop, t_end, n_samples=n_samples)
+    m = params.motor
+    res.signals_["acceleration"] = (m.kM * res["current"] - m.Cv * res["speed_motor"]) / m.J
+    return res
+
+
+def motor_verification(params, res=None) -> dict:
+    """Section 2: what the model gives for the datasheet's rows.
+
+    Returns SI values: ``no_load_current`` [A], ``peak_acceleration``
+    [rad/s^2], ``no_load_speed`` [rad/s], ``time_constant`` [s] (63.2 % of
+    the final speed), with the datasheet definitions beside them
+    (``datasheet_*``) for the term-by-term explanation.
+    """
+    res = motor_step(params) if res is None else res
+    m = params.motor
+    w_end = float(res["speed_motor"][-1])
+    return {
+        "no_load_current": float(res["current"][-1]),
+        "peak_acceleration": float(np.max(res["acceleration"])),
+        "no_load_speed": w_end,
+        "time_constant": time_to_fraction(res.t, res["speed_motor"], final=w_end),
+        "model_no_load_speed": _motor.steady_state_speed(m, m.U_N),
+        "model_no_load_current": _motor.steady_state_current(m, m.U_N),
+        "datasheet_no_load_current_formula": _motor.datasheet_no_load_current(m),
+        "datasheet_no_load_speed_formula": _motor.datasheet_no_load_speed(m),
+        "datasheet_alpha_max_formula": _motor.datasheet_alpha_max(m),
+        "datasheet_tau_m_formula": _motor.mechanical_time_constant(m),
+        "model_time_constant_reduced": _motor.model_time_constant(m),
+    }
+
+
+# -- section 3: speed PI on the motor ---------------------------------------
+def speed_pi(params, kp: float | None = None, ki: float | None = None,
+             reference: float | None = None, t_end: float | None = None, n_samples: int = 1500):
+    """PI speed control of the motor for a speed step; returns (result, metrics)."""
+    task = params.tasks["speed_pi"]
+    kp = task["kp"] if kp is None else kp
+    ki = task["ki"] if ki is None else ki
+    reference = task["reference"] if reference is None else reference
+    t_end = task["t_end"] if t_end is None else t_end
+    u_min, u_max = limits(params)
+    loop = motor_speed_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), reference)
+    res = simulate(loop, t_end, n_samples=n_samples)
+    return res, loop_metrics(res, current_limit(params), (u_min, u_max))
+
+
+# -- section 4: model reduction ---------------------------------------------
+def reduced_motor_step(params, voltage: float | None = None, t_end: float | None = None, n: int = 3000):
+    """Step responses of the full and the reduced motor on one time grid.
+
+    Returns ``(t, omega_full, omega_reduced)`` [s, rad/s, rad/s].
+    """
+    import control
+
+    task = params.tasks["motor_step"]
+    voltage = task["voltage"] if voltage is None else voltage
+    t_end = task["t_end"] if t_end is None else t_end
+    t = np.linspace(0.0, t_end, n)
+    full = control.forced_response(_motor.motor_tf(params.motor, True), t, voltage * np.ones_like(t))
+    red = control.forced_response(_motor.motor_tf(params.motor, False), t, voltage * np.ones_like(t))
+    return t, np.asarray(full.outputs), np.asarray(red.outputs)
+
+
+# -- section 5: gear ratio --------------------------------------------------
+def gear_ratios(params) -> dict:
+    """Eq. (20)-(21): total and per-stage ratio for the tool's max torque."""
+    n = gear_ratio(params)
+    return {"n": n, "n_stage": stage_ratio(n, 2)}
+
+
+# -- section 6: rundown model -----------------------------------------------
+def rundown_step(params, voltage: float | None = None, t_end: float | None = None,
+                 n_samples: int = 6000):
+    """Open-loop voltage step on the two-inertia model without the screw.
+
+    Returns ``(result, figures)``; figures in SI: ``time_constant`` (63.2 %
+    of the final output speed), ``speed_out``, ``speed_motor`` (final),
+    ``bare_motor_speed_out`` (the bare motor's steady speed over ``n``, as in
+    Figure 18) and ``bare_motor_tau`` (the bare motor's 63.2 % time).
+    """
+    task = params.tasks["rundown_step"]
+    voltage = task["voltage"] if voltage is None else voltage
+    t_end = task["t_end"] if t_end is None else t_end
+    loop = drivetrain_loop(params, None, None, k_j=0.0, open_loop_voltage=voltage)
+    res = simulate(loop, t_end, n_samples=n_samples)
+    n = loop.model.n
+    w2 = float(res["speed_out"][-1])
+    bare = motor_step(params, voltage=voltage)
+    return res, {
+        "time_constant": time_to_fraction(res.t, res["speed_out"], final=w2),
+        "speed_out": w2,
+        "speed_motor": float(res["speed_motor"][-1]),
+        "bare_motor_speed_out": _motor.steady_state_speed(params.motor, voltage) / n,
+        "bare_motor_tau": time_to_fraction(bare.t, bare["speed_motor"]),
+        "settling_time_2pct": float(res.t[np.flatnonzero(np.abs(res["speed_out"] - w2) > 0.02 * w2)[-1] + 1]),
+        "eigenvalues": np.linalg.eigvals(loop.model.A),
+    }
+
+
+# -- section 7: rundown speed control ---------------------------------------
+def rundown_profile(params) -> Reference:
+    """The output-speed profile of ``tasks.yaml`` (the report gives none)."""
+    task = params.tasks["rundown_pi"]
+    return Reference(tuple(task["profile_time"]), tuple(task["profile_speed"]))
+
+
+def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_samples: int = 3200):
+    """PI on the motor-side speed following the rundown profile.
+
+    Returns ``(result, metrics)``; metrics add ``pieces`` (error at the end of
+    each ramp and flat piece, % of the flat speed) and ``ramp_error_closed_form``
+    (the type-1 loop's lag behind a ramp, slope / K_v, as % of the flat speed,
+    with ``K_v = K_i G(0)``).
+    """
+    task = params.tasks["rundown_pi"]
+    kp = task["kp"] if kp is None else kp
+    ki = task["ki"] if ki is None else ki
+    u_min, u_max = limits(params)
+    prof = rundown_profile(params)
+    loop = drivetrain_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), prof, k_j=0.0)
+    t_end = float(prof.times[-1])
+    res = simulate(loop, t_end, n_samples=n_samples)
+    met = loop_metrics(res, current_limit(params), (u_min, u_max))
+    met.update(ramp_and_flat_errors(res, prof.times))
+    # Closed form of the lag behind a ramp of slope rdot (output side), after
+    # the transient: the type-1 loop lags rdot/K_v on the motor side (over n),
+    # and the transmission twist must grow with the joint torque d_j*omega2,
+    # which takes away another d_j*rdot/k_t at the output.
+    G0 = rundown_dc_gain(params, loop.model)
+    slope = max(abs(b) for b in np.diff(prof.values) / np.diff(prof.times))
+    Kv = ki * G0
+    met["velocity_constant"] = Kv
+    met["ramp_error_closed_form"] = (100.0 * slope * (1.0 / Kv + params.drivetrain.d_j / params.drivetrain.k_t)
+                                     / max(prof.values)) if ki > 0 else float("inf")
+    return res, met
+
+
+def rundown_dc_gain(params, model=None) -> float:
+    """Steady motor speed per volt of the rundown plant [rad/s/V] (no screw).
+
+    At constant speed the twist is constant, so the transmission passes the
+    joint damping ``d_j phi2'`` with ``phi2' = phi1'/n``::
+
+        kM/R V = (kM kE / R + Cv + d_j / n^2) phi1'
+    """
+    m, d = params.motor, params.drivetrain
+    n = gear_ratio(params) if model is None else model.n
+    return (m.kM / m.R) / (m.kM * m.kE / m.R + m.Cv + d.d_j / n ** 2)
+
+
+# -- section 8: clamping model ----------------------------------------------
+def clamping_steady_state(params, voltage: float | None = None) -> dict:
+    """Closed-form steady state of the clamping model at a constant voltage.
+
+    Solves ``A x + B V = 0`` (eq. 45).  Returns the angles [rad], the screw
+    torque ``k_j phi2`` [N m] (which equals the transmission torque at rest),
+    the angle in revolutions, and ``k_j``.
+    """
+    voltage = params.tasks["clamping_open_loop"]["voltage"] if voltage is None else voltage
+    k_j = _screw.joint_stiffness(params.screw)
+    model = drivetrain_model(params.motor, params.drivetrain, gear_ratio(params), k_j=k_j)
+    x = np.linalg.solve(model.A, -model.B * voltage)
+    return {"phi1": float(x[0]), "phi2": float(x[1]), "torque": float(k_j * x[1]),
+            "torque_transmission": float(model.row_transmission @ x), "revolutions": float(x[1] / (2 * math.pi)),
+            "k_j": k_j, "n": model.n}
+
+
+# -- sections 9-10: clamping control ----------------------------------------
+def clamping_controller(params, case: str, **override) -> PIController:
+    """The report's clamping controllers: ``"P"``, ``"PI"`` or ``"PI+prefilter"``.
+
+    ``"P"`` uses eq. (50), ``P = u_max/(r n)``: 24 V at standstill.
+    """
+    task = params.tasks["clamping_control"]
+    u_min, u_max = limits(params)
+    n = gear_ratio(params)
+    kp_p = u_max / (task["reference"] * n)
+    if case == "P":
+        ctrl = PIController(kp=kp_p, ki=0.0, u_min=u_min, u_max=u_max)
+    elif case == "PI":
+        ctrl = PIController(kp=kp_p, ki=task["ki_pi"], u_min=u_min, u_max=u_max)
+    elif case == "PI+prefilter":
+        ctrl = PIController(kp=task["kp_prefilter"], ki=task["ki_prefilter"], u_min=u_min,
+                            u_max=u_max, prefilter=task["prefilter_gain"])
+    else:
+        raise ValueError(f"clamping_controller: unknown case {case!r}; use 'P', 'PI' or 'PI+prefilter'")
+    return ctrl.with_gains(**override) if override else ctrl
+
+
+def clamping_run(params, controller: PIController, target_torque: float | None = None,
+                 mu: float = 0.0, t_max: float | None = None, n_samples: int = 1500,
+                 method: str = "exact", **kw):
+    """Hold the output speed reference until the transmission torque reaches the target.
+
+    The *output torque* is the transmission torque at the output shaft
+    ``T_t = k_t (phi1/n - phi2) + d_t (phi1'/n - phi2')``, which a torque
+    transducer behind the gears measures; the screw itself carries
+    ``k_j phi2 + mu F r_s`` (signal ``torque_screw``), and the joint also
+    ``d_j phi2'`` (signal ``torque_joint``).
+
+    Returns ``(result, metrics)``; metrics add ``speed_error`` (% of the
+    reference, at the stop or at t_max), ``peak_speed_out``, ``stress`` [Pa]
+    and ``angle`` [rad] at the end.
+    """
+    task = params.tasks["clamping_control"]
+    target_torque = task["target_torque"] if target_torque is None else target_torque
+    t_max = task["t_max"] if t_max is None else t_max
+    loop = drivetrain_loop(params, controller, task["reference"], k_j=None, mu=mu,
+                           stop_torque=target_torque)
+    res = simulate(loop, t_max, n_samples=n_samples, method=method, **kw)
+    met = loop_metrics(res, current_limit(params), (controller.u_min, controller.u_max))
+    ref = task["reference"]
+    w2 = res["speed_out"]
+    met["peak_speed_out"] = float(np.max(w2))
+    met["speed_out_end"] = float(w2[-1])
+    met["speed_error"] = 100.0 * (ref - float(w2[-1])) / ref
+    met["angle"] = float(res["angle_out"][-1])
+    met["stress"] = float(_screw.stress(params.screw, met["angle"]))
+    met["torque_end"] = float(res["torque_transmission"][-1])
+    met["torque_screw_end"] = float(res["torque_screw"][-1])
+    met["twist_out"] = float(res["twist_out"][-1])
+    met["twist_motor"] = float(res["twist_motor"][-1])
+    return res, met
+
+
+def aim_torque_for_stress(params, controller: PIController, sigma: float | None = None,
+                          mu: float = 0.0, bracket=(5.0, 60.0)) -> float:
+    """Aim torque [N m] at which the screw stress at the stop equals ``sigma``.
+
+    Root of ``stress(stop at T) - sigma`` over ``T`` (each trial is a full
+    clamping simulation).  ``sigma`` defaults to the yield strength.
+    """
+    sigma = params.screw.sigma_yield if sigma is None else sigma
+
+    def f(T):
+        res, met = clamping_run(params, controller, T, mu=mu)
+        if res.stop_time is None:
+            return 1e12  # not reached: treat as 'too high an aim'
+        return met["stress"] - sigma
+
+    return float(brentq(f, *bracket, xtol=1e-6))
+
+
+def final_tightening(params, n_samples: int = 1500, **kw):
+    """Section 10.3: PI with prefilter, mu from the screw data, the final aim torque."""
+    ctrl = clamping_controller(params, "PI+prefilter")
+    return clamping_run(params, ctrl, params.tasks["stress_friction"]["target_torque_final"],
+                        mu=params.screw.mu, n_samples=n_samples, **kw)
+
+
+# -- section 11: energy -------------------------------------------------------
+def clamping_energy(params, n_samples: int = 20000) -> dict:
+    """Electrical energy of the final clamping (eq. 54), its split, and eq. (55).
+
+    Returns ``energy`` [J], ``energy_cumulative`` (array) with ``time``,
+    ``split`` (see :func:`energy_split`) and ``nuts`` (per battery charge).
+    """
+    res, met = final_tightening(params, n_samples=n_samples)
+    e_cum = electrical_energy(res)
+    split = energy_split(res)
+    phases = params.tasks["energy"]["phases_per_clamping"]
+    return {"energy": float(e_cum[-1]), "energy_cumulative": e_cum, "time": res.t,
+            "split": split, "nuts": nuts_per_charge(params.battery, float(e_cum[-1]), phases),
+            "result": res, "metrics": met}
