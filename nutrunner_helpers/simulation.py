@@ -271,7 +271,7 @@ def _powers(Phi, z0, K):
 
 
 def _events(loop, sat, fric, u_row, us_row, N):
-    """(row, direction, action) for the events that can end this mode."""
+    """(surface, row, direction, action) for the events that can end this mode."""
     n, c = loop.nx, loop.controller
     one = np.zeros(N)
     one[n + 2] = 1.0
@@ -279,35 +279,198 @@ def _events(loop, sat, fric, u_row, us_row, N):
     g_hi = u_row - c.u_max * one
     g_lo = u_row - c.u_min * one
     if sat == 0:
-        ev += [(g_hi, +1, ("sat", 1)), (g_lo, -1, ("sat", -1))]
+        ev += [("hi", g_hi, +1, ("sat", 1)), ("lo", g_lo, -1, ("sat", -1))]
     elif sat > 0:
-        ev.append((g_hi, -1, ("sat", 0)))
+        ev.append(("hi", g_hi, -1, ("sat", 0)))
     else:
-        ev.append((g_lo, +1, ("sat", 0)))
+        ev.append(("lo", g_lo, +1, ("sat", 0)))
     if loop.friction_gain:
         w = np.zeros(N)
         w[loop.i_omega] = 1.0
-        ev.append((w, -1 if fric > 0 else +1, ("fric", -fric)))
+        ev.append(("w", w, -1 if fric > 0 else +1, ("fric", -fric)))
     if loop.stop_value is not None and loop.stop_row is not None:
         g = np.zeros(N)
         g[:n] = loop.stop_row
-        ev.append((g - loop.stop_value * one, +1, ("stop", None)))
+        ev.append(("stop", g - loop.stop_value * one, +1, ("stop", None)))
     return ev
 
 
-def _first_crossing(G, direction):
-    """First sample index k >= 1 beyond the event surface (``g > 0`` for
-    direction +1, ``g < 0`` for -1), or None."""
-    beyond = G[1:] > 0 if direction > 0 else G[1:] < 0
-    idx = np.flatnonzero(beyond)
-    return int(idx[0]) + 1 if idx.size else None
+def _beyond(g, direction):
+    return g > 0 if direction > 0 else g < 0
+
+
+def _piece(M, z0, t0, t1, h):
+    """Exact solution of ``z' = M z`` from ``(t0, z0)`` to ``t1`` at the global grid
+    ``k h`` (plus ``t0`` and ``t1`` themselves).  Returns ``(times, Z)``."""
+    k0 = math.floor(t0 / h * (1 + 1e-12)) + 1
+    k1 = math.ceil(t1 / h * (1 - 1e-12)) - 1
+    inner = h * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
+    times = np.concatenate([[t0], inner, [t1]])
+    if inner.size == 0:
+        return times, np.column_stack([z0, expm(M * (t1 - t0)) @ z0])
+    z_first = expm(M * (inner[0] - t0)) @ z0
+    Z_in = _powers(expm(M * h), z_first, inner.size - 1)
+    z_last = expm(M * (t1 - inner[-1])) @ Z_in[:, -1]
+    return times, np.column_stack([z0, Z_in, z_last])
+
+
+def _rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60):
+    """Root of ``f`` in ``[a, b]`` (``f(a) <= 0 < f(b)`` after orientation).
+
+    ``f(s)`` returns ``(value, slope)``.  Newton steps, kept inside the
+    bracket, with bisection as the fallback: each ``f`` costs one ``expm``,
+    and Newton needs far fewer of them than Brent's method.
+    """
+    if fa is None:
+        fa = f(a)[0]
+    if fb is None:
+        fb = f(b)[0]
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    if fa * fb > 0:
+        raise ValueError("no sign change")
+    if fa > 0:                                   # orient so that f(lo) < 0 < f(hi)
+        lo, hi = b, a
+    else:
+        lo, hi = a, b
+    x = a - fa * (b - a) / (fb - fa)             # regula falsi start
+    if not (min(a, b) < x < max(a, b)):
+        x = 0.5 * (a + b)
+    tol = tol * abs(b - a) + 1e-18
+    for _ in range(maxiter):
+        fx, dfx = f(x)
+        if fx == 0.0:
+            return x
+        if fx < 0:
+            lo = x
+        else:
+            hi = x
+        step_ok = dfx != 0.0
+        x_new = x - fx / dfx if step_ok else 0.5 * (lo + hi)
+        if not (min(lo, hi) < x_new < max(lo, hi)):
+            x_new = 0.5 * (lo + hi)
+        if abs(x_new - x) <= tol or abs(hi - lo) <= tol:
+            return x_new
+        x = x_new
+    return x
+
+
+def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16):
+    """Time in ``(a, b]`` where ``sg * row @ z`` first gets beyond 0, starting
+    from ``z(a) = za`` (inside).  Two rounds of 16 exact sub-steps shrink the
+    bracket 256 times for two ``expm``; safeguarded Newton finishes."""
+    Mr = row @ M
+    for _ in range(levels):
+        sub = (b - a) / n_sub
+        Zs = _powers(expm(M * sub), za, n_sub)
+        Gs = sg * (row @ Zs)
+        hit = np.flatnonzero(Gs[1:] > 0)
+        if not hit.size:               # only the end point is beyond (round-off)
+            return b
+        i = int(hit[0]) + 1
+        a, b, za = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1]
+    a0, z0 = a, za
+
+    def g(s):
+        z = expm(M * (s - a0)) @ z0
+        return sg * float(row @ z), sg * float(Mr @ z)
+
+    return _rtsafe(g, a, b, sg * float(row @ za), None)
+
+
+def _locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limit=np.inf):
+    """First time the event function ``g = row @ z`` gets beyond its surface.
+
+    Beyond means ``g > 0`` for direction +1 and ``g < 0`` for -1.  Besides
+    the samples, the slope ``g' = row @ M @ z`` is checked, so that a dip
+    beyond the surface and back within one step is not missed.
+    ``on_surface``: the piece starts on this very surface (it has just
+    switched), so only the slope at the start decides.  Returns ``(k, tau)``:
+    the event lies ``tau`` after ``times[k-1]``; or None.
+    """
+    sg = float(direction)
+    Mr = row @ M
+    Mr2 = Mr @ M
+    G = sg * (row @ Z)          # > 0 means beyond
+    D = sg * (Mr @ Z)           # > 0 means moving toward beyond
+    if (D[0] > 0) if on_surface else (G[0] > 0):
+        return 1, 0.0
+    toward = D > 0
+    dts = np.diff(times)
+    turn = toward[:-1] & ~toward[1:]
+    # An extremum inside a step can only cross the surface if the tangents at
+    # both ends allow it (a concave arc lies below them).  Right after a
+    # switch (the first two steps of a piece) the fast modes are excited and
+    # the arc need not be concave, so those steps are always looked into.
+    reach = np.minimum(G[:-1] + D[:-1] * dts, G[1:] - D[1:] * dts)
+    smooth = np.arange(turn.size) >= (0 if concave_filter else 2)
+    turn &= ~smooth | (reach > 0)
+    beyond = G[1:] > 0
+    for j in np.flatnonzero(beyond | turn):
+        k = int(j) + 1
+        if times[k - 1] > t_limit:        # an earlier event is already known
+            return None
+        zp, dt = Z[:, k - 1], times[k] - times[k - 1]
+
+        def g(s):
+            z = expm(M * s) @ zp
+            return sg * float(row @ z), sg * float(Mr @ z)
+
+        def dg(s):
+            z = expm(M * s) @ zp
+            return sg * float(Mr @ z), sg * float(Mr2 @ z)
+
+        if beyond[j]:
+            a, ga = 0.0, G[k - 1]
+            if k == 1 and on_surface:      # first inward, then out through the surface
+                try:
+                    a = _rtsafe(dg, 0.0, dt, D[0], D[k])
+                    ga = g(a)[0]
+                except ValueError:
+                    a, ga = 0.0, G[0]
+                if ga > 0:
+                    return k, a
+            return k, _crossing(M, row, sg, expm(M * a) @ zp if a else zp, a, dt)
+        # A possible dip and return inside this step: look closer, at 8 sub-steps.
+        sub = dt / 8.0
+        Zs = _powers(expm(M * sub), zp, 8)
+        Gs, Ds = sg * (row @ Zs), sg * (Mr @ Zs)
+        if on_surface and k == 1:
+            Gs[0] = min(Gs[0], 0.0)
+        hit = np.flatnonzero(Gs[1:] > 0)
+        if hit.size:
+            i = int(hit[0]) + 1
+            if Gs[i - 1] > 0:
+                return k, 0.0
+            base = (i - 1) * sub
+            gi = lambda s, base=base: g(base + s)
+            return k, base + _rtsafe(gi, 0.0, sub, Gs[i - 1], Gs[i])
+        reach = np.minimum(Gs[:-1] + Ds[:-1] * sub, Gs[1:] - Ds[1:] * sub)
+        cand = np.flatnonzero((Ds[:-1] > 0) & (Ds[1:] <= 0) & (reach > 0))
+        for i in cand:
+            base = float(i) * sub
+            dgi = lambda s, base=base: dg(base + s)
+            try:
+                s_ext = base + _rtsafe(dgi, 0.0, sub, Ds[i], Ds[i + 1])
+            except ValueError:
+                continue
+            g_ext = g(s_ext)[0]
+            if g_ext <= 0:
+                continue
+            if k == 1 and on_surface and i == 0:
+                return k, 0.0
+            gi = lambda s, base=base: g(base + s)
+            return k, base + _rtsafe(gi, 0.0, s_ext - base, Gs[i], g_ext)
+    return None
 
 
 def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
     c = loop.controller
     n = loop.nx
     N = n + 3
-    h_nom = t_end / n_samples
+    h = t_end / n_samples
     breaks = [tb for tb in loop.reference.breakpoints() if 0.0 < tb < t_end]
     z = np.zeros(N)
     z[:n] = x0
@@ -321,49 +484,40 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
         fric = -1.0
     pieces, events = [], []
     status, stop_time = "ok", None
+    last_surface = None
     while t0 < t_end * (1 - 1e-12):
-        t_seg_end = min([tb for tb in breaks if tb > t0 + 1e-15] + [t_end])
+        t_seg_end = min([tb for tb in breaks if tb > t0 * (1 + 1e-12) + 1e-15] + [t_end])
         a, b = loop.reference.affine_at(t0)
         M, u_row, us_row = _mode_matrix(loop, sat, fric, a, b)
-        K = max(1, int(math.ceil((t_seg_end - t0) / h_nom - 1e-9)))
-        h = (t_seg_end - t0) / K
-        Z = _powers(expm(M * h), z, K)
+        with np.errstate(over="ignore", invalid="ignore"):
+            tgrid, Z = _piece(M, z, t0, t_seg_end, h)
         finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:n]), axis=0) < 1e12)
         if not finite.all():
             K = max(1, int(np.argmin(finite)) - 1)
-            Z = Z[:, : K + 1]
-            t_seg_end = t0 + K * h
+            tgrid, Z = tgrid[: K + 1], Z[:, : K + 1]
+            t_seg_end = float(tgrid[-1])
             status = "unstable"
-        tgrid = t0 + h * np.arange(K + 1)
-        hits = []
-        for row, direction, action in _events(loop, sat, fric, u_row, us_row, N):
-            k = _first_crossing(row @ Z, direction)
-            if k is not None:
-                hits.append((k, row, action))
-        if not hits:
+        best = None
+        evs = _events(loop, sat, fric, u_row, us_row, N)
+        # Look first at the event whose function is beyond earliest on the grid.
+        first = [int(np.argmax(d * (r @ Z) > 0)) or Z.shape[1] for _, r, d, _ in evs]
+        for idx in np.argsort(first, kind="stable"):
+            surface, row, direction, action = evs[idx]
+            hit = _locate(M, tgrid, Z, row, direction, surface == last_surface,
+                          concave_filter=surface == "stop",
+                          t_limit=np.inf if best is None else best[0])
+            if hit is not None and (best is None or (tgrid[hit[0] - 1] + hit[1]) < best[0]):
+                best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], action, surface)
+        if best is None:
             pieces.append((tgrid, Z, sat, fric))
             z, t0 = Z[:, -1], t_seg_end
+            last_surface = None
             if status == "unstable":
                 break
             continue
-        kmin = min(k for k, _, _ in hits)
-        zp = Z[:, kmin - 1]
-        best = None
-        for k, row, action in hits:
-            if k != kmin:
-                continue
-            fa, fb = float(row @ zp), float(row @ Z[:, kmin])
-            if fa * fb > 0:      # already beyond at the start of the piece: switch now
-                tau = 0.0
-            else:
-                tau = brentq(lambda s, row=row: float(row @ (expm(M * s) @ zp)), 0.0, h,
-                             xtol=1e-15, rtol=8.9e-16, maxiter=200)
-            if best is None or tau < best[0]:
-                best = (tau, action)
-        tau, action = best
-        ze = expm(M * tau) @ zp
-        te = tgrid[kmin - 1] + tau
-        pieces.append((np.append(tgrid[:kmin], te), np.column_stack([Z[:, :kmin], ze]), sat, fric))
+        te, k, tau, action, last_surface = best
+        ze = expm(M * tau) @ Z[:, k - 1]
+        pieces.append((np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), sat, fric))
         events.append((float(te), action[0], action[1]))
         z, t0 = ze, te
         if action[0] == "stop":
