@@ -130,3 +130,49 @@ def torque_speed_line(m: MotorParams, voltage: float, omega):
     """Shaft torque of the model at speed ``omega`` [rad/s] and ``voltage`` [V], in N m."""
     omega = np.asarray(omega, dtype=float)
     return m.kM * (voltage - m.kE * omega) / m.R - m.Cv * omega
+
+
+def motor_block_diagram(m: MotorParams):
+    """Eq. (1)-(2) as a python-control ``interconnect`` of named blocks.
+
+    Summing junctions, gains and integrators, like the Simulink diagram of
+    the report's Figure 1: ``V - R i - Ke omega -> 1/L -> integral -> i``,
+    ``Km i - frT omega -> 1/J -> integral -> omega``.  Input ``V``; outputs
+    ``omega`` and ``i``.
+    """
+    import control
+
+    def gain(k, u, y):
+        return control.tf([k], [1], inputs=u, outputs=y, name=f"gain_{y}")
+
+    def integrator(u, y):
+        return control.tf([1], [1, 0], inputs=u, outputs=y, name=f"int_{y}")
+
+    blocks = [
+        control.summing_junction(inputs=["V", "-v_R", "-v_emf"], output="v_L", name="kvl"),
+        gain(1.0 / m.L, "v_L", "di"), integrator("di", "i"),
+        gain(m.R, "i", "v_R"), gain(m.kE, "omega", "v_emf"),
+        gain(m.kM, "i", "T_m"),
+        control.summing_junction(inputs=["T_m", "-T_f"], output="T_net", name="newton"),
+        gain(1.0 / m.J, "T_net", "domega"), integrator("domega", "omega"),
+        gain(m.Cv, "omega", "T_f"),
+    ]
+    return control.interconnect(blocks, inputs="V", outputs=["omega", "i"], name="motor_blocks")
+
+
+def reduced_block_diagram(m: MotorParams):
+    """The reduced motor (no L) as an ``interconnect``: ``i = (V - Ke omega)/R`` is algebraic."""
+    import control
+
+    def gain(k, u, y):
+        return control.tf([k], [1], inputs=u, outputs=y, name=f"gain_{y}")
+
+    blocks = [
+        control.summing_junction(inputs=["V", "-v_emf"], output="v_R", name="kvl"),
+        gain(1.0 / m.R, "v_R", "i"), gain(m.kE, "omega", "v_emf"), gain(m.kM, "i", "T_m"),
+        control.summing_junction(inputs=["T_m", "-T_f"], output="T_net", name="newton"),
+        gain(1.0 / m.J, "T_net", "domega"),
+        control.tf([1], [1, 0], inputs="domega", outputs="omega", name="int_omega"),
+        gain(m.Cv, "omega", "T_f"),
+    ]
+    return control.interconnect(blocks, inputs="V", outputs=["omega", "i"], name="motor_reduced_blocks")

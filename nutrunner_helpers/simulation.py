@@ -357,7 +357,7 @@ def _rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60):
     return x
 
 
-def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16):
+def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None):
     """Time in ``(a, b]`` where ``sg * row @ z`` first gets beyond 0, starting
     from ``z(a) = za`` (inside).  Two rounds of 16 exact sub-steps shrink the
     bracket 256 times for two ``expm``; safeguarded Newton finishes."""
@@ -370,14 +370,17 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16):
         if not hit.size:               # only the end point is beyond (round-off)
             return b
         i = int(hit[0]) + 1
-        a, b, za = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1]
+        a, b, za, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Gs[i]
     a0, z0 = a, za
 
     def g(s):
         z = expm(M * (s - a0)) @ z0
         return sg * float(row @ z), sg * float(Mr @ z)
 
-    return _rtsafe(g, a, b, sg * float(row @ za), None)
+    try:
+        return _rtsafe(g, a, b, sg * float(row @ za), gb)
+    except ValueError:          # round-off at a grazing crossing: take the sample
+        return b
 
 
 def _locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limit=np.inf):
@@ -446,7 +449,10 @@ def _locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_lim
                 return k, 0.0
             base = (i - 1) * sub
             gi = lambda s, base=base: g(base + s)
-            return k, base + _rtsafe(gi, 0.0, sub, Gs[i - 1], Gs[i])
+            try:
+                return k, base + _rtsafe(gi, 0.0, sub, Gs[i - 1], Gs[i])
+            except ValueError:
+                return k, base + sub
         reach = np.minimum(Gs[:-1] + Ds[:-1] * sub, Gs[1:] - Ds[1:] * sub)
         cand = np.flatnonzero((Ds[:-1] > 0) & (Ds[1:] <= 0) & (reach > 0))
         for i in cand:
@@ -462,7 +468,10 @@ def _locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_lim
             if k == 1 and on_surface and i == 0:
                 return k, 0.0
             gi = lambda s, base=base: g(base + s)
-            return k, base + _rtsafe(gi, 0.0, s_ext - base, Gs[i], g_ext)
+            try:
+                return k, base + _rtsafe(gi, 0.0, s_ext - base, Gs[i], g_ext)
+            except ValueError:
+                return k, s_ext
     return None
 
 

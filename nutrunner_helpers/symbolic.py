@@ -193,3 +193,24 @@ def screw_stiffness_energy():
     energy = sp.Eq(sp.Rational(1, 2) * ks * dx ** 2, sp.Rational(1, 2) * kj * dphi ** 2)
     kj_expr = sp.solve(energy, kj)[0].subs(ks, E * A / Lb)
     return sp.simplify(kj_expr), {"E": E, "A": A, "L": Lb, "p": p}
+
+
+def motor_lagrange_ss(motor):
+    """State space ``[omega, i]`` built from the Euler-Lagrange equations alone.
+
+    An independent route to eq. (6): the Jacobian of
+    :func:`motor_lagrange_odes`, with the numbers of ``motor`` substituted.
+    """
+    import control
+    import numpy as np
+
+    sym = motor_symbols()
+    di, dw = motor_lagrange_odes(sym)
+    w, i, V = sp.symbols("omega i V")
+    sub = {sym.omega(t): w, sym.i(t): i, sym.V(t): V}
+    f = sp.Matrix([dw, di]).subs(sub)
+    num = motor_substitutions(sym, motor)
+    A = np.array(f.jacobian(sp.Matrix([w, i])).subs(num), dtype=float)
+    B = np.array(f.jacobian(sp.Matrix([V])).subs(num), dtype=float)
+    return control.ss(A, B, np.eye(2), np.zeros((2, 1)), inputs=["V"], outputs=["omega", "i"],
+                      states=["omega", "i"], name="motor_lagrange")

@@ -1,0 +1,289 @@
+"""One slider panel for every interactive notebook (03, 07, 09, 10).
+
+The figure is drawn once; a slider change re-simulates (the exact solver
+takes a few ms) and only updates the lines with ``set_data``, then asks for
+``draw_idle``.  With ``%matplotlib widget`` (ipympl) the canvas sits inside
+the panel; with the inline backend the panel falls back to redrawing into an
+Output widget.
+
+Example
+-------
+>>> panel = SliderPanel(run, sliders=[Slider("kp", "P", "V·s/rad", 0, 1, 0.01, 0.22)],
+...                     panels=[Panel([Trace("current")], "Current", "A")])  # doctest: +SKIP
+>>> panel.show()                                                          # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import html
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plots import Panel, Trace, response_figure, update_figure
+
+__all__ = ["Slider", "SliderPanel", "metrics_html", "Panel", "Trace"]
+
+
+@dataclass(frozen=True)
+class Slider:
+    """A bounded slider: ``name`` is the keyword passed to the run function."""
+
+    name: str
+    label: str
+    unit: str
+    min: float
+    max: float
+    step: float
+    value: float
+    fmt: str = ".3g"
+
+
+_METRIC_LABELS = [
+    ("peak_current", "peak current", "A", 1.0),
+    ("peak_voltage", "peak voltage", "V", 1.0),
+    ("overshoot", "overshoot", "%", 1.0),
+    ("settling_time", "settling time (2 %)", "ms", 1e3),
+    ("steady_state_error", "steady-state error", "%", 1.0),
+    ("speed_error", "output speed error at the end", "%", 1.0),
+    ("stop_time", "stop time", "ms", 1e3),
+    ("angle", "output angle at the end", "rad", 1.0),
+    ("stress_MPa", "screw stress at the end", "MPa", 1.0),
+]
+
+
+def metrics_html(metrics: dict, status: str, violations) -> str:
+    """A small HTML table of the key metrics, with the flags in red."""
+    rows = []
+    for key, text, unit, scale in _METRIC_LABELS:
+        v = metrics.get(key)
+        if v is None:
+            continue
+        shown = "n/a" if (isinstance(v, float) and math.isnan(v)) else f"{v * scale:.4g}"
+        rows.append(f"<tr><td>{text}</td><td style='text-align:right'><b>{shown}</b> {unit}</td></tr>")
+    flags = list(dict.fromkeys(list(metrics.get("flags", [])) + list(violations)))
+    ok = status in ("ok", "target reached") and not flags
+    color = "#1a7f37" if ok else "#b42318"
+    head = f"<div class='nutrunner-status' style='color:{color}'><b>status: {html.escape(status)}</b>"
+    if flags:
+        head += " &mdash; " + "; ".join(html.escape(f) for f in flags)
+    head += "</div>"
+    return head + "<table class='nutrunner-metrics'>" + "".join(rows) + "</table>"
+
+
+class SliderPanel:
+    """Sliders, a figure drawn once, and a metrics readout.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(**values) -> (SimResult, metrics dict)``; values are the slider
+        values in the units shown (SI unless a slider says otherwise).
+    sliders : list of Slider
+    panels : list of Panel
+        What to plot; ``upper``/``lower`` limits are drawn and flagged.
+    time_unit : str
+        Unit of the time axis.
+    title : str, optional
+    """
+
+    def __init__(self, run, sliders, panels, time_unit: str = "ms", title: str | None = None):
+        import ipywidgets as W
+        import matplotlib.pyplot as plt
+
+        self.run = run
+        self.specs = list(sliders)
+        self.panels = list(panels)
+        self.time_unit = time_unit
+        self.sliders = {}
+        for s in self.specs:
+            self.sliders[s.name] = W.FloatSlider(
+                value=s.value, min=s.min, max=s.max, step=s.step, description=s.label,
+                readout_format=s.fmt, continuous_update=True,
+                style={"description_width": "initial"}, layout=W.Layout(width="430px"))
+            self.sliders[s.name].observe(self._on_change, names="value")
+        self.units = [W.HTML(f"<span style='padding-left:4px'>{html.escape(s.unit)}</span>")
+                      for s in self.specs]
+        self.readout = W.HTML()
+        with plt.ioff():
+            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, title=title)
+        self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
+        self.output = None if self._ipympl else W.Output()
+        self.timings = []          # (simulation s, update+draw s) per change
+        self.updates = 0
+        self.last_result, self.last_metrics, self.last_violations = None, None, []
+        self.update()
+        rows = [W.HBox([self.sliders[s.name], u]) for s, u in zip(self.specs, self.units)]
+        canvas = self.fig.canvas if self._ipympl else self.output
+        self.widget = W.VBox([W.VBox(rows), self.readout, canvas])
+
+    # -- public ------------------------------------------------------------
+    @property
+    def values(self) -> dict:
+        return {name: float(w.value) for name, w in self.sliders.items()}
+
+    def set(self, **values):
+        """Set slider values from code (this fires the same callback a drag does)."""
+        for name, value in values.items():
+            if name not in self.sliders:
+                raise KeyError(f"no slider named {name!r}; sliders: {', '.join(self.sliders)}")
+            self.sliders[name].value = value
+
+    def show(self):
+        from IPython.display import display
+
+        display(self.widget)
+        return None
+
+    def line_data(self, panel: int = 0, trace: int = 0):
+        """``(x, y)`` arrays currently drawn by one line (for tests)."""
+        line = self.lines[(panel, trace)]
+        return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+
+    # -- internals -----------------------------------------------------------
+    def _on_change(self, change):
+        self.update()
+
+    def update(self, full_draw: bool = False):
+        """Re-simulate with the current values and refresh the figure and readout."""
+        t0 = time.perf_counter()
+        try:
+            res, met = self.run(**self.values)
+        except Exception as exc:  # a slider must never show a traceback
+            self.readout.value = (f"<div style='color:#b42318'><b>status: could not simulate</b>"
+                                  f" &mdash; {html.escape(type(exc).__name__)}: {html.escape(str(exc))}</div>")
+            self.last_result, self.last_metrics = None, {"status": "error", "flags": [str(exc)]}
+            return
+        t1 = time.perf_counter()
+        violations = update_figure(res, self.panels, self.axes, self.lines, self.time_unit)
+        status = res.status
+        self.readout.value = metrics_html(met, status, violations)
+        self.last_result, self.last_metrics, self.last_violations = res, met, violations
+        self._title_status(status, met, violations)
+        if self._ipympl:
+            if full_draw:
+                self.fig.canvas.draw()
+            else:
+                self.fig.canvas.draw_idle()
+        elif self.output is not None:
+            from IPython.display import display
+
+            if full_draw:
+                self.fig.canvas.draw()
+            with self.output:
+                self.output.clear_output(wait=True)
+                display(self.fig)
+        else:
+            self.fig.canvas.draw()
+        self.updates += 1
+        self.timings.append((t1 - t0, time.perf_counter() - t0))
+
+    def _title_status(self, status, met, violations):
+        flags = list(met.get("flags", [])) + list(violations)
+        ok = status in ("ok", "target reached") and not flags
+        text = f"status: {status}" + ("" if not flags else f" | {len(flags)} flag(s)")
+        ax = self.axes[0]
+        if not hasattr(self, "_status_text"):
+            self._status_text = ax.text(0.99, 0.97, "", transform=ax.transAxes, ha="right",
+                                        va="top", fontsize=8)
+        self._status_text.set_text(text)
+        self._status_text.set_color("#1a7f37" if ok else "#b42318")
+
+
+# -- the four views the notebooks use -----------------------------------------
+def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
+    """Notebook 03: PI speed control of the motor; sliders P, I, reference."""
+    from . import tasks as T
+
+    task = params.tasks["speed_pi"]
+    lo, hi = T.limits(params)
+
+    def run(kp, ki, reference):
+        return T.speed_pi(params, kp=kp, ki=ki, reference=reference, n_samples=n_samples)
+
+    panels = [
+        Panel([Trace("current")], "Current", "A", upper=[(T.current_limit(params), "500 % rated current")]),
+        Panel([Trace("voltage")], "Voltage", "V", upper=[(hi, f"{hi:g} V supply")], lower=[(lo, f"{lo:g} V")]),
+        Panel([Trace("speed_motor", "rotor speed"), Trace("reference", "reference", {"ls": ":"})],
+              "Rotor speed", "rad/s"),
+    ]
+    sliders = [
+        Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.01, task["kp"]),
+        Slider("ki", "I", "V/rad", 0.0, 500.0, 0.5, task["ki"]),
+        Slider("reference", "reference", "rad/s", 1.0, 100.0, 1.0, task["reference"]),
+    ]
+    return SliderPanel(run, sliders, panels, "ms", "Speed PI on the rotor (section 3)")
+
+
+def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
+    """Notebook 07: PI on the motor-side speed following the rundown profile."""
+    from . import tasks as T
+
+    task = params.tasks["rundown_pi"]
+    lo, hi = T.limits(params)
+
+    def run(kp, ki):
+        return T.rundown_pi(params, kp=kp, ki=ki, n_samples=n_samples)
+
+    panels = [
+        Panel([Trace("speed_out", "output speed"), Trace("reference_out", "reference", {"ls": ":"})],
+              "Output speed", "rad/s"),
+        Panel([Trace("voltage")], "Voltage", "V", upper=[(hi, f"{hi:g} V supply")], lower=[(lo, f"{lo:g} V")]),
+        Panel([Trace("current")], "Current", "A", upper=[(T.current_limit(params), "500 % rated current")]),
+    ]
+    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 5.0, 0.05, task["kp"]),
+               Slider("ki", "I", "V/rad", 0.0, 500.0, 1.0, task["ki"])]
+    return SliderPanel(run, sliders, panels, "s", "Rundown speed control (section 7)")
+
+
+def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
+    """Notebook 09: hold 3 rad/s until the output torque reaches the target."""
+    from . import tasks as T
+
+    task = params.tasks["clamping_control"]
+    lo, hi = T.limits(params)
+
+    def run(kp, ki, kpf):
+        ctrl = T.clamping_controller(params, "PI+prefilter", kp=kp, ki=ki, prefilter=kpf)
+        return T.clamping_run(params, ctrl, mu=mu, n_samples=n_samples)
+
+    panels = [
+        Panel([Trace("speed_out", "output speed"),
+               Trace(lambda r: r["reference_out"] * r.loop.controller.prefilter, "K_pf × reference", {"ls": ":"})],
+              "Output speed", "rad/s"),
+        Panel([Trace("voltage")], "Voltage", "V", upper=[(hi, f"{hi:g} V supply")], lower=[(lo, f"{lo:g} V")]),
+        Panel([Trace("torque_transmission", "output (transmission) torque"),
+               Trace("torque_screw", "screw torque", {"ls": "--"})], "Torque", "N*m",
+              upper=[(task["target_torque"], "target")]),
+    ]
+    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.001, task["kp_prefilter"], ".3f"),
+               Slider("ki", "I", "V/rad", 0.0, 5000.0, 10.0, task["ki_prefilter"], ".0f"),
+               Slider("kpf", "K_pf", "-", 0.9, 1.1, 0.0001, task["prefilter_gain"], ".4f")]
+    return SliderPanel(run, sliders, panels, "s", "Clamping: speed PI until the torque target (section 9)")
+
+
+def stress_view(params, n_samples: int = 600) -> SliderPanel:
+    """Notebook 10: thread friction and aim torque against the screw's yield."""
+    from . import screw as S
+    from . import tasks as T
+
+    ctrl = T.clamping_controller(params, "PI+prefilter")
+    target0 = params.tasks["stress_friction"]["target_torque_final"]
+
+    def run(mu, target):
+        res, met = T.clamping_run(params, ctrl, target, mu=mu, n_samples=n_samples)
+        res.signals_["stress"] = S.stress(params.screw, res["angle_out"])
+        met["stress_MPa"] = met["stress"] / 1e6
+        return res, met
+
+    panels = [
+        Panel([Trace("stress", "screw stress")], "Stress", "Pa", "MPa",
+              upper=[(params.screw.sigma_yield, "yield 640 MPa")]),
+        Panel([Trace("torque_transmission", "output torque"), Trace("torque_screw", "screw torque", {"ls": "--"})],
+              "Torque", "N*m"),
+        Panel([Trace("angle_out")], "Output angle", "rad"),
+    ]
+    sliders = [Slider("mu", "μ", "-", 0.0, 0.3, 0.005, params.screw.mu, ".3f"),
+               Slider("target", "aim torque", "N·m", 5.0, 50.0, 0.1, target0, ".1f")]
+    return SliderPanel(run, sliders, panels, "s", "Screw stress with thread friction (section 10)")
