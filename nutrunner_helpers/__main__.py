@@ -19,9 +19,7 @@ def main(argv=None) -> int:
     from .report import format_rows, report_rows, supply_from_motor
 
     try:
-        params = load_parameters(args.motor, args.data)
-        if params.motor.variant != "024B" or args.motor:
-            params = supply_from_motor(params) if params.motor.variant != "024B" else params
+        params = supply_from_motor(load_parameters(args.motor, args.data))
         rows = report_rows(params)
     except ParameterError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -143,6 +143,8 @@ def report_rows(params: Parameters | None = None) -> list[dict]:
             rel = (wb - rep) / abs(rep)
             ok = abs(rel) <= rr.tolerance
         note = "" if ok else (rr.explanation or "differs beyond the stated tolerance")
+        if note and params.motor.variant != "024B" and rr.explanation:
+            note = "(explanation written for 024B) " + note
         rows.append({
             "key": key, "task": TASK_OF_SECTION.get(rr.section.split(".")[0], rr.section),
             "quantity": rr.quantity, "unit": _pretty_unit(unit), "workbook": wb, "report": rep,

@@ -1,0 +1,40 @@
+"""Notebooks are committed without outputs, and every one is in the series."""
+import json
+from pathlib import Path
+
+import pytest
+
+NB_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
+
+
+def test_series_is_numbered_and_complete():
+    names = [p.stem for p in NOTEBOOKS]
+    assert names[0] == "00_index" and names[-1] == "12_reproduction_report"
+    assert [int(n[:2]) for n in names] == list(range(len(names)))
+    index = (NB_DIR / "00_index.ipynb").read_text()
+    for n in names[1:]:
+        assert f"{n}.ipynb" in index, f"00_index does not link {n}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_has_no_outputs(path):
+    nb = json.loads(path.read_text())
+    for i, cell in enumerate(nb["cells"]):
+        if cell["cell_type"] == "code":
+            assert cell.get("outputs") == [], f"{path.name} cell {i} has outputs: run nbstripout"
+            assert cell.get("execution_count") is None, f"{path.name} cell {i} has an execution count"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_story(path):
+    """Title, 'After this notebook you will be able to', a check cell, an exercise with a solution."""
+    nb = json.loads(path.read_text())
+    md = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    assert md.lstrip().startswith("# "), "no title"
+    assert "you will be able to" in md
+    assert "assert" in code, "no check cell"
+    if path.stem not in ("00_index", "12_reproduction_report"):
+        assert "## Exercise" in md and "<details>" in md and "checks.exercise_" in code
+        assert "## Check" in md and "## Discussion" in md
