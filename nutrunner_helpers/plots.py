@@ -74,31 +74,41 @@ class Panel:
         return self.unit or self.si_unit
 
 
-def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | None = None):
+def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | None = None,
+                    dpi: float | None = None):
     """Draw empty axes for ``panels`` (stacked, shared time axis).
 
     Returns ``(fig, axes, lines)`` where ``lines[(i, j)]`` is trace ``j`` of
-    panel ``i``; fill them with :func:`update_figure`.
+    panel ``i``; fill them with :func:`update_figure`.  The figure is kept
+    lean in text (few ticks, small legends), because glyph rendering is most
+    of the cost of a redraw.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False,
-                             figsize=figsize or (7.5, 2.3 * len(panels) + 0.6))
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False, dpi=dpi,
+                             figsize=figsize or (7.5, 2.1 * len(panels) + 0.5))
     axes = axes[:, 0]
+    for ax in axes:
+        ax.yaxis.set_major_locator(MaxNLocator(4))
+        ax.xaxis.set_major_locator(MaxNLocator(6))
+        ax.tick_params(labelsize=8)
     lines = {}
     for i, (ax, panel) in enumerate(zip(axes, panels)):
         for j, tr in enumerate(panel.traces):
             (lines[(i, j)],) = ax.plot([], [], label=tr.legend or None, **tr.style)
         for value, text in panel.upper + panel.lower:
-            ax.axhline(display(value, panel.si_unit, panel.shown_unit), color="0.4",
-                       ls="--", lw=0.9, label=text)
-        ax.set_ylabel(label(panel.quantity, panel.shown_unit))
+            # limits: dashed red lines, named in the readout (not in a legend: text is
+            # most of the cost of a redraw)
+            ax.axhline(display(value, panel.si_unit, panel.shown_unit), color="#b42318",
+                       ls="--", lw=0.9, alpha=0.7)
+        ax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=9)
         ax.grid(alpha=0.3)
-        if any(tr.legend for tr in panel.traces) or panel.upper or panel.lower:
-            ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel(label("Time", time_unit))
+        if sum(bool(tr.legend) for tr in panel.traces) > 1:
+            ax.legend(loc="upper right", fontsize=7, framealpha=0.6)
+    axes[-1].set_xlabel(label("Time", time_unit), fontsize=9)
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig, axes, lines
 

@@ -38,7 +38,8 @@ from . import screw as _screw
 __all__ = ["ClosedLoop", "SimResult", "simulate", "motor_speed_loop", "drivetrain_loop",
            "control_nlsys"]
 
-_MAX_EVENTS = 400
+_MAX_EVENTS = 400   # switching events before a run is called "chattering"
+_MAX_WALL = 0.5     # seconds of solver time before a run is called "chattering"
 
 
 @dataclass(frozen=True)
@@ -494,6 +495,7 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
     pieces, events = [], []
     status, stop_time = "ok", None
     last_surface = None
+    wall0 = _time.perf_counter()
     while t0 < t_end * (1 - 1e-12):
         t_seg_end = min([tb for tb in breaks if tb > t0 * (1 + 1e-12) + 1e-15] + [t_end])
         a, b = loop.reference.affine_at(t0)
@@ -508,13 +510,18 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
             status = "unstable"
         best = None
         evs = _events(loop, sat, fric, u_row, us_row, N)
-        # Look first at the event whose function is beyond earliest on the grid.
-        first = [int(np.argmax(d * (r @ Z) > 0)) or Z.shape[1] for _, r, d, _ in evs]
+        # Look first at the event whose function is beyond earliest on the grid;
+        # no event can come after the first sample found beyond.
+        first = []
+        for _, r, d, _ in evs:
+            beyond = (d * (r @ Z))[1:] > 0
+            first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
+        t_first = tgrid[min(first)] if min(first) < Z.shape[1] else np.inf
         for idx in np.argsort(first, kind="stable"):
             surface, row, direction, action = evs[idx]
             hit = _locate(M, tgrid, Z, row, direction, surface == last_surface,
                           concave_filter=surface == "stop",
-                          t_limit=np.inf if best is None else best[0])
+                          t_limit=t_first if best is None else min(best[0], t_first))
             if hit is not None and (best is None or (tgrid[hit[0] - 1] + hit[1]) < best[0]):
                 best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], action, surface)
         if best is None:
@@ -536,7 +543,7 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
             sat = action[1]
         else:
             fric = action[1]
-        if len(events) > _MAX_EVENTS:
+        if len(events) > _MAX_EVENTS or _time.perf_counter() - wall0 > _MAX_WALL:
             status = "chattering"
             break
     # Assemble, dropping the duplicated sample at the start of each piece.

@@ -63,13 +63,25 @@ def metrics_html(metrics: dict, status: str, violations) -> str:
         shown = "n/a" if (isinstance(v, float) and math.isnan(v)) else f"{v * scale:.4g}"
         rows.append(f"<tr><td>{text}</td><td style='text-align:right'><b>{shown}</b> {unit}</td></tr>")
     flags = list(dict.fromkeys(list(metrics.get("flags", [])) + list(violations)))
+    limits = metrics.get("_limits")
     ok = status in ("ok", "target reached") and not flags
     color = "#1a7f37" if ok else "#b42318"
     head = f"<div class='nutrunner-status' style='color:{color}'><b>status: {html.escape(status)}</b>"
     if flags:
         head += " &mdash; " + "; ".join(html.escape(f) for f in flags)
     head += "</div>"
-    return head + "<table class='nutrunner-metrics'>" + "".join(rows) + "</table>"
+    foot = (f"<div style='font-size:85%;color:#555'>red dashed lines: {html.escape(limits)}</div>"
+            if limits else "")
+    return head + "<table class='nutrunner-metrics'>" + "".join(rows) + "</table>" + foot
+
+
+def _in_kernel() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    ip = get_ipython()
+    return ip is not None and getattr(ip, "kernel", None) is not None
 
 
 class SliderPanel:
@@ -107,7 +119,10 @@ class SliderPanel:
                       for s in self.specs]
         self.readout = W.HTML()
         with plt.ioff():
-            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, title=title)
+            # The title goes into the panel's HTML header, not the figure: text is
+            # most of the cost of a redraw.
+            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, dpi=72)
+        self.header = W.HTML(f"<b>{html.escape(title)}</b>" if title else "")
         self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
         self.output = None if self._ipympl else W.Output()
         self.timings = []          # (simulation s, update+draw s) per change
@@ -116,7 +131,7 @@ class SliderPanel:
         self.update()
         rows = [W.HBox([self.sliders[s.name], u]) for s, u in zip(self.specs, self.units)]
         canvas = self.fig.canvas if self._ipympl else self.output
-        self.widget = W.VBox([W.VBox(rows), self.readout, canvas])
+        self.widget = W.VBox([self.header, W.VBox(rows), self.readout, canvas])
 
     # -- public ------------------------------------------------------------
     @property
@@ -158,6 +173,8 @@ class SliderPanel:
         t1 = time.perf_counter()
         violations = update_figure(res, self.panels, self.axes, self.lines, self.time_unit)
         status = res.status
+        met = dict(met)
+        met["_limits"] = "; ".join(t for p in self.panels for _, t in p.upper + p.lower)
         self.readout.value = metrics_html(met, status, violations)
         self.last_result, self.last_metrics, self.last_violations = res, met, violations
         self._title_status(status, met, violations)
@@ -166,7 +183,7 @@ class SliderPanel:
                 self.fig.canvas.draw()
             else:
                 self.fig.canvas.draw_idle()
-        elif self.output is not None:
+        elif self.output is not None and _in_kernel():
             from IPython.display import display
 
             if full_draw:

@@ -1,0 +1,139 @@
+"""Benchmark: the workbook's solver and slider against the alternatives, side by side.
+
+``python -m nutrunner_helpers.bench [--format json] [--repeat N]``
+
+Case: the clamping PI of section 10 (P = 0.381, I = 1200, K_pf = 1.0067,
+mu = 0.1, stop at 23.8 N m).  All timings are medians measured in this one
+run, so the ratios compare like with like on whatever machine runs it.  This
+is a benchmark, not a test: nothing here passes or fails.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+def _median_time(fn, repeat):
+    times = []
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
+    import control
+
+    from . import tasks as T
+    from .parameters import load_parameters
+    from .simulation import control_nlsys, simulate
+    from .widgets import clamping_view
+
+    params = load_parameters()
+    ctrl = T.clamping_controller(params, "PI+prefilter")
+    target = params.tasks["stress_friction"]["target_torque_final"]
+    mu = params.screw.mu
+    clamp = lambda **kw: T.clamping_run(params, ctrl, target, mu=mu, **kw)
+
+    # reference: Radau, rtol 1e-10
+    t0 = time.perf_counter()
+    ref, mref = clamp(method="Radau", rtol=1e-10, atol=1e-12)
+    t_ref = time.perf_counter() - t0
+    t_stop = ref.stop_time
+
+    def errors(res, met):
+        """Relative errors against the reference.  The final angle is nearly fixed by
+        the stop condition itself, so the stop time and the whole output-speed trace
+        are compared too."""
+        w = np.interp(ref.t, res.t, res["speed_out"])
+        return {"final_angle": abs(met["angle"] - mref["angle"]) / abs(mref["angle"]),
+                "peak_current": abs(met["peak_current"] - mref["peak_current"]) / mref["peak_current"],
+                "stop_time": abs(res.stop_time - t_stop) / t_stop,
+                "speed_out_max": float(np.max(np.abs(w - ref["speed_out"])) / np.max(ref["speed_out"]))}
+
+    cases = []
+    t_wb, (res, met) = _median_time(lambda: clamp(), repeat)
+    cases.append({"name": "workbook exact piecewise-linear", "median_ms": 1e3 * t_wb,
+                  "rel_error": errors(res, met), "horizon_s": t_stop, "note": "full run, stop event"})
+
+    for rtol, atol, tag in ((1e-3, 1e-6, "default tolerances"), (1e-8, 1e-10, "rtol 1e-8")):
+        t_ls, (rls, mls) = _median_time(lambda: clamp(method="LSODA", rtol=rtol, atol=atol), max(3, repeat // 3))
+        cases.append({"name": f"solve_ivp LSODA ({tag})", "median_ms": 1e3 * t_ls,
+                      "rel_error": errors(rls, mls), "horizon_s": t_stop, "note": "full run, stop event"})
+
+    # Explicit methods crawl on the -1.2e6 1/s eigenvalue: run a short horizon and scale.
+    loop = res.loop
+    scale = t_stop / short_horizon
+    t_rk, _ = _median_time(lambda: simulate(loop, short_horizon, method="RK45", n_samples=50,
+                                            rtol=1e-3, atol=1e-6), 3)
+    cases.append({"name": "solve_ivp RK45 (default tolerances)", "median_ms": 1e3 * t_rk * scale,
+                  "rel_error": None, "horizon_s": short_horizon,
+                  "note": f"measured on {short_horizon} s, scaled x{scale:.1f} to the full run"})
+
+    sys_ = control_nlsys(loop)
+    tt = np.linspace(0.0, short_horizon, 51)
+    r = np.asarray(loop.reference(tt))
+    t_pc, _ = _median_time(lambda: control.input_output_response(sys_, tt, r, np.zeros(5)), 3)
+    cases.append({"name": "python-control input_output_response (default RK45)",
+                  "median_ms": 1e3 * t_pc * scale, "rel_error": None, "horizon_s": short_horizon,
+                  "note": f"measured on {short_horizon} s, scaled x{scale:.1f}; no stop event"})
+    cases.append({"name": "reference: solve_ivp Radau rtol 1e-10", "median_ms": 1e3 * t_ref,
+                  "rel_error": None, "horizon_s": t_stop, "note": "one run"})
+
+    # slider update on the heaviest view (clamping with friction, stop event), full Agg redraw
+    import matplotlib.pyplot as plt
+
+    panel = clamping_view(params, mu=mu)
+    values = np.linspace(0.30, 0.45, max(repeat, 10))
+    sims, totals = [], []
+    panel.sliders["kp"].unobserve_all()
+    for v in values:
+        panel.sliders["kp"].value = float(v)
+        panel.update(full_draw=True)
+        sims.append(panel.timings[-1][0])
+        totals.append(panel.timings[-1][1])
+    plt.close(panel.fig)
+
+    wb = cases[0]["median_ms"]
+    ratios = {c["name"]: c["median_ms"] / wb for c in cases[1:]}
+    return {"case": "clamping PI: P=0.381, I=1200, K_pf=1.0067, mu=0.1, stop at 23.8 N m",
+            "slider_view": "notebook 09 clamping view (3 axes), P moved; simulation + set_data + full Agg redraw",
+            "stop_time_s": t_stop, "cases": cases,
+            "slider_update_ms": 1e3 * statistics.median(totals),
+            "slider_simulation_ms": 1e3 * statistics.median(sims),
+            "ratios": ratios}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m nutrunner_helpers.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--format", choices=["table", "json"], default="table")
+    ap.add_argument("--repeat", type=int, default=15)
+    args = ap.parse_args(argv)
+    out = run(args.repeat)
+    if args.format == "json":
+        print(json.dumps(out, indent=1))
+        return 0
+    print(out["case"] + f"; the run stops at {out['stop_time_s']:.4f} s")
+    print(f"{'method':55s} {'median ms':>11s} {'x workbook':>10s}  rel. error: angle / peak current / stop time / speed trace")
+    wb = out["cases"][0]["median_ms"]
+    for c in out["cases"]:
+        err = c["rel_error"]
+        e = "-" if err is None else " / ".join(f"{err[k]:.1e}" for k in ("final_angle", "peak_current", "stop_time", "speed_out_max"))
+        print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
+    print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
+          f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
