@@ -124,6 +124,9 @@ class SliderPanel:
             self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, dpi=72)
         self.header = W.HTML(f"<b>{html.escape(title)}</b>" if title else "")
         self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
+        if self._ipympl:
+            self.fig.canvas.header_visible = False      # the panel has its own title
+            self.fig.canvas.footer_visible = False
         self.output = None if self._ipympl else W.Output()
         self.timings = []          # (simulation s, update+draw s) per change
         self.updates = 0
@@ -132,6 +135,8 @@ class SliderPanel:
         rows = [W.HBox([self.sliders[s.name], u]) for s, u in zip(self.specs, self.units)]
         canvas = self.fig.canvas if self._ipympl else self.output
         self.widget = W.VBox([self.header, W.VBox(rows), self.readout, canvas])
+        self.widget.add_class("nutrunner-panel")       # a handle for the browser tests
+        self.readout.add_class("nutrunner-readout")
 
     # -- public ------------------------------------------------------------
     @property
@@ -202,7 +207,7 @@ class SliderPanel:
         text = f"status: {status}" + ("" if not flags else f" | {len(flags)} flag(s)")
         ax = self.axes[0]
         if not hasattr(self, "_status_text"):
-            self._status_text = ax.text(0.99, 0.97, "", transform=ax.transAxes, ha="right",
+            self._status_text = ax.text(0.01, 0.97, "", transform=ax.transAxes, ha="left",
                                         va="top", fontsize=8)
         self._status_text.set_text(text)
         self._status_text.set_color("#1a7f37" if ok else "#b42318")
