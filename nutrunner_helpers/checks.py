@@ -94,6 +94,15 @@ def _missing(answer) -> Answer | None:
     return None
 
 
+def _first_missing(*answers) -> Answer | None:
+    """The message for the first answer that is not a usable number, if any."""
+    for a in answers:
+        miss = _missing(a)
+        if miss is not None:
+            return miss
+    return None
+
+
 def _numeric(answer, expected, rel, what, unit, hint) -> Answer:
     miss = _missing(answer)
     if miss is not None:
@@ -134,10 +143,9 @@ def exercise_03_gains(params, kp, ki) -> Answer:
     """03: gains that settle the 12 rad/s step within 20 ms, overshoot <= 2 %, inside the limits."""
     from . import tasks as T
 
-    for v in (kp, ki):
-        miss = _missing(v)
-        if miss is not None:
-            return miss
+    miss = _first_missing(kp, ki)
+    if miss is not None:
+        return miss
     res, met = T.speed_pi(params, kp=float(kp), ki=float(ki))
     problems = []
     if met["overshoot"] > 2.0:
@@ -204,10 +212,9 @@ def exercise_07_gains(params, kp, ki) -> Answer:
     """07: gains with ramp error <= 1.25 % of the flat speed, inside 0-24 V and the current limit."""
     from . import tasks as T
 
-    for v in (kp, ki):
-        miss = _missing(v)
-        if miss is not None:
-            return miss
+    miss = _first_missing(kp, ki)
+    if miss is not None:
+        return miss
     res, met = T.rundown_pi(params, kp=float(kp), ki=float(ki))
     ramp = max(abs(p["error_percent"]) for p in met["pieces"] if p["kind"] != "flat")
     problems = []
@@ -237,10 +244,9 @@ def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     """09: reach the 25 N m target with |speed error| <= 0.1 % at the stop."""
     from . import tasks as T
 
-    for v in (kp, ki, kpf):
-        miss = _missing(v)
-        if miss is not None:
-            return miss
+    miss = _first_missing(kp, ki, kpf)
+    if miss is not None:
+        return miss
     ctrl = T.clamping_controller(params, "PI+prefilter", kp=float(kp), ki=float(ki), prefilter=float(kpf))
     res, met = T.clamping_run(params, ctrl)
     if res.stop_time is None:
