@@ -214,11 +214,12 @@ results:
     unit: "s"
     si_unit: "s"
     display_unit: "ms"
-    tolerance: 0.5
+    tolerance: 0
+    comparison: upper_bound
     description: "'the initial acceleration ... occurs over less than 0.023 seconds' (an upper bound)"
     explanation: >-
-      The report gives an upper bound: the model settles to 2 % in about 10 ms, well inside
-      'less than 0.023 s'. The claim holds; the number is not a measurement.
+      The report gives an upper bound, 'less than 0.023 s'; the model's 2 % settling time
+      would have to exceed it to contradict the claim.
   rundown_angle_speed_crossing:
     section: "6.2"
     figure: "Fig. 19"

@@ -16,7 +16,27 @@ import numpy as np
 
 from .units import convert
 
-__all__ = ["assert_close", "report_check", "report_table", "Answer"]
+__all__ = ["assert_close", "compare", "report_check", "report_table", "Answer"]
+
+
+def compare(rr, value_si: float):
+    """Compare a workbook value with one report result, in the result's display unit.
+
+    Returns ``(workbook, report, rel_diff, reproduced)``.  A result printed as 0
+    has an absolute tolerance; an ``upper_bound`` result is reproduced when the
+    workbook's value does not exceed it.
+    """
+    unit = rr.display_unit or "dimensionless"
+    wb = float(convert(value_si, rr.si_unit or "dimensionless", unit))
+    rep = float(convert(rr.value, rr.si_unit or "dimensionless", unit))
+    rel = None if rep == 0 else (wb - rep) / abs(rep)
+    if rr.comparison == "upper_bound":
+        ok = wb <= rep
+    elif rep == 0:
+        ok = abs(wb) <= rr.tolerance
+    else:
+        ok = abs(rel) <= rr.tolerance
+    return wb, rep, rel, ok
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
@@ -47,17 +67,13 @@ def report_check(params, key: str, value_si: float) -> dict:
     """
     rr = params.report[key]
     unit = rr.display_unit or "dimensionless"
-    wb = float(convert(value_si, rr.si_unit or "dimensionless", unit))
-    rep = float(convert(rr.value, rr.si_unit or "dimensionless", unit))
-    if rep == 0:
-        rel, ok = None, abs(wb) <= rr.tolerance
-    else:
-        rel = (wb - rep) / abs(rep)
-        ok = abs(rel) <= rr.tolerance
+    wb, rep, rel, ok = compare(rr, value_si)
     status = "reproduced" if ok else "differs"
     shown = "" if unit == "dimensionless" else unit
     reltxt = "" if rel is None else f", rel. diff {100 * rel:+.2f} %"
     tol = f"{100 * rr.tolerance:g} %" if rep != 0 else f"{rr.tolerance:g} {shown}"
+    if rr.comparison == "upper_bound":
+        tol = "an upper bound: reproduced when below it"
     print(f"{key}: workbook {wb:.5g} {shown} | report {rep:.5g} {shown} ({rr.figure or rr.section})"
           f"{reltxt} -> {status} (tolerance {tol})")
     if not ok and rr.explanation:

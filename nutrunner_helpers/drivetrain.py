@@ -121,8 +121,9 @@ def drivetrain_ss(model: DrivetrainModel):
 
 
 def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
-                         sun_teeth=range(12, 41), ring_teeth=range(30, 121),
-                         max_ratio_factor: float = 1.25, limit: int = 12):
+                         sun_teeth=range(12, 41), ring_teeth=range(30, 101),
+                         max_ratio_factor: float = 1.25, limit: int = 12,
+                         stage_range=(3.0, 7.0)):
     """Feasible planetary gear sets whose total ratio is at least ``n_min``.
 
     A simple planetary stage with fixed ring has ratio ``1 + Z_ring/Z_sun``.
@@ -130,10 +131,14 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
     and ``planets`` equally spaced planets assemble when ``(Z_ring + Z_sun)``
     is divisible by ``planets``.
 
+    Stage ratios are kept within ``stage_range`` (the practical range of a
+    simple planetary stage).
+
     Returns
     -------
     list of dict
-        Ranked by total ratio (closest above ``n_min`` first); each has
+        Ranked by margin above ``n_min`` in 0.5 % steps, then by how equal
+        the two stages are; each has
         ``ratio``, ``stages`` (a list of ``(Z_sun, Z_planet, Z_ring, ratio)``),
         and ``excess`` = ratio / n_min - 1.
     """
@@ -143,7 +148,7 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
             if (zr - zs) % 2 or (zr + zs) % planets:
                 continue
             zp = (zr - zs) // 2
-            if zp < 10:
+            if zp < 10 or not stage_range[0] <= (zr + zs) / zs <= stage_range[1]:
                 continue
             stage_sets.append((zs, zp, zr, Fraction(zr + zs, zs)))
     # One stage design per distinct ratio (the smallest gear set).
@@ -167,7 +172,7 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
             out.append({"ratio": float(total), "excess": float(total) / n_min - 1.0,
                         "stages": [(a[0], a[1], a[2], float(a[3])), (b[0], b[1], b[2], float(b[3]))],
                         "imbalance": abs(math.log(float(a[3]) / float(b[3])))})
-    out.sort(key=lambda c: (round(c["ratio"], 9), c["imbalance"]))
+    out.sort(key=lambda c: (math.floor(c["excess"] * 200), c["imbalance"], c["ratio"]))
     return out[:limit]
 
 

@@ -178,6 +178,9 @@ class ReportResult:
 
     ``value`` is in SI (``si_unit``); ``printed`` and ``unit`` are the number
     and unit the report prints; ``display_unit`` is what tables show.
+    ``comparison`` is ``"value"`` (reproduced within ``tolerance``) or
+    ``"upper_bound"`` (the report claims "less than": reproduced when the
+    workbook's value is below it).
     """
 
     key: str
@@ -192,6 +195,7 @@ class ReportResult:
     tolerance: float
     description: str
     explanation: str
+    comparison: str = "value"
 
 
 @dataclass(frozen=True)
@@ -439,6 +443,12 @@ def _load_tasks(path: Path) -> Mapping[str, Mapping[str, Any]]:
     return MappingProxyType(tasks)
 
 
+def _comparison(kind, name, where):
+    if kind not in ("value", "upper_bound"):
+        raise ParameterError(f"{name}: {where}.comparison: expected 'value' or 'upper_bound', got {kind!r}")
+    return kind
+
+
 def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, ReportResult]:
     """Read ``report_results.yaml``: every numeric result the report states."""
     path = Path(data_dir or DATA_DIR) / "report_results.yaml"
@@ -462,7 +472,8 @@ def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, Repo
             printed=printed, unit=str(unit), display_unit=str(entry.get("display_unit", unit)),
             si_unit=str(si_unit), value=value, tolerance=tol,
             description=str(_get(entry, "description", name, where)),
-            explanation=str(entry.get("explanation", "")).strip())
+            explanation=str(entry.get("explanation", "")).strip(),
+            comparison=_comparison(entry.get("comparison", "value"), name, where))
     return MappingProxyType(out)
 
 

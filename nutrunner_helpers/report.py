@@ -18,7 +18,7 @@ from . import motor as _motor
 from . import screw as _screw
 from . import tasks as T
 from .parameters import Parameters, load_parameters
-from .units import convert
+from .checks import compare
 
 __all__ = ["supply_from_motor", "workbook_values", "report_rows", "format_rows", "TASK_OF_SECTION"]
 
@@ -134,14 +134,7 @@ def report_rows(params: Parameters | None = None) -> list[dict]:
         if key not in values:
             raise KeyError(f"report_results.yaml: {key}: the workbook has no computation for it")
         unit = rr.display_unit
-        wb = float(convert(values[key], rr.si_unit or "dimensionless", unit or "dimensionless"))
-        rep = float(convert(rr.value, rr.si_unit or "dimensionless", unit or "dimensionless"))
-        if rep == 0:
-            rel = None
-            ok = abs(wb) <= rr.tolerance
-        else:
-            rel = (wb - rep) / abs(rep)
-            ok = abs(rel) <= rr.tolerance
+        wb, rep, rel, ok = compare(rr, values[key])
         note = "" if ok else (rr.explanation or "differs beyond the stated tolerance")
         if note and params.motor.variant != "024B" and rr.explanation:
             note = "(explanation written for 024B) " + note

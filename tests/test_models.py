@@ -131,4 +131,6 @@ def test_planetary_candidates_are_feasible(params):
         for zs, zp, zr, ratio in c["stages"]:
             assert zr == zs + 2 * zp and (zr + zs) % 3 == 0
             assert ratio == pytest.approx(1 + zr / zs)
-    assert [c["ratio"] for c in cands] == sorted(c["ratio"] for c in cands)
+            assert 3.0 <= ratio <= 7.0 and zr <= 100
+    buckets = [int(c["excess"] * 200) for c in cands]
+    assert buckets == sorted(buckets), "not ranked by margin"
