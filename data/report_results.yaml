@@ -20,9 +20,9 @@ results:
     tolerance: 0.03
     description: "steady current of the simulated motor without load"
     explanation: >-
-      With viscous friction only, the model's no-load current is Cv*omega/kM = 0.30 A; the
-      datasheet's 0.527 A also carries the static friction C0 (I0 = (C0 + Cv n0)/kM = 0.51 A).
-      0.456 A is neither, and the stated model cannot reach it.
+      With viscous friction only, the model's no-load current is Cv*omega/kM = {I0_model:.2f} A;
+      the datasheet's {I0_sheet:.3f} A also carries the static friction C0 (I0 = (C0 + Cv n0)/kM =
+      {I0_formula:.2f} A). {report:.3f} A is neither, and the stated model cannot reach it.
   peak_angular_acceleration:
     section: "2.2"
     figure: "Fig. 9"
@@ -35,7 +35,7 @@ results:
     description: "largest domega/dt of the models after the step"
     explanation: >-
       The inductance delays the current, so the model peaks below the datasheet's
-      alpha_max = M_H/J = 203e3 rad/s^2, which assumes the full stall current at once.
+      alpha_max = M_H/J = {alpha_formula:.3g} rad/s^2, which assumes the full stall current at once.
   no_load_speed:
     section: "2.3"
     figure: "Fig. 10"
@@ -47,8 +47,9 @@ results:
     tolerance: 0.005
     description: "the report says the model matches the datasheet's 9700 rpm 'exactly'"
     explanation: >-
-      The model settles at kM*U/(kM*kE + R*Cv) = 990.6 rad/s = 9460 rpm, 2.5 % below 9700 rpm:
-      it lacks C0, and the datasheet's n0 = (U_N - I0 R)/kE uses the measured I0. Not 'exact'.
+      The model settles at kM*U/(kM*kE + R*Cv) = {w0_model:.1f} rad/s = {workbook:.0f} rpm,
+      {n0_deficit_pct:.1f} % below {n0_sheet_rpm:.0f} rpm: it lacks C0, and the datasheet's
+      n0 = (U_N - I0 R)/kE uses the measured I0. Not 'exact'.
   mechanical_time_constant:
     section: "2.3"
     figure: "Fig. 10"
@@ -82,9 +83,9 @@ results:
     tolerance: 0.05
     description: "largest controller voltage with P = 0.22, I = 6.46"
     explanation: >-
-      The largest voltage this PI can ask for is P*12 rad/s = 2.64 V, at t = 0; the integral
-      then adds only I*int(e) dt (a few mV) while the error dies in about 5 ms. 5.7 V would
-      need P of about 0.48 V s/rad.
+      The largest voltage this PI can ask for is P*r = {pi_kp:g}*{pi_ref:g} = {workbook:.2f} V, at
+      t = 0; the integral then adds only I*int(e) dt (a few mV) while the error dies in a few ms.
+      {report:g} V would need P of about {pi_kp_for_report:.2f} V s/rad.
   speed_pi_overshoot:
     section: "3"
     figure: "Fig. 11"
@@ -219,7 +220,7 @@ results:
     description: "'the initial acceleration ... occurs over less than 0.023 seconds' (an upper bound)"
     explanation: >-
       The report gives an upper bound, 'less than 0.023 s'; the model's 2 % settling time
-      would have to exceed it to contradict the claim.
+      ({workbook:.1f} ms) would have to exceed it to contradict the claim.
   rundown_angle_speed_crossing:
     section: "6.2"
     figure: "Fig. 19"
@@ -243,8 +244,9 @@ results:
     description: "error at the end of a ramp, % of the flat speed, P = 1.2, I = 51"
     explanation: >-
       The report does not give its profile. The lag behind a ramp of slope rdot is
-      rdot*(1/K_v + d_j/k_t) with K_v = I*G(0) = 918 1/s: it scales with the slope, so
-      2.3 % means a ramp of about 0.14 s to the flat speed, ours takes 0.2 s.
+      rdot*(1/K_v + d_j/k_t) with K_v = I*G(0) = {Kv:.0f} 1/s: it scales with the slope, so
+      {report:g} % means a ramp of about {ramp_time_for_report:.2f} s to the flat speed; ours takes
+      {ramp_time:.2f} s.
   rundown_pi_flat_error:
     section: "7"
     figure: "Fig. 20"
@@ -267,8 +269,8 @@ results:
     tolerance: 0.01
     description: "k_j = E A/L (p/2 pi)^2; printed as '4 Nm/rad^2' (a unit error: it is N m/rad)"
     explanation: >-
-      E A/L (p/2 pi)^2 = 3.979 N m/rad; the report rounds it to 4 (0.5 % high) and prints
-      the unit as N m/rad^2, but energy per rad^2 is N m/rad.
+      E A/L (p/2 pi)^2 = {kj:.3f} N m/rad; the report rounds it to {report:g} ({kj_rounding_pct:.1f} %
+      high) and prints the unit as N m/rad^2, but energy per rad^2 is N m/rad.
   clamping_torque_24V:
     section: "8.3"
     figure: "Fig. 21"
@@ -291,8 +293,8 @@ results:
     tolerance: 0.005
     description: "Delta phi2 = T/k_j"
     explanation: >-
-      The model's stall torque is n kM U/R = 55.10 N m (it has no static friction C0) over
-      k_j = 3.979 N m/rad: 13.85 rad. 13.75 rad is 55/4, with k_j rounded to 4.
+      The model's stall torque is n kM U/R = {stall_out:.2f} N m (it has no static friction
+      C0) over k_j = {kj:.3f} N m/rad: {phi24:.2f} rad. {report:g} rad is 55/4, with k_j rounded to 4.
   clamping_angle_revolutions:
     section: "8.3"
     figure: "eq. (49)"
@@ -304,7 +306,8 @@ results:
     tolerance: 0.005
     description: "the same angle in rotations"
     explanation: >-
-      13.85 rad is 2.20 turns. Even the report's own 13.75 rad is 2.19 turns, not 2.18.
+      {phi24:.2f} rad is {phi24_turns:.2f} turns. Even the report's own
+      13.75 rad is {report_angle_turns:.2f} turns, not {report:g}.
   clamp_p_peak_speed:
     section: "9.1"
     figure: "Fig. 22"
@@ -349,7 +352,8 @@ results:
     tolerance: 0.0005
     description: "the report writes K_pf = 3/2.984 and prints 1.0067"
     explanation: >-
-      3/2.984 = 1.0054, not 1.0067; the model's PI holds 2.984 rad/s, so K_pf = 1.0054.
+      3/2.984 = {kpf_from_report:.4f}, not the printed {kpf_printed:g}; the model's PI holds
+      {pi_speed:.3f} rad/s, so K_pf = {workbook:.4f}.
   prefilter_kp:
     section: "9.2"
     figure: "Fig. 24"
@@ -372,8 +376,8 @@ results:
     tolerance: 0.05
     description: "P = 0.381, I = 1200, K_pf = 1.0067 (absolute tolerance 0.05 %)"
     explanation: >-
-      With the printed K_pf = 1.0067 the speed settles 0.12 % above 3 rad/s: the gain is
-      0.13 % too high. With 3/2.984 = 1.0054 the error is 0.0 %.
+      With the printed K_pf = {kpf_printed:g} the speed settles {pf_speed_error:.2f} % above the
+      reference: the gain is {kpf_excess_pct:.2f} % too high. With {kpf_model:.4f} the error is 0.0 %.
   stress_25Nm:
     section: "10.1"
     figure: "Fig. 25"
@@ -440,8 +444,8 @@ results:
     tolerance: 0.005
     description: "printed as 'T_aim = 23.8 MPa' (a unit error: a torque)"
     explanation: >-
-      The stress reaches 640 MPa at a 23.72 N m stop, so 23.8 N m is 0.3 % too high to stay
-      below yield; and a torque is not in MPa.
+      The stress reaches the yield at a {aim_fric:.2f} N m stop, so {T_final:g} N m is
+      {aim_excess_pct:.1f} % too high to stay below yield; and a torque is not in MPa.
   stress_aim_friction:
     section: "10.3"
     figure: ""
@@ -453,9 +457,9 @@ results:
     tolerance: 0.01
     description: "the report says 'close to yielding but below'"
     explanation: >-
-      At a 23.8 N m stop the model's screw carries 642 MPa, just above the 640 MPa yield:
-      stress is linear in the stop torque (about 27 MPa per N m here), and 630 MPa would
-      need a stop near 23.4 N m.
+      At a {T_final:g} N m stop the model's screw carries {sigma_final_MPa:.0f} MPa, against the
+      640 MPa yield: the stress grows by about {dsigma_dT_MPa:.0f} MPa per N m of stop torque, and
+      {report:g} MPa would need a stop near {T_for_report_sigma:.1f} N m.
   twist_load_side:
     section: "10.4"
     figure: ""
@@ -467,8 +471,8 @@ results:
     tolerance: 0.02
     description: "twist of the elastic gears when the 23.8 N m target is reached"
     explanation: >-
-      The gears carry the output torque, so the twist is about T/k_t = 23.8/739 = 0.032 rad;
-      0.0147 rad would carry only 10.9 N m through k_t = 739 N m/rad.
+      The gears carry the output torque, so the twist is about T/k_t = {T_final:g}/{kt:g} =
+      {T_over_kt:.3f} rad; {report:g} rad would carry only {report_twist_torque:.1f} N m through k_t.
   twist_motor_side:
     section: "10.4"
     figure: ""
@@ -480,8 +484,8 @@ results:
     tolerance: 0.02
     description: "the same twist seen on the motor side (n times the load side)"
     explanation: >-
-      n times the load-side twist: 20.87 * 0.032 = 0.67 rad. The report's pair is
-      consistent with itself (0.308/0.0147 = n) but carries less than half the torque.
+      n times the load-side twist: {n:.2f} * {twist_out:.4f} = {workbook:.3f} rad. The report's
+      pair is consistent with itself (ratio {report_twist_ratio:.2f}) but carries less than half the torque.
   clamping_energy:
     section: "11"
     figure: "Fig. 26"
@@ -493,9 +497,9 @@ results:
     tolerance: 0.03
     description: "int V i dt over the clamping phase (final settings: mu = 0.1, 23.8 N m, prefilter PI)"
     explanation: >-
-      The copper loss alone is above 11.8 mWh: holding 23.8 N m needs T/(n kM) = 47 A in
-      R = 0.22 ohm, and the start draws 24 V/R = 109 A. With eq. (52) the model uses about
-      three times the report's energy; the split closes the balance to 1e-5.
+      The copper loss alone is {copper_mWh:.1f} mWh: holding the final torque needs T/(n kM) =
+      {i_end:.0f} A in R = {R:g} ohm, and the start draws {U_max:g} V/R = {i_start:.0f} A. With eq. (52) the
+      model uses {energy_ratio:.1f} times the report's energy; the split closes the balance to {residual_rel:.0e}.
   nuts_per_charge:
     section: "11"
     figure: "eq. (55)"
@@ -507,5 +511,5 @@ results:
     tolerance: 0.03
     description: "battery energy over twice the clamping energy"
     explanation: >-
-      Eq. (55) with the model's clamping energy; it scales as 1/E, so the three-times larger
-      energy gives about a third of the nuts.
+      Eq. (55) with the model's clamping energy, {energy_ratio:.1f} times the report's: the nuts
+      scale as 1/E.

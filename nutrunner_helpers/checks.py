@@ -77,7 +77,9 @@ def report_check(params, key: str, value_si: float) -> dict:
     print(f"{key}: workbook {wb:.5g} {shown} | report {rep:.5g} {shown} ({rr.figure or rr.section})"
           f"{reltxt} -> {status} (tolerance {tol})")
     if not ok and rr.explanation:
-        print("    why: " + " ".join(rr.explanation.split()))
+        from .report import explain, explanation_context
+
+        print("    why: " + " ".join(explain(rr, wb, rep, explanation_context(params)).split()))
     return {"key": key, "workbook": wb, "report": rep, "rel_diff": rel, "status": status}
 
 

@@ -86,3 +86,11 @@ def test_values_move_when_a_parameter_moves(data_copy, params):
     assert stiff["screw_joint_stiffness"] == base["screw_joint_stiffness"]
     moved = [k for k in base if stiff[k] != pytest.approx(base[k], rel=1e-12)]
     assert {"twist_load_side", "twist_motor_side", "clamp_pi_error", "prefilter_gain", "clamping_energy"} <= set(moved)
+
+
+@pytest.mark.parametrize("variant", ["024B", "036B", "048B"])
+def test_every_explanation_fills_in_for_every_winding(variant):
+    rows = report_rows(supply_from_motor(load_parameters(variant)))
+    for r in rows:
+        if r["status"] == "differs":
+            assert r["note"] and "{" not in r["note"] and "}" not in r["note"], (r["key"], r["note"])
