@@ -37,16 +37,22 @@ def overshoot(y, final: float) -> float:
     return float(max(0.0, (np.max(y) - final) / abs(final) * 100.0))
 
 
-def settling_time(t, y, final: float, band: float = 0.02) -> float:
-    """Last time ``y`` is outside ``final`` +/- band*|final| (nan if it never settles)."""
+def settling_time(t, y, final: float, band: float = 0.02, scale: float | None = None) -> float:
+    """Time after which ``y`` stays within ``final`` +/- band*scale (nan if it never settles).
+
+    ``scale`` defaults to ``|final|``.  The instant is interpolated between the
+    samples, so it does not jump by whole grid steps as a gain moves.
+    """
     t, y = np.asarray(t, float), np.asarray(y, float)
-    outside = np.abs(y - final) > band * abs(final)
+    tol = band * (abs(final) if scale is None else scale)
+    dev = np.abs(y - final) - tol
+    outside = dev > 0
     if not outside.any():
         return float(t[0])
     k = int(np.flatnonzero(outside)[-1])
     if k == len(t) - 1:
         return float("nan")
-    return float(t[k + 1])
+    return float(np.interp(0.0, [-dev[k], -dev[k + 1]], [t[k], t[k + 1]]))
 
 
 def relative_error(value: float, expected: float) -> float:
@@ -59,23 +65,30 @@ def relative_error(value: float, expected: float) -> float:
 def loop_metrics(res, current_limit: float | None = None, u_limits=(0.0, 24.0)) -> dict:
     """Key figures of a closed-loop response, with violated limits flagged.
 
-    Returns a dict with ``peak_current`` [A], ``peak_voltage`` [V],
-    ``overshoot`` [%] (of the measured speed over its final reference),
-    ``settling_time`` [s] (2 % band), ``steady_state_error`` [%]
-    (100 (r - y)/r at the end, on the measured speed), ``stop_time`` [s],
-    ``final_angle`` [rad] (output side, drivetrain only), ``saturated_fraction``
-    (share of time at a voltage limit) and ``flags`` (list of str).
+    The speed is the *output* speed for the drivetrain (against the output
+    reference) and the rotor speed for the bare motor.  Returns a dict with
+    ``peak_current`` [A], ``peak_voltage`` [V], ``overshoot`` [%] (above the
+    largest reference), ``settling_time`` [s] (into a 2 % band of the largest
+    reference around the final one), ``steady_state_error`` [%] (at the end,
+    of the largest reference), ``stop_time`` [s], ``final_angle`` [rad]
+    (output side, drivetrain only), ``saturated_fraction`` (share of time at a
+    voltage limit) and ``flags`` (list of str).
     """
     t = res.t
-    y = res["speed_motor"]
-    r_end = float(res["reference"][-1])
+    if "speed_out" in res:
+        y, r = res["speed_out"], res["reference_out"]
+    else:
+        y, r = res["speed_motor"], res["reference"]
+    r_peak = float(np.max(np.abs(r)))
+    r_end = float(r[-1])
     u = res["voltage"]
+    t_settle = settling_time(t, y, r_end, 0.02, scale=r_peak)
     out = {
         "peak_current": float(np.max(np.abs(res["current"]))),
         "peak_voltage": float(np.max(u)),
-        "overshoot": overshoot(y, r_end),
-        "settling_time": settling_time(t, y, r_end),
-        "steady_state_error": 100.0 * (r_end - float(y[-1])) / r_end if r_end else float("nan"),
+        "overshoot": overshoot(y, r_peak) if r_peak else 0.0,
+        "settling_time": t_settle,
+        "steady_state_error": 100.0 * (r_end - float(y[-1])) / r_peak if r_peak else float("nan"),
         "stop_time": res.stop_time,
         "final_angle": float(res["angle_out"][-1]) if "angle_out" in res else None,
         "status": res.status,

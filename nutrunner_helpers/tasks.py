@@ -17,7 +17,7 @@ from . import screw as _screw
 from .control import PIController, Reference
 from .drivetrain import drivetrain_model, gear_ratio, stage_ratio
 from .energy import electrical_energy, energy_split, nuts_per_charge
-from .metrics import loop_metrics, ramp_and_flat_errors, time_to_fraction
+from .metrics import loop_metrics, ramp_and_flat_errors, settling_time, time_to_fraction
 from .simulation import ClosedLoop, drivetrain_loop, motor_speed_loop, simulate
 
 __all__ = [
@@ -151,7 +151,7 @@ def rundown_step(params, voltage: float | None = None, t_end: float | None = Non
         "speed_motor": float(res["speed_motor"][-1]),
         "bare_motor_speed_out": _motor.steady_state_speed(params.motor, voltage) / n,
         "bare_motor_tau": time_to_fraction(bare.t, bare["speed_motor"]),
-        "settling_time_2pct": float(res.t[np.flatnonzero(np.abs(res["speed_out"] - w2) > 0.02 * w2)[-1] + 1]),
+        "settling_time_2pct": settling_time(res.t, res["speed_out"], w2),
         "eigenvalues": np.linalg.eigvals(loop.model.A),
     }
 
