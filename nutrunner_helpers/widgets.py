@@ -279,7 +279,7 @@ def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
                Trace("torque_screw", "screw torque", {"ls": "--"})], "Torque", "N*m",
               upper=[(task["target_torque"], "target")]),
     ]
-    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.001, task["kp_prefilter"], ".3f"),
+    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.005, task["kp_prefilter"], ".3f"),
                Slider("ki", "I", "V/rad", 0.0, 5000.0, 10.0, task["ki_prefilter"], ".0f"),
                Slider("kpf", "K_pf", "-", 0.9, 1.1, 0.0001, task["prefilter_gain"], ".4f")]
     return SliderPanel(run, sliders, panels, "s", "Clamping: speed PI until the torque target (section 9)")

@@ -83,14 +83,19 @@ def test_notebook_runs_and_sliders_respond(page, lab, name):
         before_text = readout.inner_text()
         handle = handles.nth(k)
         handle.focus()
-        for _ in range(5):
-            page.keyboard.press("PageUp")      # a big step; ArrowRight is one step
+        for _ in range(8):
+            page.keyboard.press("PageUp")      # 5 steps each; ArrowRight is one step
         page.keyboard.press("ArrowRight")
         page.wait_for_function(
             "([sel, old]) => document.querySelector(sel) && document.querySelector(sel).innerText !== old",
             arg=[".nutrunner-panel .nutrunner-readout", before_text], timeout=15_000)
-        page.wait_for_timeout(700)             # ipympl sends the new frame when the browser asks
-        after_png = figure.screenshot(path=str(ARTIFACTS / f"{name}_slider{k}_moved.png"))
+        # ipympl sends the new frame when the browser asks for it: poll for up to 15 s
+        for _ in range(30):
+            page.wait_for_timeout(500)
+            after_png = figure.screenshot()
+            if after_png != before_png:
+                break
+        figure.screenshot(path=str(ARTIFACTS / f"{name}_slider{k}_moved.png"))
         after_text = readout.inner_text()
         assert after_text != before_text, f"{name}: slider {k} did not change the readout"
         assert after_png != before_png, f"{name}: slider {k} did not change the plot's pixels"
