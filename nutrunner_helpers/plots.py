@@ -90,8 +90,8 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
                              figsize=figsize or (7.5, 2.1 * len(panels) + 0.5))
     axes = axes[:, 0]
     for ax in axes:
-        ax.yaxis.set_major_locator(MaxNLocator(4))
-        ax.xaxis.set_major_locator(MaxNLocator(6))
+        ax.yaxis.set_major_locator(MaxNLocator(3))
+        ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.tick_params(labelsize=8)
     lines = {}
     for i, (ax, panel) in enumerate(zip(axes, panels)):
@@ -103,7 +103,7 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
             ax.axhline(display(value, panel.si_unit, panel.shown_unit), color="#b42318",
                        ls="--", lw=0.9, alpha=0.7)
         ax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=9)
-        ax.grid(alpha=0.3)
+        ax.grid(alpha=0.3, axis="y")
         if sum(bool(tr.legend) for tr in panel.traces) > 1:
             ax.legend(loc="upper right", fontsize=7, framealpha=0.6)
     axes[-1].set_xlabel(label("Time", time_unit), fontsize=9)
