@@ -207,8 +207,8 @@ class SliderPanel:
         text = f"status: {status}" + ("" if not flags else f" | {len(flags)} flag(s)")
         ax = self.axes[0]
         if not hasattr(self, "_status_text"):
-            self._status_text = ax.text(0.01, 0.97, "", transform=ax.transAxes, ha="left",
-                                        va="top", fontsize=8)
+            self._status_text = ax.text(0.99, 0.04, "", transform=ax.transAxes, ha="right",
+                                        va="bottom", fontsize=8)
         self._status_text.set_text(text)
         self._status_text.set_color("#1a7f37" if ok else "#b42318")
 
