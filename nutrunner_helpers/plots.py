@@ -75,7 +75,7 @@ class Panel:
 
 
 def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | None = None,
-                    dpi: float | None = None):
+                    dpi: float | None = None, legends: bool = True):
     """Draw empty axes for ``panels`` (stacked, shared time axis).
 
     Returns ``(fig, axes, lines)`` where ``lines[(i, j)]`` is trace ``j`` of
@@ -104,7 +104,7 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
                        ls="--", lw=0.9, alpha=0.7)
         ax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=9)
         ax.grid(alpha=0.3, axis="y")
-        if sum(bool(tr.legend) for tr in panel.traces) > 1:
+        if legends and sum(bool(tr.legend) for tr in panel.traces) > 1:
             ax.legend(loc="upper right", fontsize=7, framealpha=0.6)
     axes[-1].set_xlabel(label("Time", time_unit), fontsize=9)
     if title:

@@ -121,8 +121,9 @@ class SliderPanel:
         with plt.ioff():
             # The title goes into the panel's HTML header, not the figure: text is
             # most of the cost of a redraw.
-            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, dpi=72)
-        self.header = W.HTML(f"<b>{html.escape(title)}</b>" if title else "")
+            # The legends too: the key is HTML above the figure.
+            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, dpi=72, legends=False)
+        self.header = W.HTML((f"<b>{html.escape(title)}</b><br>" if title else "") + self._key_html())
         self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
         if self._ipympl:
             self.fig.canvas.header_visible = False      # the panel has its own title
@@ -162,6 +163,25 @@ class SliderPanel:
         return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
 
     # -- internals -----------------------------------------------------------
+    def _key_html(self) -> str:
+        """The figure's legend as HTML: a coloured dash per trace."""
+        dash = {"-": "&#9472;&#9472;", "--": "&#9472; &#9472;", ":": "&middot;&middot;&middot;&middot;",
+                "-.": "&#9472;&middot;&#9472;"}
+        from matplotlib.colors import to_hex
+
+        groups = []
+        for i, panel in enumerate(self.panels):
+            if sum(bool(t.legend) for t in panel.traces) < 2:
+                continue
+            items = []
+            for j, tr in enumerate(panel.traces):
+                line = self.lines[(i, j)]
+                mark = dash.get(line.get_linestyle(), "&#9472;&#9472;")
+                items.append(f"<span style='color:{to_hex(line.get_color())};font-weight:bold'>{mark}</span>"
+                             f"&nbsp;{html.escape(tr.legend)}")
+            groups.append(f"<i>{html.escape(panel.quantity)}:</i> " + " &nbsp; ".join(items))
+        return "<span style='font-size:90%'>" + " &nbsp;|&nbsp; ".join(groups) + "</span>" if groups else ""
+
     def _on_change(self, change):
         self.update()
 
