@@ -16,7 +16,7 @@ import numpy as np
 
 from .units import convert
 
-__all__ = ["assert_close", "compare", "report_check", "report_table", "Answer"]
+__all__ = ["assert_close", "compare", "report_check", "Answer"]
 
 
 def compare(rr, value_si: float):
@@ -83,11 +83,6 @@ def report_check(params, key: str, value_si: float) -> dict:
     return {"key": key, "workbook": wb, "report": rep, "rel_diff": rel, "status": status}
 
 
-def report_table(params, values: dict):
-    """Check several results at once; returns the list of dicts."""
-    return [report_check(params, k, v) for k, v in values.items()]
-
-
 class Answer:
     """Result of an exercise check: truthy when passed, with a message."""
 
@@ -119,6 +114,20 @@ def _first_missing(*answers) -> Answer | None:
         if miss is not None:
             return miss
     return None
+
+
+def _current_problem(params, met) -> list:
+    from .tasks import current_limit
+
+    limit = current_limit(params)
+    return [f"peak current {met['peak_current']:.1f} A > {limit:.1f} A"] if met["peak_current"] > limit else []
+
+
+def _verdict(problems, hint, success) -> Answer:
+    """NOT YET with every problem and a hint, or PASS with the success text."""
+    if problems:
+        return Answer(False, "; ".join(problems) + ". Hint: " + hint)
+    return Answer(True, success)
 
 
 def _numeric(answer, expected, rel, what, unit, hint) -> Answer:
@@ -170,13 +179,10 @@ def exercise_03_gains(params, kp, ki) -> Answer:
         problems.append(f"overshoot {met['overshoot']:.2f} % > 2 %")
     if not met["settling_time"] <= 0.020:
         problems.append(f"settling time {1e3 * met['settling_time']:.1f} ms > 20 ms")
-    if met["peak_current"] > T.current_limit(params):
-        problems.append(f"peak current {met['peak_current']:.1f} A > {T.current_limit(params):.1f} A")
+    problems += _current_problem(params, met)
     if "unstable" in met["flags"]:
         problems.append("the loop is unstable")
-    if problems:
-        return Answer(False, "; ".join(problems) + ". Hint: raise P for speed, keep I/P near the slow pole.")
-    return Answer(True, f"settles in {1e3 * met['settling_time']:.1f} ms with {met['overshoot']:.2f} % overshoot,"
+    return _verdict(problems, "raise P for speed, keep I/P near the slow pole.", f"settles in {1e3 * met['settling_time']:.1f} ms with {met['overshoot']:.2f} % overshoot,"
                         f" peak current {met['peak_current']:.1f} A.")
 
 
@@ -209,7 +215,8 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
             problems.append(f"Z_ring + Z_sun = {zr + zs} must be divisible by {planets} planets")
         ratio *= 1 + zr / zs
     if ratio < n:
-        problems.append(f"total ratio {ratio:.3f} < n = {n:.3f}: 55 N m would not be reached")
+        problems.append(f"total ratio {ratio:.3f} < n = {n:.3f}: {params.tool.max_torque:g} N m"
+                        " would not be reached")
     if problems:
         return Answer(False, "; ".join(problems))
     return Answer(True, f"ratio {ratio:.3f} >= {n:.3f} ({100 * (ratio / n - 1):.1f} % margin), assembles.")
@@ -238,13 +245,11 @@ def exercise_07_gains(params, kp, ki) -> Answer:
     problems = []
     if ramp > 1.25:
         problems.append(f"ramp error {ramp:.2f} % > 1.25 %")
-    if met["peak_current"] > T.current_limit(params):
-        problems.append(f"peak current {met['peak_current']:.1f} A over the limit")
+    problems += _current_problem(params, met)
     if met["saturated_fraction"] > 0.01:
         problems.append(f"the voltage sits at a limit {100 * met['saturated_fraction']:.1f} % of the time")
-    if problems:
-        return Answer(False, "; ".join(problems) + ". Hint: the lag is rdot (1/(I G0) + d_j/k_t).")
-    return Answer(True, f"ramp error {ramp:.2f} %, peak {met['peak_current']:.1f} A.")
+    return _verdict(problems, "the lag is rdot (1/(I G0) + d_j/k_t).",
+                    f"ramp error {ramp:.2f} %, peak {met['peak_current']:.1f} A.")
 
 
 def exercise_08_angle(params, voltage, answer) -> Answer:
@@ -275,8 +280,11 @@ def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     return Answer(True, f"stop after {res.stop_time:.3f} s with {met['speed_error']:.3f} % speed error.")
 
 
+_NEAR_YIELD = 0.97      # exercise 10 passes from 97 % of the yield strength up to it
+
+
 def exercise_10_aim_torque(params, mu, answer) -> Answer:
-    """10: the aim torque [N m] that gives 620-640 MPa at the stop for thread friction ``mu``."""
+    """10: the aim torque [N m] that gives 97-100 % of the yield stress at the stop for ``mu``."""
     from . import tasks as T
 
     miss = _missing(answer)
@@ -286,10 +294,11 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
     res, met = T.clamping_run(params, ctrl, float(answer), mu=float(mu))
     if res.stop_time is None:
         return Answer(False, f"{answer} N m is never reached ({res.status}).")
-    sigma = met["stress"] / 1e6
-    if 620 <= sigma <= params.screw.sigma_yield / 1e6:
+    sigma, yield_ = met["stress"] / 1e6, params.screw.sigma_yield / 1e6
+    low = _NEAR_YIELD * yield_
+    if low <= sigma <= yield_:
         return Answer(True, f"{answer} N m gives {sigma:.0f} MPa: close to yield, below it.")
-    return Answer(False, f"{answer} N m gives {sigma:.0f} MPa; aim for 620-640 MPa. "
+    return Answer(False, f"{answer} N m gives {sigma:.0f} MPa; aim for {low:.0f}-{yield_:.0f} MPa. "
                          "Hint: the stress is almost linear in the aim torque.")
 
 

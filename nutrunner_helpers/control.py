@@ -14,6 +14,7 @@ conditional integration, see ``shared/NOTES.md``).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,7 +33,8 @@ class PIController:
     ki : float
         Integral gain [V/rad]; 0 makes a P controller.
     u_min, u_max : float
-        Output limits [V].
+        Output limits [V]; the tasks take them from ``data/tasks.yaml``
+        (default: no saturation).
     prefilter : float
         Reference gain ``K_pf`` [-].
     tracking_time : float, optional
@@ -42,15 +44,15 @@ class PIController:
 
     kp: float
     ki: float = 0.0
-    u_min: float = 0.0
-    u_max: float = 24.0
+    u_min: float = -math.inf
+    u_max: float = math.inf
     prefilter: float = 1.0
     tracking_time: float | None = None
 
     def __post_init__(self):
         for name in ("kp", "ki", "u_min", "u_max", "prefilter"):
             value = getattr(self, name)
-            if not np.isfinite(value):
+            if name not in ("u_min", "u_max") and not np.isfinite(value):
                 raise ValueError(f"PIController: {name} must be finite, got {value!r}")
         if self.kp < 0 or self.ki < 0:
             raise ValueError(f"PIController: gains must not be negative (kp={self.kp}, ki={self.ki})")

@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["time_to_fraction", "overshoot", "settling_time", "relative_error",
-           "loop_metrics", "ramp_and_flat_errors"]
+__all__ = ["time_to_fraction", "overshoot", "settling_time", "loop_metrics", "ramp_and_flat_errors"]
 
 
 def time_to_fraction(t, y, fraction: float = 1 - np.exp(-1), final: float | None = None) -> float:
@@ -55,14 +54,7 @@ def settling_time(t, y, final: float, band: float = 0.02, scale: float | None = 
     return float(np.interp(0.0, [-dev[k], -dev[k + 1]], [t[k], t[k + 1]]))
 
 
-def relative_error(value: float, expected: float) -> float:
-    """(value - expected)/|expected|, or the absolute difference when expected is 0."""
-    if expected == 0:
-        return float(value - expected)
-    return float((value - expected) / abs(expected))
-
-
-def loop_metrics(res, current_limit: float | None = None, u_limits=(0.0, 24.0)) -> dict:
+def loop_metrics(res, current_limit: float | None = None) -> dict:
     """Key figures of a closed-loop response, with violated limits flagged.
 
     The speed is the *output* speed for the drivetrain (against the output
@@ -94,7 +86,7 @@ def loop_metrics(res, current_limit: float | None = None, u_limits=(0.0, 24.0)) 
         "status": res.status,
     }
     ctrl_u = res["controller_output"]
-    lo, hi = u_limits
+    lo, hi = res.loop.controller.u_min, res.loop.controller.u_max
     at_limit = (ctrl_u > hi + 1e-9) | (ctrl_u < lo - 1e-9)
     out["saturated_fraction"] = float(np.mean(at_limit)) if len(t) else 0.0
     flags = list(res.flags)

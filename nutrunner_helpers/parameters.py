@@ -15,7 +15,7 @@ key and what is wrong, e.g.::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -521,8 +521,3 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
         data_dir=data_dir,
         sources=MappingProxyType(sources),
     )
-
-
-def as_dict(obj) -> dict:
-    """The float fields of a parameter dataclass as a plain dict."""
-    return {f.name: getattr(obj, f.name) for f in fields(obj)}

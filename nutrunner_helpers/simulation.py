@@ -165,10 +165,6 @@ class SimResult:
         return name in self.signals_
 
     @property
-    def names(self):
-        return [k for k, v in self.signals_.items() if v is not None]
-
-    @property
     def final(self) -> dict:
         """Value of each signal at the last instant."""
         return {k: float(v[-1]) for k, v in self.signals_.items() if v is not None}
@@ -277,10 +273,14 @@ def _events(loop, sat, fric, u_row, us_row, N):
     one = np.zeros(N)
     one[n + 2] = 1.0
     ev = []
-    g_hi = u_row - c.u_max * one
-    g_lo = u_row - c.u_min * one
+    # an infinite limit is never reached (and inf * 0 would poison the row)
+    g_hi = u_row - c.u_max * one if np.isfinite(c.u_max) else None
+    g_lo = u_row - c.u_min * one if np.isfinite(c.u_min) else None
     if sat == 0:
-        ev += [("hi", g_hi, +1, ("sat", 1)), ("lo", g_lo, -1, ("sat", -1))]
+        if g_hi is not None:
+            ev.append(("hi", g_hi, +1, ("sat", 1)))
+        if g_lo is not None:
+            ev.append(("lo", g_lo, -1, ("sat", -1)))
     elif sat > 0:
         ev.append(("hi", g_hi, -1, ("sat", 0)))
     else:
@@ -294,10 +294,6 @@ def _events(loop, sat, fric, u_row, us_row, N):
         g[:n] = loop.stop_row
         ev.append(("stop", g - loop.stop_value * one, +1, ("stop", None)))
     return ev
-
-
-def _beyond(g, direction):
-    return g > 0 if direction > 0 else g < 0
 
 
 def _piece(M, z0, t0, t1, h):
@@ -516,7 +512,8 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
         for _, r, d, _ in evs:
             beyond = (d * (r @ Z))[1:] > 0
             first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
-        t_first = tgrid[min(first)] if min(first) < Z.shape[1] else np.inf
+        k_first = min(first, default=Z.shape[1])
+        t_first = tgrid[k_first] if k_first < Z.shape[1] else np.inf
         for idx in np.argsort(first, kind="stable"):
             surface, row, direction, action = evs[idx]
             hit = _locate(M, tgrid, Z, row, direction, surface == last_surface,

@@ -52,7 +52,7 @@ def motor_step(params, voltage: float | None = None, t_end: float | None = None,
     voltage = task["voltage"] if voltage is None else voltage
     t_end = task["t_end"] if t_end is None else t_end
     A, B, _, _ = _motor.motor_matrices(params.motor, inductance=True)
-    ctrl = PIController(kp=1.0, ki=0.0, u_min=-1e9, u_max=1e9)
+    ctrl = PIController(kp=1.0, ki=0.0)          # u = the reference: an open-loop voltage
     loop = ClosedLoop(A=A, B=B[:, 0], E=np.zeros(2), c_meas=np.zeros(2), controller=ctrl,
                       reference=Reference.constant(voltage), kind="motor",
                       state_names=("omega", "i"), i_phi=0, i_omega=0, params=params)
@@ -100,7 +100,7 @@ def speed_pi(params, kp: float | None = None, ki: float | None = None,
     u_min, u_max = limits(params)
     loop = motor_speed_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), reference)
     res = simulate(loop, t_end, n_samples=n_samples)
-    return res, loop_metrics(res, current_limit(params), (u_min, u_max))
+    return res, loop_metrics(res, current_limit(params))
 
 
 # -- section 4: model reduction ---------------------------------------------
@@ -179,7 +179,7 @@ def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_sampl
     loop = drivetrain_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), prof, k_j=0.0)
     t_end = float(prof.times[-1])
     res = simulate(loop, t_end, n_samples=n_samples)
-    met = loop_metrics(res, current_limit(params), (u_min, u_max))
+    met = loop_metrics(res, current_limit(params))
     met.update(ramp_and_flat_errors(res, prof.times))
     # Closed form of the lag behind a ramp of slope rdot (output side), after
     # the transient: the type-1 loop lags rdot/K_v on the motor side (over n),
@@ -267,7 +267,7 @@ def clamping_run(params, controller: PIController, target_torque: float | None =
     loop = drivetrain_loop(params, controller, task["reference"], k_j=None, mu=mu,
                            stop_torque=target_torque)
     res = simulate(loop, t_max, n_samples=n_samples, method=method, **kw)
-    met = loop_metrics(res, current_limit(params), (controller.u_min, controller.u_max))
+    met = loop_metrics(res, current_limit(params))
     ref = task["reference"]
     w2 = res["speed_out"]
     met["peak_speed_out"] = float(np.max(w2))

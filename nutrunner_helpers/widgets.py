@@ -53,6 +53,11 @@ _METRIC_LABELS = [
 ]
 
 
+def _is_ok(status: str, flags) -> bool:
+    """Green only when the run ended normally and nothing is flagged."""
+    return status in ("ok", "target reached") and not flags
+
+
 def metrics_html(metrics: dict, status: str, violations) -> str:
     """A small HTML table of the key metrics, with the flags in red."""
     rows = []
@@ -64,7 +69,7 @@ def metrics_html(metrics: dict, status: str, violations) -> str:
         rows.append(f"<tr><td>{text}</td><td style='text-align:right'><b>{shown}</b> {unit}</td></tr>")
     flags = list(dict.fromkeys(list(metrics.get("flags", [])) + list(violations)))
     limits = metrics.get("_limits")
-    ok = status in ("ok", "target reached") and not flags
+    ok = _is_ok(status, flags)
     color = "#1a7f37" if ok else "#b42318"
     head = f"<div class='nutrunner-status' style='color:{color}'><b>status: {html.escape(status)}</b>"
     if flags:
@@ -223,7 +228,7 @@ class SliderPanel:
 
     def _title_status(self, status, met, violations):
         flags = list(met.get("flags", [])) + list(violations)
-        ok = status in ("ok", "target reached") and not flags
+        ok = _is_ok(status, flags)
         text = f"status: {status}" + ("" if not flags else f" | {len(flags)} flag(s)")
         ax = self.axes[0]
         if not hasattr(self, "_status_text"):
@@ -321,7 +326,7 @@ def stress_view(params, n_samples: int = 600) -> SliderPanel:
 
     panels = [
         Panel([Trace("stress", "screw stress")], "Stress", "Pa", "MPa",
-              upper=[(params.screw.sigma_yield, "yield 640 MPa")]),
+              upper=[(params.screw.sigma_yield, f"yield {params.screw.sigma_yield / 1e6:g} MPa")]),
         Panel([Trace("torque_transmission", "output torque"), Trace("torque_screw", "screw torque", {"ls": "--"})],
               "Torque", "N*m"),
         Panel([Trace("angle_out")], "Output angle", "rad"),
