@@ -23,7 +23,6 @@ from fractions import Fraction
 import numpy as np
 
 from .parameters import DrivetrainParams, MotorParams, Parameters
-from . import screw as _screw
 
 __all__ = ["STATE_NAMES", "DrivetrainModel", "gear_ratio", "stage_ratio", "drivetrain_model",
            "drivetrain_ss", "planetary_candidates", "reflected_torque_speed"]

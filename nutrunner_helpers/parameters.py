@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from .units import normalise_unit, parse_quantity
+from .units import parse_quantity
 
 __all__ = [
     "ParameterError", "MotorParams", "DrivetrainParams", "ScrewParams",

@@ -15,7 +15,6 @@ from types import MappingProxyType
 import numpy as np
 
 from . import motor as _motor
-from . import screw as _screw
 from . import tasks as T
 from .parameters import Parameters, load_parameters
 from .checks import compare

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from .control import PIController, Reference
 from .drivetrain import DrivetrainModel, drivetrain_model, gear_ratio
@@ -682,7 +681,6 @@ def control_nlsys(loop: ClosedLoop):
     """
     import control
 
-    n = loop.nx
     names = list(loop.state_names) + ["x_i"]
     return control.nlsys(loop.update, lambda t, w, u, params: w, inputs=["r"],
                          states=names, outputs=names, name="closed_loop")

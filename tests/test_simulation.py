@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import tasks as T
-from nutrunner_helpers.control import PIController, Reference
+from nutrunner_helpers.control import PIController
 from nutrunner_helpers.simulation import control_nlsys, drivetrain_loop, simulate
 
 
