@@ -28,3 +28,12 @@ rows:
   rated_torque:             {row: 31, symbol: M_N,        unit: "mNm",        values: {"024B": 148,     "036B": 139,     "048B": 137}}
   rated_current:            {row: 32, symbol: I_N,        unit: "A",          values: {"024B": 7.45,    "036B": 5.06,    "048B": 3.91}}
   rated_speed:              {row: 33, symbol: n_N,        unit: "min⁻¹",      values: {"024B": 9650,    "036B": 10470,   "048B": 10930}}
+  # Thermal rows (printed once for all three windings; "R_th1 / R_th2" and "tau_w1 / tau_w2" are one
+  # row each on the sheet, split here into two keys).  Rated values assume R_th2 reduced by 25 %
+  # (the sheet's note); the file holds R_th2 as printed, the model applies the reduction.
+  thermal_resistance_winding_housing: {row: 18, symbol: R_th1,  unit: "K/W", values: {"024B": 0.96, "036B": 0.96, "048B": 0.96}}
+  thermal_resistance_housing_ambient: {row: 18, symbol: R_th2,  unit: "K/W", values: {"024B": 3.9,  "036B": 3.9,  "048B": 3.9}}
+  thermal_time_constant_winding:      {row: 19, symbol: tau_w1, unit: "s",   values: {"024B": 23,   "036B": 23,   "048B": 23}}
+  thermal_time_constant_motor:        {row: 19, symbol: tau_w2, unit: "s",   values: {"024B": 1222, "036B": 1222, "048B": 1222}}
+  winding_temperature_max:            {row: 20, symbol: T_w_max, unit: "°C", values: {"024B": 125,  "036B": 125,  "048B": 125}}
+  ambient_temperature:                {symbol: T_amb,           unit: "°C",  values: {"024B": 22,   "036B": 22,   "048B": 22}}

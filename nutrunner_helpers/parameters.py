@@ -24,11 +24,11 @@ from typing import Any, Mapping
 
 from . import schema
 from .schema import QUANTITIES, ParameterError, Quantity, display_name, read_yaml, short
-from .units import UnitError, conversion_factor, parse_unit, to_si
+from .units import UnitError, absolute_temperature_to_kelvin, conversion_factor, parse_unit, to_si
 
 __all__ = [
     "ParameterError", "MotorParams", "DrivetrainParams", "ScrewParams",
-    "BatteryParams", "ToolSpec", "ReportResult", "Parameters",
+    "BatteryParams", "MaterialParams", "ToolSpec", "ReportResult", "Parameters",
     "DATA_DIR", "load_parameters", "load_motor", "load_report_results",
     "motor_variants", "datasheet_table", "printed_half_unit", "EXPLANATION_FIELDS",
 ]
@@ -67,6 +67,9 @@ class MotorParams:
     ``k_I`` [A/(N m)], ``slope_nM`` [rad/s/(N m)], ``L`` [H], ``tau_m`` [s],
     ``J`` [kg m^2], ``alpha_max`` [rad/s^2], ``M_N`` [N m], ``I_N`` [A],
     ``n_N`` [rad/s].  ``variant`` is the winding name, e.g. ``"024B"``.
+    Thermal rows: ``R_th1`` (winding-housing), ``R_th2`` (housing-ambient,
+    as printed, without the sheet's 25 % reduction) [K/W], ``tau_w1``,
+    ``tau_w2`` [s], ``T_w_max``, ``T_amb`` [K, absolute].
     """
 
     variant: str
@@ -90,6 +93,12 @@ class MotorParams:
     M_N: float
     I_N: float
     n_N: float
+    R_th1: float
+    R_th2: float
+    tau_w1: float
+    tau_w2: float
+    T_w_max: float
+    T_amb: float
 
 
 @dataclass(frozen=True)
@@ -123,10 +132,28 @@ class ScrewParams:
 
 @dataclass(frozen=True)
 class BatteryParams:
-    """Battery: ``voltage`` [V] and ``capacity`` [A s]."""
+    """Battery: ``voltage`` [V] and ``capacity`` [A s] (the report's), and the pack
+    model's cells: ``cells_in_series`` [-], the OCV table ``ocv_soc`` [-] against
+    ``ocv_cell_voltage`` [V per cell], ``cell_resistance``, ``pack_resistance``
+    [ohm] and ``cell_cutoff_voltage`` [V per cell]."""
 
     voltage: float
     capacity: float
+    cells_in_series: float = 6.0
+    ocv_soc: tuple = ()
+    ocv_cell_voltage: tuple = ()
+    cell_resistance: float = 0.0
+    pack_resistance: float = 0.0
+    cell_cutoff_voltage: float = 0.0
+
+
+@dataclass(frozen=True)
+class MaterialParams:
+    """Material constants: copper's temperature coefficient ``alpha_cu`` [1/K]
+    at ``T_ref_cu`` [K, absolute]."""
+
+    alpha_cu: float
+    T_ref_cu: float
 
 
 @dataclass(frozen=True)
@@ -189,6 +216,7 @@ class Parameters:
     sources: Mapping[str, str] = field(compare=False, default_factory=dict)
     derived: Mapping[str, str] = field(compare=False, default_factory=dict)
     """Task values taken from another file, e.g. ``{"limits.voltage_max": "motor.nominal_voltage"}``."""
+    materials: MaterialParams | None = None
 
 
 # -- reading one file -----------------------------------------------------------
@@ -228,6 +256,8 @@ def _read(data_dir: Path, fname: str) -> _File:
 # -- one value: unit, dimension, angle, finiteness, range ------------------------
 def _to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
     """Convert ``value`` in ``unit`` to the SI unit of ``q`` and check its range."""
+    if q.absolute:
+        return _absolute_to_si(value, unit, q, name, where)
     try:
         src = parse_unit(unit)
     except UnitError as exc:
@@ -245,6 +275,18 @@ def _to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float
         raise ParameterError(f"{name}: {where}: {_range_problem(q, si)}, got {value:g} {unit}"
                              f" = {si:.4g} {q.si_unit or '(pure number)'}; the physical range of"
                              f" {q.kind} is {q.range_text()}")
+    return si
+
+
+def _absolute_to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
+    """An absolute temperature (degC or K, offset applied) in K, range checked."""
+    try:
+        si = float(absolute_temperature_to_kelvin(value, unit))
+    except (UnitError, TypeError) as exc:
+        raise ParameterError(f"{name}: {where}: expected {q.kind} (like '°C' or 'K'): {exc}") from None
+    if not (math.isfinite(si) and q.contains(si)):
+        raise ParameterError(f"{name}: {where}: {value:g} {unit} = {si:.5g} K is outside the physical"
+                             f" range of this temperature, {q.range_text()}")
     return si
 
 
@@ -273,9 +315,15 @@ def _angle_hint(unit: str, got: int, want: int, q: Quantity) -> str:
 def _values(f: _File, section: str, spec: dict[str, Quantity]) -> dict[str, float]:
     """SI values of one ``{key: {value, unit}}`` section of a checked file."""
     block = getattr(f.model, section)
-    return {q.attr: _to_si(getattr(block, key).value, getattr(block, key).unit, q, f.name,
-                           f"{section}.{key}")
-            for key, q in spec.items()}
+    out = {}
+    for key, q in spec.items():
+        entry, where = getattr(block, key), f"{section}.{key}"
+        if q.series:
+            out[q.attr] = tuple(_to_si(v, entry.unit, q, f.name, f"{where}[{i}]")
+                                for i, v in enumerate(entry.value))
+        else:
+            out[q.attr] = _to_si(entry.value, entry.unit, q, f.name, where)
+    return out
 
 
 def _require(ok: bool, message: str) -> None:
@@ -429,6 +477,23 @@ def _check_other_files(files: dict[str, _File], tool: ToolSpec, screw: ScrewPara
              f" values.fracture_strength = {screw.sigma_fract / 1e6:g} MPa")
 
 
+def _check_battery(name: str, b: BatteryParams) -> None:
+    """The pack's OCV table: as many voltages as states of charge, rising, cut-off below it."""
+    soc, ocv = b.ocv_soc, b.ocv_cell_voltage
+    _require(len(soc) == len(ocv) and len(soc) >= 2,
+             f"{name}: values.ocv_state_of_charge: needs as many points as values.ocv_cell_voltage"
+             f" ({len(soc)} against {len(ocv)}), at least two")
+    _require(all(y > x for x, y in zip(soc, soc[1:])),
+             f"{name}: values.ocv_state_of_charge: must increase strictly")
+    _require(all(y >= x for x, y in zip(ocv, ocv[1:])),
+             f"{name}: values.ocv_cell_voltage: must not fall as the state of charge rises")
+    _require(b.cell_cutoff_voltage < ocv[-1],
+             f"{name}: values.cell_cutoff_voltage: {b.cell_cutoff_voltage:g} V must be below the"
+             f" full cell's open-circuit voltage, {ocv[-1]:g} V")
+    _require(float(b.cells_in_series).is_integer(),
+             f"{name}: values.cells_in_series: must be a whole number of cells, got {b.cells_in_series:g}")
+
+
 def printed_half_unit(raw) -> float:
     """Half a unit of the last significant digit of a number as the report prints it.
 
@@ -522,7 +587,7 @@ def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, Repo
 
 
 _FILES = ("motor_4490H.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",
-          "tasks.yaml", "report_results.yaml")
+          "tasks.yaml", "report_results.yaml", "materials.yaml")
 
 
 def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -> Parameters:
@@ -557,10 +622,12 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
     files = {fname: _read(root, fname) for fname in _FILES}
     motor = _motor(files["motor_4490H.yaml"], variant)
     blocks = {fname: _values(files[fname], "values", QUANTITIES[fname]["values"])
-              for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml")}
+              for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml", "materials.yaml")}
     tool = ToolSpec(**blocks["tool.yaml"])
     screw = ScrewParams(**blocks["screw.yaml"])
     _check_other_files(files, tool, screw)
+    battery = BatteryParams(**blocks["battery.yaml"])
+    _check_battery(files["battery.yaml"].name, battery)
     tasks, derived = _load_tasks(files["tasks.yaml"], motor, tool)
     sources = {fname: " ".join(f.model.source.split()) for fname, f in files.items()
                if fname != "report_results.yaml"}
@@ -568,11 +635,12 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
         motor=motor,
         drivetrain=DrivetrainParams(**blocks["drivetrain.yaml"]),
         screw=screw,
-        battery=BatteryParams(**blocks["battery.yaml"]),
+        battery=battery,
         tool=tool,
         tasks=tasks,
         report=_results(files["report_results.yaml"]),
         data_dir=root,
         sources=MappingProxyType(sources),
         derived=derived,
+        materials=MaterialParams(**blocks["materials.yaml"]),
     )

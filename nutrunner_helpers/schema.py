@@ -237,6 +237,9 @@ KINDS = {
     "A*s": ("an electric charge", 1e-3, 1e9),
     "V/rad": ("an integral gain in V/rad", 1e-6, 1e8),
     "": ("a pure number", 1e-6, 1e6),
+    "K": ("a temperature", 1e-3, 1e4),
+    "K/W": ("a thermal resistance", 1e-4, 1e4),
+    "1/K": ("a temperature coefficient", 1e-7, 1.0),
 }
 
 
@@ -257,6 +260,7 @@ class Quantity:
     hi: Optional[float] = None
     hi_open: bool = False
     series: bool = False
+    absolute: bool = False  # an absolute temperature: printed in degC or K, offset applied when loading
 
     @property
     def kind(self) -> str:
@@ -315,6 +319,12 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "rated_torque": _pos("M_N", "N*m"),
         "rated_current": _pos("I_N", "A"),
         "rated_speed": _pos("n_N", "rad/s"),
+        "thermal_resistance_winding_housing": _pos("R_th1", "K/W"),
+        "thermal_resistance_housing_ambient": _pos("R_th2", "K/W"),
+        "thermal_time_constant_winding": _pos("tau_w1", "s"),
+        "thermal_time_constant_motor": _pos("tau_w2", "s"),
+        "winding_temperature_max": _pos("T_w_max", "K", lo=200.0, hi=700.0, absolute=True),
+        "ambient_temperature": _pos("T_amb", "K", lo=200.0, hi=400.0, absolute=True),
     }},
     "drivetrain.yaml": {"values": {
         "transmission_stiffness": _pos("k_t", "N*m/rad"),
@@ -337,6 +347,16 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
     "battery.yaml": {"values": {
         "voltage": _pos("voltage", "V"),
         "capacity": _pos("capacity", "A*s"),
+        "cells_in_series": _pos("cells_in_series", "", lo=1.0, hi=100.0),
+        "ocv_state_of_charge": _zero_ok("ocv_soc", "", hi=1.0, series=True),
+        "ocv_cell_voltage": _pos("ocv_cell_voltage", "V", hi=10.0, series=True),
+        "cell_internal_resistance": _zero_ok("cell_resistance", "ohm", hi=10.0),
+        "pack_connection_resistance": _zero_ok("pack_resistance", "ohm", hi=10.0),
+        "cell_cutoff_voltage": _pos("cell_cutoff_voltage", "V", hi=10.0),
+    }},
+    "materials.yaml": {"values": {
+        "copper_temperature_coefficient": _pos("alpha_cu", "1/K", hi=0.1),
+        "copper_reference_temperature": _pos("T_ref_cu", "K", lo=200.0, hi=400.0, absolute=True),
     }},
     "tool.yaml": {"values": {
         "max_torque": _pos("max_torque", "N*m"),
@@ -451,7 +471,7 @@ def _file_models() -> dict[str, type]:
         variants=(Annotated[list[Name], Field(min_length=1, max_length=20)], ...),
         default_variant=(Optional[Name], None),
         rows=(create_model("rows", __config__=_STRICT, **{k: (MotorRow, ...) for k in motor}), ...))
-    for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml"):
+    for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml", "materials.yaml"):
         values = _section_model(fname, "values", QUANTITIES[fname]["values"], ValueEntry)
         models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), values=(values, ...))
     sections = {s: (_section_model("tasks.yaml", s, keys, TaskValue), ...)

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 __all__ = ["ureg", "UnitError", "ParsedUnit", "MAX_UNIT_LENGTH", "normalise_unit",
-           "parse_unit", "conversion_factor", "parse_quantity", "convert", "to_si"]
+           "parse_unit", "conversion_factor", "parse_quantity", "convert", "to_si",
+           "absolute_temperature_to_kelvin", "kelvin_to"]
 
 #: Longest unit string accepted, in characters (before normalisation).
 MAX_UNIT_LENGTH = 64
@@ -86,6 +87,7 @@ _REWRITES = [
     (re.compile(r"(?<![A-Za-z])gcm\^2"), "(g*cm^2)"),
     (re.compile(r"²"), "^2"),
     (re.compile(r"³"), "^3"),
+    (re.compile(r"(?<=/)\s*(?:°\s*C|℃|degC)(?![A-Za-z])"), "delta_degC"),   # per degree: a difference
     (re.compile(r"%"), "percent"),
     (re.compile(r"°"), "degree"),
     (re.compile(r"[·⋅]"), "*"),
@@ -314,3 +316,31 @@ def convert(value_si, si_unit: str, display_unit: str):
 def to_si(value, unit: str, si_unit: str) -> float:
     """Convert ``value`` given in ``unit`` to the float magnitude in ``si_unit``."""
     return value * conversion_factor(parse_unit(unit or "dimensionless"), parse_unit(si_unit or "dimensionless"))
+
+
+# -- absolute temperatures (pint's offset units, handled without pint) ----------
+# An absolute temperature printed in degC must not be converted with a factor
+# (22 degC is 295.15 K, not 22 K); pint's offset units refuse products, so the
+# few spellings a datasheet uses are read here, and nothing else.
+_ABSOLUTE = {"K": (1.0, 0.0), "kelvin": (1.0, 0.0),
+             "°C": (1.0, 273.15), "degC": (1.0, 273.15), "℃": (1.0, 273.15), "degree_Celsius": (1.0, 273.15),
+             "°F": (5.0 / 9.0, 273.15 - 32.0 * 5.0 / 9.0), "degF": (5.0 / 9.0, 273.15 - 32.0 * 5.0 / 9.0)}
+
+
+def _absolute_unit(unit: str) -> tuple[float, float]:
+    key = str(unit).strip().replace("° C", "°C")
+    if key not in _ABSOLUTE:
+        raise UnitError(f"{unit!r} is not an absolute temperature unit: write °C, degC or K")
+    return _ABSOLUTE[key]
+
+
+def absolute_temperature_to_kelvin(value, unit: str):
+    """An absolute temperature in ``unit`` (°C, degC, K, °F) in kelvin: 22 °C -> 295.15 K."""
+    scale, offset = _absolute_unit(unit)
+    return value * scale + offset
+
+
+def kelvin_to(value_k, unit: str):
+    """An absolute temperature [K] shown in ``unit``: 398.15 K -> 125 °C."""
+    scale, offset = _absolute_unit(unit)
+    return (value_k - offset) / scale

@@ -99,7 +99,7 @@ def mutations(draw):
         return fname, yaml.safe_dump(doc, allow_unicode=True).encode(), f"value {path} = {value!r:.40}"
     codec = draw(st.sampled_from(["latin-1", "utf-16", "utf-16-le", "cp1252"]))
     text = SHIPPED[fname] + "# Größe, Elastizitätsmodul\n"
-    return fname, text.encode(codec), f"encoding {codec}"
+    return fname, text.encode(codec, errors="replace"), f"encoding {codec}"
 
 
 def _get(doc, path):
@@ -119,7 +119,8 @@ def _in_range(q, x) -> bool:
 def assert_physical(params) -> None:
     """Every loaded value lies in the declared physical range (or is finite, for report claims)."""
     objects = {"motor_4490H.yaml": params.motor, "drivetrain.yaml": params.drivetrain,
-               "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
+               "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool,
+               "materials.yaml": params.materials}
     for fname, sections in QUANTITIES.items():
         for section, keys in sections.items():
             for key, q in keys.items():
