@@ -53,6 +53,12 @@ EXPLANATION_FIELDS = frozenset({
     "sigma_final_MPa", "stall_out", "twist_out", "w0_model",
 })
 
+#: Datasheet rows a winding may leave out (its value is then None): the thermal
+#: rows, which only the heat model (notebook 17) needs.
+OPTIONAL_MOTOR_ROWS = frozenset({"thermal_resistance_winding_housing", "thermal_resistance_housing_ambient",
+                                 "thermal_time_constant_winding", "thermal_time_constant_motor",
+                                 "winding_temperature_max", "ambient_temperature"})
+
 # Attribute and SI unit of each datasheet row (from the one table in schema.py).
 _MOTOR_ROWS = {key: (q.attr, q.si_unit) for key, q in QUANTITIES["motor_4490H.yaml"]["rows"].items()}
 
@@ -69,7 +75,8 @@ class MotorParams:
     ``n_N`` [rad/s].  ``variant`` is the winding name, e.g. ``"024B"``.
     Thermal rows: ``R_th1`` (winding-housing), ``R_th2`` (housing-ambient,
     as printed, without the sheet's 25 % reduction) [K/W], ``tau_w1``,
-    ``tau_w2`` [s], ``T_w_max``, ``T_amb`` [K, absolute].
+    ``tau_w2`` [s], ``T_w_max``, ``T_amb`` [K, absolute]; ``None`` for a
+    winding whose sheet gives no thermal data (only the heat model needs them).
     """
 
     variant: str
@@ -93,12 +100,12 @@ class MotorParams:
     M_N: float
     I_N: float
     n_N: float
-    R_th1: float
-    R_th2: float
-    tau_w1: float
-    tau_w2: float
-    T_w_max: float
-    T_amb: float
+    R_th1: float | None = None
+    R_th2: float | None = None
+    tau_w1: float | None = None
+    tau_w2: float | None = None
+    T_w_max: float | None = None
+    T_amb: float | None = None
 
 
 @dataclass(frozen=True)
@@ -362,6 +369,9 @@ def _motor(f: _File, variant: str) -> MotorParams:
     for key, q in QUANTITIES["motor_4490H.yaml"]["rows"].items():
         row = getattr(f.model.rows, key)
         where = f"rows.{key}.values.{want}"
+        if want not in row.values and key in OPTIONAL_MOTOR_ROWS:
+            values[q.attr] = None
+            continue
         if want not in row.values:
             raise ParameterError(f"{f.name}: {where}: missing key")
         values[q.attr] = _to_si(row.values[want], row.unit, q, f.name, where)
@@ -393,6 +403,8 @@ def datasheet_table(variant: str = "024B", data_dir: Path | str | None = None) -
     out = []
     for key, (attr, si_unit) in _MOTOR_ROWS.items():
         row = f.raw["rows"][key]
+        if motor.variant not in row["values"]:
+            continue                                 # an optional row this winding leaves out
         out.append({"key": key, "row": row.get("row"), "symbol": row.get("symbol", attr),
                     "printed": row["values"][motor.variant], "unit": row["unit"],
                     "si": getattr(motor, attr), "si_unit": si_unit or "-"})

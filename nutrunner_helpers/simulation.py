@@ -101,6 +101,18 @@ class ClosedLoop:
         ``[phi1, phi2, phi1', phi2']``): which named signals it has.
     stop_value : float or None
         Stop when the transmission torque reaches this value [N m].
+    source_resistance : float
+        Internal resistance of the supply [ohm] (0: an ideal source).  The
+        top limit is then the terminal voltage at full duty,
+        ``u_top = u_max - R_s i`` with ``u_max`` the open-circuit voltage;
+        for the drivetrain, whose current is algebraic
+        (``i = row_current x + d_current u``), it is
+        ``u_top = (u_max - R_s row_current x) / (1 + R_s d_current)``, linear
+        in the state (:func:`top_row`).  At full duty the battery current is
+        the motor current, so this limit is exact for an ideal converter;
+        below full duty the controller sets ``u`` and the sag only moves the
+        limit (the battery then carries ``u i / U_terminal``, see
+        :mod:`nutrunner_helpers.battery`).
     """
 
     A: np.ndarray
@@ -119,6 +131,7 @@ class ClosedLoop:
     model: object = None
     x0: np.ndarray | None = None
     params: object = field(default=None, compare=False, repr=False)
+    source_resistance: float = 0.0
 
     @property
     def nx(self) -> int:
@@ -149,7 +162,7 @@ class ClosedLoop:
         r = float(np.asarray(u).reshape(-1)[0])
         e = c.prefilter * r - float(self.c_meas @ x)
         u_ctrl = c.kp * e + w[n]
-        u_sat = min(max(u_ctrl, c.u_min), c.u_max)
+        u_sat = min(max(u_ctrl, c.u_min), self.u_top(x))
         dx = self.A @ x + self.B * u_sat
         if self.friction_gain:
             dx = dx + self.E * (self.friction_gain * x[self.i_phi] * np.sign(x[self.i_omega]))
@@ -161,10 +174,17 @@ class ClosedLoop:
         n, c = self.nx, self.controller
         x = w[:n]
         u_ctrl = c.kp * (c.prefilter * r - float(self.c_meas @ x)) + w[n]
-        sat = 1 if u_ctrl > c.u_max else (-1 if u_ctrl < c.u_min else 0)
+        sat = 1 if u_ctrl > self.u_top(x) else (-1 if u_ctrl < c.u_min else 0)
         fric = float(np.sign(x[self.i_omega])) if self.friction_gain else 0.0
         M, _, _ = _mode_matrix(self, sat, fric, 0.0, 0.0)
         return M[: n + 1, : n + 1]
+
+    def u_top(self, x) -> float:
+        """The top voltage limit in state ``x`` [V]: ``u_max``, less the source's drop."""
+        row = top_row(self, self.nx + 3)
+        if not self.source_resistance:
+            return float(row[-1])
+        return float(row[: self.nx] @ x) + float(row[-1])
 
     def signal_rows(self, sat: int, fric: float, a: float, b: float) -> dict:
         """Every named signal as a row over ``z = [x, x_i, t, 1]`` in one mode.
@@ -376,7 +396,7 @@ def motor_speed_loop(params, controller: PIController, reference, inductance: bo
 
 def drivetrain_loop(params, controller: PIController | None, reference_out, n: float | None = None,
                     k_j: float | None = 0.0, mu: float = 0.0, stop_torque: float | None = None,
-                    open_loop_voltage: float | None = None):
+                    open_loop_voltage: float | None = None, source_resistance: float = 0.0):
     """The drivetrain under motor-side PI speed control, or in open loop.
 
     Parameters
@@ -397,6 +417,9 @@ def drivetrain_loop(params, controller: PIController | None, reference_out, n: f
         Stop when the transmission torque reaches it [N m].
     open_loop_voltage : float, optional
         Apply this voltage (clipped to the supply limits) instead of control.
+    source_resistance : float
+        Internal resistance of the supply [ohm]; the controller's ``u_max``
+        is then its open-circuit voltage (see :class:`ClosedLoop`).
     """
     n = gear_ratio(params) if n is None else n
     if k_j is None:
@@ -417,10 +440,31 @@ def drivetrain_loop(params, controller: PIController | None, reference_out, n: f
     return ClosedLoop(A=model.A, B=model.B, E=model.E, c_meas=c_meas, controller=controller,
                       reference=ref, kind="drivetrain", state_names=("phi1", "phi2", "omega1", "omega2"),
                       friction_gain=fg, i_phi=1, i_omega=3, stop_row=model.row_transmission,
-                      stop_value=stop_torque, model=model, params=params)
+                      stop_value=stop_torque, model=model, params=params,
+                      source_resistance=float(source_resistance))
 
 
 # -- the exact piecewise-linear solver --------------------------------------
+def top_row(loop: ClosedLoop, N: int) -> np.ndarray:
+    """The top voltage limit as a row over ``z = [x, x_i, t, 1]``.
+
+    ``u_max`` for an ideal source; with a source resistance ``R_s`` the
+    terminal voltage at full duty (see :class:`ClosedLoop`).
+    """
+    n, c = loop.nx, loop.controller
+    row = np.zeros(N)
+    row[n + 2] = c.u_max
+    r_s = loop.source_resistance
+    if not r_s:
+        return row
+    if loop.kind == "drivetrain":
+        md = loop.model
+        row[:n] -= r_s * md.row_current
+        return row / (1.0 + r_s * md.d_current)
+    row[1] -= r_s                       # the motor's current state
+    return row
+
+
 def _mode_matrix(loop: ClosedLoop, sat: int, fric: float, a: float, b: float):
     """Matrix M of ``z' = M z`` for one mode; also the rows of u and u_sat."""
     n, c = loop.nx, loop.controller
@@ -436,7 +480,10 @@ def _mode_matrix(loop: ClosedLoop, sat: int, fric: float, a: float, b: float):
         us_row = u_row
     else:
         us_row = np.zeros(N)
-        us_row[i1] = c.u_max if sat > 0 else c.u_min
+        if sat > 0:
+            us_row = top_row(loop, N)
+        else:
+            us_row[i1] = c.u_min
     M = np.zeros((N, N))
     M[:n, :n] = loop.A
     M[:n, :] += np.outer(loop.B, us_row)
@@ -466,13 +513,14 @@ def _events(loop, sat, fric, u_row, us_row, N):
     eps = _hysteresis(c)
     ev = []
     hi, lo = np.isfinite(c.u_max), np.isfinite(c.u_min)
+    top = top_row(loop, N) if hi else None
     if sat == 0:
         if hi:
-            ev.append(("hi", u_row - c.u_max * one, +1, ("sat", 1)))
+            ev.append(("hi", u_row - top, +1, ("sat", 1)))
         if lo:
             ev.append(("lo", u_row - c.u_min * one, -1, ("sat", -1)))
     elif sat > 0:
-        ev.append(("hi", u_row - (c.u_max - eps) * one, -1, ("sat", 0)))
+        ev.append(("hi", u_row - (top - eps * one), -1, ("sat", 0)))
     else:
         ev.append(("lo", u_row - (c.u_min + eps) * one, +1, ("sat", 0)))
     if loop.friction_gain:
@@ -500,8 +548,9 @@ def _guard(events, t_end) -> str | None:
     return None
 
 
-def _initial_sat(c: PIController, u0: float) -> int:
-    return 1 if u0 > c.u_max else (-1 if u0 < c.u_min else 0)
+def _initial_sat(c: PIController, u0: float, u_top: float | None = None) -> int:
+    top = c.u_max if u_top is None else u_top
+    return 1 if u0 > top else (-1 if u0 < c.u_min else 0)
 
 
 def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
@@ -515,7 +564,7 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
     z[n + 2] = 1.0
     t0 = 0.0
     a, b = loop.reference.affine_at(0.0)
-    sat = _initial_sat(c, float(_mode_matrix(loop, 0, 0, a, b)[1] @ z))
+    sat = _initial_sat(c, float(_mode_matrix(loop, 0, 0, a, b)[1] @ z), float(top_row(loop, N) @ z))
     fric = -1.0 if (loop.friction_gain and x0[loop.i_omega] < 0) else 1.0
     pieces, events = [], []
     status, stop_time = "ok", None
@@ -652,7 +701,7 @@ def _simulate_ivp(loop: ClosedLoop, t_end, n_samples, x0, method, rtol, atol, ma
     c = loop.controller
     ab = np.array([loop.reference.affine_at(float(tk)) for tk in t])
     u_ctrl = c.kp * (c.prefilter * (ab[:, 0] + ab[:, 1] * t) - loop.c_meas @ W[:n]) + W[n]
-    sat = np.where(u_ctrl > c.u_max, 1, np.where(u_ctrl < c.u_min, -1, 0))
+    sat = np.where(u_ctrl > top_row(loop, Z.shape[0]) @ Z, 1, np.where(u_ctrl < c.u_min, -1, 0))
     fric = np.where(W[loop.i_omega] < 0, -1.0, 1.0) if loop.friction_gain else np.ones_like(t)
     sig = {}
     keys = list(zip(sat, fric, ab[:, 0], ab[:, 1]))

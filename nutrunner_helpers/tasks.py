@@ -170,8 +170,13 @@ def rundown_profile(params) -> Reference:
     return Reference(tuple(task["profile_time"]), tuple(task["profile_speed"]))
 
 
-def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_samples: int = 3200):
+def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_samples: int = 3200,
+               u_max: float | None = None, source_resistance: float = 0.0):
     """PI on the motor-side speed following the rundown profile.
+
+    ``u_max`` [V] overrides the supply (a battery's open-circuit voltage) and
+    ``source_resistance`` [ohm] is its internal resistance (default: the ideal
+    supply of ``tasks.yaml``; see :class:`~nutrunner_helpers.simulation.ClosedLoop`).
 
     Returns ``(result, metrics)``; metrics add ``pieces`` (error at the end of
     each ramp and flat piece, % of the flat speed) and ``ramp_error_closed_form``
@@ -181,9 +186,11 @@ def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_sampl
     task = params.tasks["rundown_pi"]
     kp = task["kp"] if kp is None else kp
     ki = task["ki"] if ki is None else ki
-    u_min, u_max = limits(params)
+    u_min, u_supply = limits(params)
+    u_max = u_supply if u_max is None else u_max
     prof = rundown_profile(params)
-    loop = drivetrain_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), prof, k_j=0.0)
+    loop = drivetrain_loop(params, PIController(kp=kp, ki=ki, u_min=u_min, u_max=u_max), prof, k_j=0.0,
+                           source_resistance=source_resistance)
     t_end = float(prof.times[-1])
     res = simulate(loop, t_end, n_samples=n_samples)
     met = loop_metrics(res, current_limit(params))
@@ -255,7 +262,7 @@ def clamping_controller(params, case: str, **override) -> PIController:
 
 def clamping_run(params, controller: PIController, target_torque: float | None = None,
                  mu: float = 0.0, t_max: float | None = None, n_samples: int = 1500,
-                 method: str = "exact", **kw):
+                 method: str = "exact", source_resistance: float = 0.0, **kw):
     """Hold the output speed reference until the transmission torque reaches the target.
 
     The *output torque* is the transmission torque at the output shaft
@@ -263,6 +270,9 @@ def clamping_run(params, controller: PIController, target_torque: float | None =
     transducer behind the gears measures; the screw itself carries
     ``k_j phi2 + mu F r_s`` (signal ``torque_screw``), and the joint also
     ``d_j phi2'`` (signal ``torque_joint``).
+
+    ``source_resistance`` [ohm]: the supply's internal resistance (0: ideal);
+    the controller's ``u_max`` is then its open-circuit voltage.
 
     Returns ``(result, metrics)``; metrics add ``speed_error`` (% of the
     reference, at the stop or at t_max), ``peak_speed_out``, ``stress`` [Pa]
@@ -272,7 +282,7 @@ def clamping_run(params, controller: PIController, target_torque: float | None =
     target_torque = task["target_torque"] if target_torque is None else target_torque
     t_max = task["t_max"] if t_max is None else t_max
     loop = drivetrain_loop(params, controller, task["reference"], k_j=None, mu=mu,
-                           stop_torque=target_torque)
+                           stop_torque=target_torque, source_resistance=source_resistance)
     res = simulate(loop, t_max, n_samples=n_samples, method=method, **kw)
     met = loop_metrics(res, current_limit(params))
     ref = task["reference"]
@@ -372,9 +382,15 @@ def aim_torque_for_stress(params, controller: PIController, sigma: float | None 
     return float(brentq(f, lo, top, xtol=xtol))
 
 
-def final_tightening(params, n_samples: int = 1500, **kw):
-    """Section 10.3: PI with prefilter, mu from the screw data, the final aim torque."""
+def final_tightening(params, n_samples: int = 1500, u_max: float | None = None, **kw):
+    """Section 10.3: PI with prefilter, mu from the screw data, the final aim torque.
+
+    ``u_max`` [V] overrides the supply (a battery's open-circuit voltage; pass
+    ``source_resistance`` too for its internal resistance).
+    """
     ctrl = clamping_controller(params, "PI+prefilter")
+    if u_max is not None:
+        ctrl = ctrl.with_gains(u_max=u_max)
     return clamping_run(params, ctrl, params.tasks["stress_friction"]["target_torque_final"],
                         mu=params.screw.mu, n_samples=n_samples, **kw)
 

@@ -128,7 +128,7 @@ def assert_physical(params) -> None:
                     value = params.tasks[section][key]
                 else:
                     value = getattr(objects[fname], q.attr)
-                values = value if q.series else (value,)
+                values = value if q.series else (() if value is None else (value,))  # None: an optional row left out
                 assert all(_in_range(q, float(v)) for v in values), (fname, section, key, value)
     lim = params.tasks["limits"]
     assert lim["voltage_min"] < lim["voltage_max"]
