@@ -46,3 +46,10 @@ stress_friction:       # section 10
   target_torque_final: {value: 23.8, unit: "Nm", note: "printed as '23.8 MPa' in section 10.3"}
 energy:                # section 11
   phases_per_clamping: {value: 2, unit: "", note: "rundown + alignment assumed to cost as much as clamping (eq. 55)"}
+heat:                  # notebook 17: the motor's heat over a shift (beyond the report)
+  rated_r_th2_reduction: {value: 25, unit: "%", note: "the datasheet's note: 'Rated values are calculated ... at a 22°C ambient temperature. The R_th2 value has been reduced by 25%' (a partly heat-sunk housing)"}
+  tool_r_th2_reduction:  {value: 0, unit: "%", note: "assumption: the motor inside a hand tool's housing sheds no more heat than hanging in still air (the sheet's R_th2 as printed); plausible 0-25 %, a fan or a metal gear case would reduce it"}
+  rates:          {value: [1, 2, 3, 4], unit: "1/minute", note: "tightening rates shown over one hour"}
+  horizon:        {value: 1, unit: "h", note: "the hour the figure shows"}
+  shift_duration: {value: 8, unit: "h", note: "assumption: the report's battery charge (eq. 55) spent in one working shift; plausible 4-8 h"}
+  soc_points:     {value: [100, 90, 80, 70, 60, 50, 40, 30, 20, 10, 5, 2], unit: "%", note: "states of charge at which a tightening from the pack is simulated"}

@@ -240,6 +240,7 @@ KINDS = {
     "K": ("a temperature", 1e-3, 1e4),
     "K/W": ("a thermal resistance", 1e-4, 1e4),
     "1/K": ("a temperature coefficient", 1e-7, 1.0),
+    "1/s": ("a rate", 1e-7, 1e6),
 }
 
 
@@ -387,6 +388,12 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "stress_friction": {"target_torque_first": _pos("target_torque_first", "N*m"),
                             "target_torque_final": _pos("target_torque_final", "N*m")},
         "energy": {"phases_per_clamping": _pos("phases_per_clamping", "", hi=1000.0)},
+        "heat": {"rated_r_th2_reduction": _zero_ok("rated_r_th2_reduction", "", hi=1.0, hi_open=True),
+                 "tool_r_th2_reduction": _zero_ok("tool_r_th2_reduction", "", hi=1.0, hi_open=True),
+                 "rates": _pos("rates", "1/s", series=True),
+                 "horizon": _pos("horizon", "s"),
+                 "shift_duration": _pos("shift_duration", "s"),
+                 "soc_points": _pos("soc_points", "", hi=1.0, series=True)},
     },
 }
 

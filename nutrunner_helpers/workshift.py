@@ -1,0 +1,197 @@
+"""A working shift: tightenings repeated, their heat and their battery (notebook 17).
+
+Task layer: runs the report's tightening (the rundown PI of section 7, then
+the final clamping of section 10.3) from an ideal supply or from the pack of
+:mod:`nutrunner_helpers.battery`, and hands its losses to
+:mod:`nutrunner_helpers.thermal` and its energy to the battery.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import battery as _bat
+from . import thermal as _th
+from .energy import cycle_energy, nuts_per_charge
+from .tasks import final_tightening, rundown_pi
+
+__all__ = ["Tightening", "tightening", "report_pulse", "heat_network", "per_charge",
+           "soc_target_lost", "soc_inrush_cutoff", "energy_balance"]
+
+
+@dataclass
+class Tightening:
+    """One tightening: its two runs and what the battery gave.
+
+    ``rundown``, ``clamping`` are the simulation results; ``soc`` [-] and
+    ``ocv`` [V] the pack's state (None for an ideal supply); ``reached``
+    (the clamping stopped at the target); ``final_torque`` [N m];
+    ``time`` [s] (rundown plus clamping); ``charge`` [A s], and the
+    energies [J] ``motor`` (``int u i dt``, the motor's electrical input),
+    ``chemical`` and ``loss`` (the pack's); ``u_min_terminal`` [V], the
+    lowest terminal voltage.
+    """
+
+    rundown: object
+    clamping: object
+    soc: float | None
+    ocv: float | None
+    reached: bool
+    final_torque: float
+    time: float
+    charge: float
+    motor: float
+    chemical: float
+    loss: float
+    u_min_terminal: float
+
+
+def _battery_side(pk, u_ocv, runs):
+    """Charge, chemical energy and pack loss of the runs [A s, J, J], and the lowest terminal voltage."""
+    from scipy.integrate import trapezoid
+
+    q = e_motor = loss = 0.0
+    u_min = np.inf
+    for res in runs:
+        p_el = res["voltage"] * res["current"]
+        i_b = _bat.battery_current(pk, u_ocv, p_el) if pk is not None else p_el / u_ocv
+        q += float(trapezoid(i_b, res.t))
+        e_motor += float(trapezoid(p_el, res.t))
+        if pk is not None:
+            loss += float(trapezoid(pk.resistance * i_b ** 2, res.t))
+            u_min = min(u_min, float(np.min(_bat.terminal_voltage(pk, u_ocv, i_b))))
+    return q, e_motor, loss, (u_min if pk is not None else u_ocv)
+
+
+def tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, n_samples: int = 4000) -> Tightening:
+    """The report's tightening from an ideal supply (``pk`` None) or from a pack at ``soc``.
+
+    From a pack the controllers' top limit is its open-circuit voltage and the
+    solver's source resistance its internal resistance (the terminal voltage
+    at full duty, :class:`~nutrunner_helpers.simulation.ClosedLoop`).  The
+    state of charge is held over one tightening: one tightening draws well
+    under 0.1 % of a charge.
+    """
+    if pk is None:
+        u_ocv, r_s, kw = params.tasks["limits"]["voltage_max"], 0.0, {}
+    else:
+        u_ocv, r_s = float(_bat.ocv(pk, soc)), pk.resistance
+        kw = {"u_max": u_ocv, "source_resistance": r_s}
+    r, _ = rundown_pi(params, n_samples=n_samples, **kw)
+    c, met = final_tightening(params, n_samples=n_samples, **kw)
+    q, e_motor, loss, u_min = _battery_side(pk, u_ocv, (r, c))
+    return Tightening(rundown=r, clamping=c, soc=None if pk is None else soc, ocv=None if pk is None else u_ocv,
+                      reached=c.status == "target reached", final_torque=met["torque_end"],
+                      time=float(r.t[-1] + c.t[-1]), charge=q, motor=e_motor,
+                      chemical=u_ocv * q, loss=loss, u_min_terminal=u_min)
+
+
+def report_pulse(params, t: Tightening | None = None) -> "_th.Pulse":
+    """The heat pulse of one report tightening (ideal supply unless ``t`` is given)."""
+    t = tightening(params) if t is None else t
+    return _th.pulse_from_runs(params, (t.rundown, t.clamping))
+
+
+def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th.ThermalNetwork":
+    """The thermal network for ``case`` ``"rated"`` (the sheet's R_th2 reduction, for the
+    rated-current check) or ``"tool"`` (the mounting of ``tasks.yaml`` heat section)."""
+    heat = params.tasks["heat"]
+    red = heat["rated_r_th2_reduction"] if case == "rated" else heat["tool_r_th2_reduction"]
+    if case not in ("rated", "tool"):
+        raise ValueError(f"heat_network: case must be 'rated' or 'tool', got {case!r}")
+    return _th.network(params, red, T_amb)
+
+
+def per_charge(params, pk: "_bat.Pack", socs) -> dict:
+    """Tightenings per charge three ways.
+
+    ``eq55``: the report's eq. (55), ``U C / (2 E_clamping)``; ``ideal``: the
+    whole cycle (rundown + clamping) from an ideal source, ``U C / E_cycle``;
+    ``pack``: the sagging pack, counted as ``int Q ds / q(s)`` from full down
+    to the state of charge where the tool stops (the cut-off of the open-circuit
+    voltage, or the target no longer reached, whichever comes first), with the
+    charge per tightening ``q(s)`` simulated at the states of charge ``socs``
+    and interpolated linearly (as ``1/q``) between them.
+
+    Returns the three counts, ``soc_stop``, ``stop_reason``, and the per-point
+    arrays ``socs``, ``charge``, ``chemical``, ``loss``, ``motor``, ``reached``.
+    """
+    ideal = tightening(params)
+    cyc = cycle_energy(ideal.rundown, ideal.clamping, params.battery,
+                       params.tasks["energy"]["phases_per_clamping"])
+    socs = np.sort(np.asarray(socs, float))[::-1]
+    runs = [tightening(params, pk, s) for s in socs]
+    s_lost = soc_target_lost(params, pk)
+    s_cut = pk.soc_cutoff
+    soc_stop, reason = (s_lost, "target no longer reached") if s_lost > s_cut else (s_cut, "cut-off voltage")
+    inv_q = np.array([1.0 / r.charge for r in runs])
+    grid = np.linspace(soc_stop, 1.0, 401)
+    n_pack = float(pk.capacity * np.trapezoid(np.interp(grid, socs[::-1], inv_q[::-1]), grid))
+    return {"eq55": cyc["nuts_eq55"], "ideal": cyc["nuts_cycle"], "pack": n_pack,
+            "soc_stop": soc_stop, "stop_reason": reason, "soc_target_lost": s_lost, "soc_cutoff": s_cut,
+            "socs": socs, "charge": np.array([r.charge for r in runs]),
+            "chemical": np.array([r.chemical for r in runs]), "loss": np.array([r.loss for r in runs]),
+            "motor": np.array([r.motor for r in runs]), "reached": np.array([r.reached for r in runs]),
+            "ideal_tightening": ideal, "energy_cycle_ideal": cyc["cycle"] if "cycle" in cyc else None}
+
+
+def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500) -> float:
+    """Highest state of charge [-] at which the clamping no longer reaches the target (0: never)."""
+    def reaches(s):
+        return tightening(params, pk, s, n_samples=n_samples).reached
+
+    lo, hi = float(pk.soc[0]), 1.0
+    if reaches(lo):
+        return 0.0
+    if not reaches(hi):
+        return 1.0
+    for _ in range(40):                              # bisection on a yes/no answer
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
+        if hi - lo < 1e-5:
+            break
+    return hi
+
+
+def soc_inrush_cutoff(params, pk: "_bat.Pack") -> float:
+    """State of charge [-] below which the inrush pulls the terminal below the cut-off.
+
+    A battery guard that trips on the instantaneous terminal voltage would
+    stop the tool there; the cell sheet's cut-off is defined at a small
+    current (0.2 C), where the terminal voltage is the open-circuit voltage.
+    """
+    def margin(s):
+        return tightening(params, pk, s, n_samples=1500).u_min_terminal - pk.cutoff
+
+    lo, hi = float(pk.soc[0]), 1.0
+    if margin(hi) < 0:
+        return 1.0
+    if margin(lo) >= 0:
+        return 0.0
+    return float(brentq(margin, lo, hi, xtol=1e-6))
+
+
+def energy_balance(pk: "_bat.Pack", t: Tightening) -> dict:
+    """The pack's energy over one tightening from the pack at ``t.soc``, exactly accounted.
+
+    The battery current is sampled on the runs' grid and held on each
+    interval (its mean over the interval); :func:`battery.discharge` then
+    integrates it: the chemical energy from the change of the state of charge,
+    the terminal energy and the loss in time.
+    """
+    parts_t, parts_i, t0 = [], [], 0.0
+    for res in (t.rundown, t.clamping):
+        i_b = _bat.battery_current(pk, t.ocv, res["voltage"] * res["current"])
+        parts_t.append(t0 + res.t[1:] if parts_t else t0 + res.t)
+        parts_i.append(0.5 * (i_b[1:] + i_b[:-1]))
+        t0 += float(res.t[-1])
+    tt = np.concatenate(parts_t)
+    ii = np.concatenate(parts_i)
+    # the join of the two runs: one zero-length step is dropped by keeping t rising
+    keep = np.concatenate([[True], np.diff(tt) > 0])
+    tt = tt[keep]
+    if len(ii) != len(tt) - 1:
+        raise ValueError("energy_balance: the runs' grids do not join")
+    return _bat.discharge(pk, t.soc, tt, ii)
