@@ -393,7 +393,9 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
                  "rates": _pos("rates", "1/s", series=True),
                  "horizon": _pos("horizon", "s"),
                  "shift_duration": _pos("shift_duration", "s"),
-                 "soc_points": _pos("soc_points", "", hi=1.0, series=True)},
+                 "soc_points": _pos("soc_points", "", hi=1.0, series=True),
+                 "exercise_ambient_temperature": _pos("exercise_ambient_temperature", "K", lo=200.0,
+                                                      hi=400.0, absolute=True)},
     },
 }
 

@@ -308,7 +308,8 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
     T_limit = net.T_max if T_limit is None else T_limit
 
     def excess(log_period):
-        return periodic_steady_state(net, pulse, float(np.exp(log_period)))["T_w_peak"] - T_limit
+        period = max(float(np.exp(log_period)), pulse.duration)     # exp(log(x)) may round below x
+        return periodic_steady_state(net, pulse, period)["T_w_peak"] - T_limit
 
     lo = np.log(pulse.duration)
     if excess(lo) <= 0.0:
@@ -319,7 +320,7 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
     hi = lo + 1.0
     while excess(hi) > 0.0:
         hi += 1.0
-    period = float(np.exp(brentq(excess, lo, hi, xtol=1e-12, rtol=1e-12)))
+    period = max(float(np.exp(brentq(excess, lo, hi, xtol=1e-12, rtol=1e-12))), pulse.duration)
     return 1.0 / period
 
 
