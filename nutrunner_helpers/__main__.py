@@ -1,4 +1,5 @@
-"""Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``.
+"""Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``,
+``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--format table|json]``.
 
 Exit status: 0 when every row was computed, 1 when a row could not be computed
 for the given data (it prints as "not computed", with the reason), 2 for bad
@@ -18,7 +19,14 @@ def main(argv=None) -> int:
     rep.add_argument("--format", choices=["table", "json", "markdown"], default="table")
     rep.add_argument("--motor", default="024B", help="winding variant: 024B, 036B or 048B")
     rep.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
+    tig = sub.add_parser("tighten", help="one tightening with the current-controlled drive")
+    tig.add_argument("--program", default=None, help="program YAML (default: data/programs/two_step.yaml)")
+    tig.add_argument("--joint", default="hard", help="hard, soft or m8 (data/joints.yaml)")
+    tig.add_argument("--final-speed", default=None, help="final step's output speed [rpm]")
+    tig.add_argument("--format", choices=["table", "json"], default="table")
     args = parser.parse_args(argv)
+    if args.command == "tighten":
+        return _tighten(args)
 
     from .parameters import ParameterError, load_parameters
     from .report import format_rows, report_rows
@@ -39,6 +47,62 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _tighten(args) -> int:
+    """``tighten``: exit 0 for OK, 1 for NOK, 2 for bad input (one line on stderr)."""
+    import json
+    import math
+
+    from .parameters import ParameterError, load_parameters
+    from .program import load_joint, load_program
+    from .tightening import tighten
+
+    try:
+        speed = None
+        if args.final_speed is not None:
+            try:
+                rpm = float(args.final_speed)
+            except ValueError:
+                raise ParameterError(f"--final-speed: expected a number of rpm, got {args.final_speed!r}") from None
+            if not (math.isfinite(rpm) and rpm > 0):
+                raise ParameterError(f"--final-speed: must be a positive speed in rpm, got {args.final_speed}")
+            speed = rpm * math.pi / 30
+        params = load_parameters()
+        prog = load_program(args.program, params=params)
+        if speed is not None:
+            prog = prog.with_final(speed=speed)
+            from .program import check_speeds
+            check_speeds(prog, params)
+        joint = load_joint(params, args.joint, target_torque=prog.final.target_torque)
+        res = tighten(params, prog, joint)
+    except (ParameterError, ValueError, OSError) as exc:
+        print(f"error: {str(exc).strip(chr(39))}", file=sys.stderr)
+        return 2
+    out = res.to_dict()
+    if args.format == "json":
+        print(json.dumps(out, indent=2))
+    else:
+        print(_tighten_table(out))
+    return 0 if res.ok else 1
+
+
+def _tighten_table(d: dict) -> str:
+    fmt = (lambda x, f: "-" if x is None else format(x, f))
+    lines = [f"program    {d['program']}", f"joint      {d['joint']}",
+             f"{'step':<10} {'start [s]':>10} {'end [s]':>10}  ended by"]
+    for s in d["steps"]:
+        lines.append(f"{s['name']:<10} {s['t_start']:>10.4f} {s['t_end']:>10.4f}  {s['ended_by']}")
+    lines += [f"final speed      {fmt(d['final_speed_rpm'], '.4g')} rpm",
+              f"target torque    {fmt(d['target_torque_Nm'], '.4g')} N m",
+              f"shut-off torque  {fmt(d['shutoff_torque_Nm'], '.4f')} N m (measured)",
+              f"final torque     {fmt(d['final_torque_Nm'], '.4f')} N m (peak of the measured torque)",
+              f"peak torque      {fmt(d['peak_torque_Nm'], '.4f')} N m (joint, after shut-off)",
+              f"overshoot        {fmt(d['overshoot_percent'], '.3f')} %",
+              f"final angle      {fmt(d['final_angle_deg'], '.2f')} degrees from snug",
+              f"peak current     {fmt(d['peak_current_A'], '.2f')} A (limit {d['current_limit_A']:.2f} A)",
+              f"result           {d['verdict']}" + ("" if not d["nok"] else ": " + "; ".join(d["nok"]))]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

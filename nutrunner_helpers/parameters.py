@@ -23,7 +23,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from . import schema
-from .schema import QUANTITIES, ParameterError, Quantity, display_name, read_yaml, short
+from .schema import QUANTITIES, VALUE_FILES, ParameterError, Quantity, display_name, read_yaml, short
 from .units import UnitError, conversion_factor, parse_unit, to_si
 
 __all__ = [
@@ -519,6 +519,60 @@ def _report_value(value: float, unit: str, si_unit: str, name: str, where: str) 
 def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, ReportResult]:
     """Read ``report_results.yaml``: every numeric result the report states."""
     return _results(_read(_data_dir(data_dir), "report_results.yaml"))
+
+
+@dataclass(frozen=True)
+class ValuesFile:
+    """A plain data file (:data:`schema.VALUE_FILES`) in SI floats.
+
+    ``values[section][attr]`` is the SI value; ``notes[section][attr]`` the
+    note written beside it; ``source`` the file's source line; ``name`` how
+    messages name the file.
+    """
+
+    name: str
+    source: str
+    values: Mapping[str, Mapping[str, float]]
+    notes: Mapping[str, Mapping[str, str]]
+
+    def section(self, name: str) -> Mapping[str, float]:
+        return self.values[name]
+
+
+_VALUES_CACHE: dict = {}
+
+
+def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
+    """Read one plain data file of :data:`schema.VALUE_FILES` (``drive.yaml``,
+    ``operator.yaml``, ``joints.yaml`` ...): checked against its schema,
+    converted to SI with its physical range checked, once per file version.
+
+    Raises
+    ------
+    ParameterError
+        One line: the file, the key and what is wrong.
+    """
+    if fname not in VALUE_FILES:
+        raise ParameterError(f"load_values: {fname!r} is not one of {', '.join(VALUE_FILES)}")
+    root = _data_dir(data_dir)
+    path = root / fname
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        stamp = None
+    key = (str(path), stamp)
+    if stamp is not None and key in _VALUES_CACHE:
+        return _VALUES_CACHE[key]
+    f = _read(root, fname)
+    values = {sec: MappingProxyType(_values(f, sec, spec)) for sec, spec in QUANTITIES[fname].items()}
+    notes = {sec: MappingProxyType({q.attr: (getattr(getattr(f.model, sec), k).note or "")
+                                    for k, q in spec.items()})
+             for sec, spec in QUANTITIES[fname].items()}
+    out = ValuesFile(name=f.name, source=" ".join(f.model.source.split()),
+                     values=MappingProxyType(values), notes=MappingProxyType(notes))
+    if stamp is not None:
+        _VALUES_CACHE[key] = out
+    return out
 
 
 _FILES = ("motor_4490H.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",

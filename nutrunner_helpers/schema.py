@@ -31,7 +31,7 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StringConstra
 
 from .units import MAX_UNIT_LENGTH
 
-__all__ = ["ParameterError", "Quantity", "QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
+__all__ = ["ParameterError", "Quantity", "QUANTITIES", "VALUE_FILES", "PROGRAM_QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
            "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short"]
 
 #: Largest data file read, in bytes.
@@ -236,6 +236,11 @@ KINDS = {
     "rad": ("an angle", 1e-6, 1e4),
     "A*s": ("an electric charge", 1e-3, 1e9),
     "V/rad": ("an integral gain in V/rad", 1e-6, 1e8),
+    "1/s": ("a frequency (per second)", 1e-3, 1e9),
+    "N/m": ("a linear stiffness", 1e-3, 1e12),
+    "N*s/m": ("a linear damping", 1e-6, 1e9),
+    "A*s/rad": ("a speed-loop gain in A s/rad", 1e-9, 1e6),
+    "V/A": ("a current-loop gain in V/A", 1e-6, 1e6),
     "": ("a pure number", 1e-6, 1e6),
 }
 
@@ -368,6 +373,60 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
                             "target_torque_final": _pos("target_torque_final", "N*m")},
         "energy": {"phases_per_clamping": _pos("phases_per_clamping", "", hi=1000.0)},
     },
+    # -- beyond the report: files read by load_values() (one 'values' mapping per section)
+    "drive.yaml": {"values": {
+        "switching_frequency": _pos("f_switch", "1/s"),
+        "small_delay_periods": _pos("small_delay_periods", "", hi=100.0),
+        "symmetrical_optimum_a": _pos("a", "", lo=1.0, hi=10.0),
+        "peak_current_ratio": _pos("peak_current_ratio", "", hi=100.0),
+    }},
+    "operator.yaml": {"values": {
+        "battery_mass": _pos("battery_mass", "kg"),
+        "battery_radius": _zero_ok("battery_radius", "m"),
+        "rest_radius": _zero_ok("rest_radius", "m"),
+        "grip_radius": _pos("grip_radius", "m"),
+        "hand_mass": _zero_ok("hand_mass", "kg"),
+        "hand_stiffness": _pos("hand_stiffness", "N/m"),
+        "hand_damping": _zero_ok("hand_damping", "N*s/m"),
+    }},
+    "joints.yaml": {
+        "m8": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+               "snug_angle": _zero_ok("snug_angle", "rad"),
+               "damping": _zero_ok("damping", "N*m*s/rad")},
+        "hard": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+                 "snug_angle": _zero_ok("snug_angle", "rad"),
+                 "angle_to_target": _pos("angle_to_target", "rad"),
+                 "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
+                 "damping": _zero_ok("damping", "N*m*s/rad")},
+        "soft": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+                 "snug_angle": _zero_ok("snug_angle", "rad"),
+                 "angle_to_target": _pos("angle_to_target", "rad"),
+                 "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
+                 "damping": _zero_ok("damping", "N*m*s/rad")},
+    },
+}
+
+#: Files of ``data/`` that hold plain ``{section: {key: {value, unit}}}`` mappings
+#: and are read by :func:`parameters.load_values` (not part of ``Parameters``).
+VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml")
+
+#: The quantities of a tightening program (``data/programs/*.yaml``): section -> key -> Quantity.
+PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
+    "measurement": {"sample_rate": _pos("sample_rate", "1/s"),
+                    "filter_time": _zero_ok("filter_time", "s"),
+                    "delay": _zero_ok("delay", "s")},
+    "brake": {"duration": _pos("duration", "s")},
+    "step": {"speed": _pos("speed", "rad/s"),
+             "max_time": _pos("max_time", "s"),
+             "snug_torque": _pos("snug_torque", "N*m"),
+             "snug_gradient": _pos("snug_gradient", "N*m/rad"),
+             "gradient_arm_angle": _zero_ok("gradient_arm_angle", "rad"),
+             "target_torque": _pos("target_torque", "N*m"),
+             "angle": _pos("angle", "rad"),
+             "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True),
+             "torque_limit": _pos("torque_limit", "N*m"),
+             "angle_min": _zero_ok("angle_min", "rad"),
+             "angle_max": _pos("angle_max", "rad")},
 }
 
 
@@ -451,6 +510,10 @@ def _file_models() -> dict[str, type]:
         variants=(Annotated[list[Name], Field(min_length=1, max_length=20)], ...),
         default_variant=(Optional[Name], None),
         rows=(create_model("rows", __config__=_STRICT, **{k: (MotorRow, ...) for k in motor}), ...))
+    for fname in VALUE_FILES:
+        sections = {sec: (_section_model(fname, sec, keys, ValueEntry), ...)
+                    for sec, keys in QUANTITIES[fname].items()}
+        models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), **sections)
     for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml"):
         values = _section_model(fname, "values", QUANTITIES[fname]["values"], ValueEntry)
         models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), values=(values, ...))

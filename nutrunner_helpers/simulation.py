@@ -282,7 +282,8 @@ class SimResult:
 
     def _h_max(self) -> float:
         if not hasattr(self, "_hmax"):
-            M, _, _ = _mode_matrix(self.loop, 0, 1.0, 0.0, 0.0)
+            ref = getattr(self.loop, "reference_matrix", None)    # another hybrid system
+            M = ref() if ref is not None else _mode_matrix(self.loop, 0, 1.0, 0.0, 0.0)[0]
             n = self.loop.nx + 1
             self._hmax = _pw.fine_step(M[:n, :n])
         return self._hmax

@@ -1,0 +1,684 @@
+"""A tightening: the current-controlled drive, the joint, the program and the operator (notebooks 13-14).
+
+The model
+---------
+Absolute angles: rotor ``phi1``, spindle ``phi2``, tool body ``phi_b`` (it
+turns about the spindle in the horizontal plane, held by the operator's hand).
+The motor and the gears sit in the body, so they act on the *relative* angles
+``theta1 = phi1 - phi_b`` and ``theta2 = phi2 - phi_b``::
+
+    T_t   = k_t (theta1/n - theta2) + d_t (theta1'/n - theta2')        transmission torque
+    J1 phi1''  = k_M i - C_v theta1' - T_t/n
+    J2 phi2''  = T_t - T_j(phi2, phi2') - d_j phi2'
+    J_b phi_b'' = -k_M i + C_v theta1' - T_t (1 - 1/n) - k_h phi_b - c_h phi_b'
+    L i'  = u_a - R i - k_E theta1'                                     (the armature, with L)
+    T_sigma u_a' = u_sat - u_a                                          (the small delays as one lag)
+
+The sum of the three torque equations is ``-T_j - d_j phi2' - k_h phi_b - c_h phi_b'``:
+the reaction of the joint goes through the body into the hand.
+
+The cascade (:mod:`cascade`): a prefilter ``T_pf r_f' = omega_step - r_f``; the speed PI
+on ``n r_f - theta1'`` gives the current reference, limited to ``+-I_max``; the current
+PI with back-EMF feed-forward gives the voltage, limited to ``+-(U - R_b i)`` (the
+pack's terminal voltage at full duty; ``R_b = 0`` is an ideal source); both with
+back-calculation anti-windup.  The torque transducer measures ``T_t`` (optionally
+through a first-order filter ``tf``), the angle encoder ``theta1/n``.
+
+The joint (:class:`program.Joint`) turns against a Coulomb prevailing torque up to head
+contact, then against a rising spring-plus-friction torque; the nut *sticks* when it
+stops (Karnopp: it stays at rest while the transmission torque lies between the
+backward and forward friction capacities) and can yield (bilinear).
+
+State order ``x = [phi1, phi2, phi_b, phi1', phi2', phi_b', i, u_a, x_i, x_w, r_f, tf]``,
+augmented ``z = [x, t, 1]``.  Every mode is linear and solved exactly by
+:mod:`hybrid`; events: both saturations, contact, stick/slip, yield, the program's
+detections (sampled: the action comes at the next sample of the transducer, the
+shut-off a processing delay later), the steps, the monitoring limits and the brake.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from . import hybrid
+from .cascade import CascadeTuning, tuning as cascade_tuning
+from .parameters import Parameters, load_values
+from .program import Joint, Program, load_joint, load_program, report_joint
+from .simulation import SimResult, _assemble
+
+__all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
+           "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
+
+STATE_NAMES = ("phi1", "phi2", "phi_b", "omega1", "omega2", "omega_b", "i", "u_a", "x_i", "x_w",
+               "r_f", "tf")
+_I = {name: k for k, name in enumerate(STATE_NAMES)}
+NX = len(STATE_NAMES)
+IT, I1 = NX, NX + 1
+N = NX + 2
+_HYST = 1e-9            # of a limit's span: leave a saturation only this far inside
+
+
+@dataclass(frozen=True)
+class ToolBody:
+    """The tool body about the spindle and the hand that holds it.
+
+    ``J`` [kg m^2] (battery, rest of the tool and the hand-arm's mass at the
+    grip, as point masses), ``k`` [N m/rad] and ``c`` [N m s/rad] the hand's
+    rotational stiffness and damping about the spindle (``k_lin r_g^2``).
+    """
+
+    J: float
+    k: float
+    c: float
+    J_battery: float
+    J_rest: float
+    J_hand: float
+
+
+def tool_body(params: Parameters) -> ToolBody:
+    """The body's inertia and the hand's spring and damper from ``data/operator.yaml``."""
+    o = load_values("operator.yaml", params.data_dir).section("values")
+    m_rest = params.tool.mass - o["battery_mass"]
+    if m_rest <= 0:
+        raise ValueError("operator.yaml: battery_mass must lie below the tool's mass (tool.yaml)")
+    jb = o["battery_mass"] * o["battery_radius"] ** 2
+    jr = m_rest * o["rest_radius"] ** 2
+    jh = o["hand_mass"] * o["grip_radius"] ** 2
+    r2 = o["grip_radius"] ** 2
+    return ToolBody(J=jb + jr + jh, k=o["hand_stiffness"] * r2, c=o["hand_damping"] * r2,
+                    J_battery=jb, J_rest=jr, J_hand=jh)
+
+
+def reflected_inertia(params: Parameters, n: float) -> float:
+    """Inertia of the rotor and gears seen at the output, ``J1 n^2 + J2`` [kg m^2]."""
+    return params.drivetrain.J1 * n ** 2 + params.drivetrain.J2
+
+
+class Mode(NamedTuple):
+    """``step`` index; ``phase`` "run" | "brake"; saturations ``sw`` (current
+    reference) and ``su`` (voltage) in {-1, 0, 1}; ``c`` head contact; ``s``
+    slip of the nut (+1 forward, 0 stuck, -1 back); ``y`` yielded."""
+
+    step: int
+    phase: str
+    sw: int
+    su: int
+    c: int
+    s: int
+    y: int
+
+
+def _e(name: str) -> np.ndarray:
+    r = np.zeros(N)
+    r[_I[name] if name in _I else {"t": IT, "one": I1}[name]] = 1.0
+    return r
+
+
+_ONE = _e("one")
+_T = _e("t")
+
+
+@dataclass
+class _Ctx:
+    """The program's memory during a run (times [s], angles [rad] as the tool measures them)."""
+
+    t_step: float = 0.0
+    angle_step: float = 0.0
+    angle_snug: float | None = None
+    t_snug: float | None = None
+    armed: bool = False
+    g0: float | None = None
+    pending: list = field(default_factory=list)      # (t, action, text)
+    detected: set = field(default_factory=set)
+    last: str = ""
+    nok: list = field(default_factory=list)
+    t_shutoff: float | None = None
+    t_brake: float | None = None
+    step_log: list = field(default_factory=list)
+
+
+class TighteningModel:
+    """The hybrid system of one tightening (the module docstring); see :func:`tighten`."""
+
+    kind = "tightening"
+
+    def __init__(self, params: Parameters, program: Program, joint: Joint, tun: CascadeTuning,
+                 body: ToolBody, transducer_gain: float = 1.0, delay: float | None = None,
+                 battery_resistance: float = 0.0, supply: float | None = None):
+        self.params, self.program, self.joint, self.tun, self.body = params, program, joint, tun, body
+        self.gain = float(transducer_gain)
+        self.delay = program.measurement.delay if delay is None else float(delay)
+        self.r_b = float(battery_resistance)
+        self.supply = tun.u_max if supply is None else float(supply)
+        self.state_names = STATE_NAMES
+        self.nx = NX
+        self.x0 = None
+        self._M = {}
+        m, d, n = params.motor, params.drivetrain, tun.n
+        th1 = _e("phi1") - _e("phi_b")
+        th2 = _e("phi2") - _e("phi_b")
+        self.w1r = _e("omega1") - _e("omega_b")
+        w2r = _e("omega2") - _e("omega_b")
+        self.row_tt = d.k_t * (th1 / n - th2) + d.d_t * (self.w1r / n - w2r)
+        tf = program.measurement.filter_time
+        self.row_meas = _e("tf") if tf > 0 else self.gain * self.row_tt
+        self.row_angle = th1 / n                       # the encoder, at the output
+        self.e_w = n * _e("r_f") - self.w1r
+        self.iref_u = tun.kp_w * self.e_w + _e("x_w")
+        self.row_a = _e("phi2") - joint.snug_angle * _ONE
+        self.u_top = self.supply * _ONE - self.r_b * _e("i")
+        self.u_bot = -self.supply * _ONE - self.r_b * _e("i")
+
+    # -- rows of one mode ------------------------------------------------------------
+    def _i_sat(self, mode: Mode) -> np.ndarray:
+        if mode.sw == 0:
+            return self.iref_u
+        return mode.sw * self.tun.i_max * _ONE
+
+    def _u_rows(self, mode: Mode):
+        """Rows of the current PI's output and of the applied command."""
+        tun, m = self.tun, self.params.motor
+        e_i = self._i_sat(mode) - _e("i")
+        u_c = tun.kp_i * e_i + _e("x_i") + m.kE * self.w1r
+        if self.short_circuit(mode):
+            u_s = np.zeros(N)
+        elif mode.su == 0:
+            u_s = u_c
+        else:
+            u_s = self.u_top if mode.su > 0 else self.u_bot
+        return e_i, u_c, u_s
+
+    def short_circuit(self, mode: Mode) -> bool:
+        return mode.phase == "brake" and self.program.brake.mode == "short_circuit"
+
+    def _elastic(self, mode: Mode) -> np.ndarray:
+        j = self.joint
+        if mode.y and j.yield_angle is not None:
+            return j.yield_angle * _ONE + j.plastic_ratio * (self.row_a - j.yield_angle * _ONE)
+        return self.row_a
+
+    def _joint_row(self, mode: Mode, s: int) -> np.ndarray:
+        """Joint torque while slipping in direction ``s`` (no damping)."""
+        j = self.joint
+        row = s * j.prevailing_torque * _ONE
+        if mode.c:
+            row = row + (j.spring_rate + s * j.friction_rate) * self._elastic(mode)
+        return row
+
+    def step_speed(self, mode: Mode) -> float:
+        if mode.phase == "brake":
+            return 0.0
+        return self.program.steps[mode.step].speed
+
+    def matrix(self, mode: Mode) -> np.ndarray:
+        M = self._M.get(mode)
+        if M is not None:
+            return M
+        p, tun, b = self.params, self.tun, self.body
+        m, d, n = p.motor, p.drivetrain, tun.n
+        e_i, u_c, u_s = self._u_rows(mode)
+        i_s = self._i_sat(mode)
+        M = np.zeros((N, N))
+        M[_I["phi1"]] = _e("omega1")
+        M[_I["phi2"]] = _e("omega2")
+        M[_I["phi_b"]] = _e("omega_b")
+        M[_I["omega1"]] = (m.kM * _e("i") - m.Cv * self.w1r - self.row_tt / n) / d.J1
+        if mode.s != 0:
+            tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
+            M[_I["omega2"]] = (self.row_tt - tj - d.d_j * 0.0) / d.J2
+        M[_I["omega_b"]] = (-m.kM * _e("i") + m.Cv * self.w1r - self.row_tt * (1 - 1 / n)
+                            - b.k * _e("phi_b") - b.c * _e("omega_b")) / b.J
+        M[_I["i"]] = (_e("u_a") - m.R * _e("i") - m.kE * self.w1r) / m.L
+        M[_I["u_a"]] = (u_s - _e("u_a")) / tun.t_sigma
+        if not self.short_circuit(mode):
+            M[_I["x_i"]] = (tun.kp_i / tun.ti_i) * e_i + (u_s - u_c) / tun.ti_i
+            M[_I["x_w"]] = (tun.kp_w / tun.ti_w) * self.e_w + (i_s - self.iref_u) / tun.ti_w
+        M[_I["r_f"]] = (self.step_speed(mode) * _ONE - _e("r_f")) / tun.t_prefilter
+        tf = self.program.measurement.filter_time
+        if tf > 0:
+            M[_I["tf"]] = (self.gain * self.row_tt - _e("tf")) / tf
+        M[IT] = _ONE
+        M.setflags(write=False)
+        self._M[mode] = M
+        return M
+
+    # -- named signals as rows -----------------------------------------------------------
+    def signal_rows(self, mode: Mode, *_unused) -> dict:
+        """Every named signal as a row over ``z`` in one mode (SI units)."""
+        p, b = self.params, self.body
+        e_i, u_c, u_s = self._u_rows(mode)
+        if mode.s != 0:
+            tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
+        else:
+            tj = self.row_tt.copy()                     # stuck: the joint holds the transmission torque
+        return {
+            "time": _T, "angle_motor": _e("phi1"), "angle_out": _e("phi2"),
+            "joint_angle": self.row_a, "angle_measured": self.row_angle,
+            "speed_motor": self.w1r, "speed_out": _e("omega2"),
+            "current": _e("i"), "current_reference": self._i_sat(mode),
+            "current_reference_unlimited": self.iref_u,
+            "voltage": _e("u_a"), "voltage_command": u_s, "controller_output": u_c,
+            "torque_motor": p.motor.kM * _e("i"), "torque_transmission": self.row_tt,
+            "torque_measured": self.row_meas, "torque_joint": tj,
+            "handle_angle": -_e("phi_b"), "handle_speed": -_e("omega_b"),
+            "handle_torque": -(b.k * _e("phi_b") + b.c * _e("omega_b")),
+            "reference_out": _e("r_f"),
+            "battery_current": _e("i") * 0.0 if self.r_b == 0 else _e("i"),
+        }
+
+    def signal_names(self) -> tuple:
+        return tuple(self.signal_rows(Mode(0, "run", 0, 0, 0, 1, 0)))
+
+    def reference_matrix(self) -> np.ndarray:
+        """A representative matrix (for the exact read-outs' sub-step)."""
+        return self.matrix(Mode(len(self.program.steps) - 1, "run", 0, 0, 1, 1, 0))
+
+    def describe(self) -> str:
+        return (f"tightening ({self.program.name}, joint {self.joint.name}, final "
+                f"{self.program.final.speed:.4g} rad/s, I_max {self.tun.i_max:.4g} A)")
+
+    # -- events ----------------------------------------------------------------------------
+    def next_sample(self, t: float) -> float:
+        ts = self.program.measurement.period
+        return math.ceil(t / ts - 1e-9) * ts
+
+    def events(self, mode: Mode) -> list:
+        ctx, tun, j = self.ctx, self.tun, self.joint
+        last = ctx.last
+        ev = []
+        if not self.short_circuit(mode):
+            ei = _HYST * 2 * tun.i_max
+            if mode.sw == 0:
+                ev += [("ihi", self.iref_u - tun.i_max * _ONE, +1, False),
+                       ("ilo", self.iref_u + tun.i_max * _ONE, -1, False)]
+            elif mode.sw > 0:
+                ev.append(("iin", self.iref_u - (tun.i_max - ei) * _ONE, -1, False))
+            else:
+                ev.append(("iin", self.iref_u + (tun.i_max - ei) * _ONE, +1, False))
+            _, u_c, _ = self._u_rows(mode)
+            eu = _HYST * 2 * self.supply * _ONE
+            if mode.su == 0:
+                ev += [("uhi", u_c - self.u_top, +1, False), ("ulo", u_c - self.u_bot, -1, False)]
+            elif mode.su > 0:
+                ev.append(("uin", u_c - self.u_top + eu, -1, False))
+            else:
+                ev.append(("uin", u_c - self.u_bot - eu, +1, False))
+        # the joint
+        if mode.c == 0:
+            ev.append(("contact", self.row_a, +1, last == "release"))
+        else:
+            ev.append(("release", self.row_a, -1, last == "contact"))
+            if j.yield_angle is not None:
+                ya = self.row_a - j.yield_angle * _ONE
+                ev.append(("yield", ya, +1, last == "unyield") if not mode.y else
+                          ("unyield", ya, -1, last == "yield"))
+        w2 = _e("omega2")
+        if mode.s > 0:
+            ev.append(("stick", w2, -1, last == "slip_fwd"))
+        elif mode.s < 0:
+            ev.append(("stick", w2, +1, last == "slip_back"))
+        else:
+            ev.append(("slip_fwd", self.row_tt - self._joint_row(mode, +1), +1, False))
+            ev.append(("slip_back", self.row_tt - self._joint_row(mode, -1), -1, False))
+        # the program
+        if mode.phase == "run":
+            step = self.program.steps[mode.step]
+            ev += self._program_events(mode, step)
+        else:
+            ev.append(("brake_end", _T - (ctx.t_brake + self.program.brake.duration) * _ONE, +1, False))
+        if ctx.pending:
+            t_p = min(p[0] for p in ctx.pending)
+            ev.append(("do", _T - t_p * _ONE, +1, False))
+        return ev
+
+    def _gradient_row(self, mode: Mode, ratio_g: float) -> np.ndarray:
+        """``d(measured torque)/dt - g * d(measured angle)/dt`` as a row (mode's dynamics)."""
+        return self.row_meas @ self.matrix(mode) - ratio_g * (self.w1r / self.tun.n)
+
+    def _program_events(self, mode: Mode, step) -> list:
+        ctx, ev = self.ctx, []
+        det = ctx.detected
+        angle_from_step = self.row_angle - ctx.angle_step * _ONE
+        if step.until == "snug" and "snug" not in det:
+            if step.snug_torque is not None:
+                ev.append(("det_snug", self.row_meas - step.snug_torque * _ONE, +1, False))
+            if step.snug_gradient is not None:
+                if ctx.armed:
+                    ev.append(("det_snug", self._gradient_row(mode, step.snug_gradient), +1, False))
+                else:
+                    ev.append(("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1, False))
+        if step.torque_limit is not None and "limit" not in det:
+            ev.append(("det_limit", self.row_meas - step.torque_limit * _ONE, +1, False))
+        if "shutoff" not in det:
+            if step.until == "target_torque":
+                ev.append(("det_shutoff", self.row_meas - step.target_torque * _ONE, +1, False))
+            elif step.until == "angle":
+                ev.append(("det_shutoff", self.row_angle - (ctx.angle_snug + step.angle) * _ONE, +1, False))
+            elif step.until == "yield":
+                if ctx.armed:
+                    ev.append(("det_shutoff", self._gradient_row(mode, step.yield_ratio * ctx.g0), -1, False))
+                else:
+                    ev.append(("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1, False))
+        if step.angle_max is not None and ctx.angle_snug is not None and "angle_max" not in det:
+            ev.append(("det_angle_max", self.row_angle - (ctx.angle_snug + step.angle_max) * _ONE, +1, False))
+        ev.append(("timeout", _T - (ctx.t_step + step.max_time) * _ONE, +1, False))
+        return ev
+
+    # -- what an event does --------------------------------------------------------------------
+    def apply(self, name: str, t: float, z: np.ndarray, mode: Mode):
+        ctx = self.ctx
+        ctx.last = name
+        step = self.program.steps[mode.step]
+        if name in ("ihi", "ilo", "iin"):
+            return mode._replace(sw={"ihi": 1, "ilo": -1, "iin": 0}[name]), False
+        if name in ("uhi", "ulo", "uin"):
+            return mode._replace(su={"uhi": 1, "ulo": -1, "uin": 0}[name]), False
+        if name in ("contact", "release"):
+            return mode._replace(c=int(name == "contact")), False
+        if name in ("yield", "unyield"):
+            return mode._replace(y=int(name == "yield")), False
+        if name == "stick":
+            return mode._replace(s=0), False
+        if name in ("slip_fwd", "slip_back"):
+            return mode._replace(s=1 if name == "slip_fwd" else -1), False
+        if name == "arm":
+            ctx.armed = True
+            if step.until == "yield":
+                rate = float(self.row_meas @ self.matrix(mode) @ z)
+                speed = float(self.w1r @ z) / self.tun.n
+                ctx.g0 = rate / speed if speed > 0 else 0.0
+            return mode, False
+        ts_next = self.next_sample(t)
+        if name == "det_snug":
+            ctx.detected.add("snug")
+            ctx.pending.append((ts_next, "snug", ""))
+            return mode, False
+        if name == "det_limit":
+            ctx.detected.add("limit")
+            ctx.pending.append((ts_next, "abort",
+                                f"{step.name}: torque above the rundown limit {step.torque_limit:.4g} N m "
+                                "(cross-thread check)"))
+            return mode, False
+        if name == "det_shutoff":
+            ctx.detected.add("shutoff")
+            ctx.pending.append((ts_next + self.delay, "shutoff", ""))
+            return mode, False
+        if name == "det_angle_max":
+            ctx.detected.add("angle_max")
+            ctx.pending.append((ts_next, "abort", f"{step.name}: angle above the window's "
+                                f"{math.degrees(step.angle_max):.4g} degrees from snug"))
+            return mode, False
+        if name == "timeout":
+            ctx.nok.append(f"{step.name}: not done within its {step.max_time:.4g} s")
+            return self._to_brake(t, mode, "timeout"), False
+        if name == "brake_end":
+            self._log_step("brake", ctx.t_brake, t, "brake time")
+            return mode, True
+        if name == "do":
+            k = int(np.argmin([p[0] for p in ctx.pending]))
+            _, action, text = ctx.pending.pop(k)
+            if action == "snug":
+                ctx.angle_snug = float(self.row_angle @ z)
+                ctx.t_snug = t
+                self._log_step(step.name, ctx.t_step, t, "snug")
+                self._check_step_angle(step, z)
+                if mode.step + 1 >= len(self.program.steps):
+                    return self._to_brake(t, mode, "snug"), False
+                ctx.t_step, ctx.angle_step = t, ctx.angle_snug
+                ctx.armed, ctx.g0 = False, None
+                ctx.detected = set()
+                ctx.pending = [p for p in ctx.pending if p[1] != "abort"]
+                return mode._replace(step=mode.step + 1), False
+            if action == "shutoff":
+                ctx.t_shutoff = t
+                self._check_step_angle(step, z)
+                return self._to_brake(t, mode, "shut-off"), False
+            ctx.nok.append(text)
+            return self._to_brake(t, mode, "abort"), False
+        raise ValueError(f"tightening: unknown event {name!r}")
+
+    def _check_step_angle(self, step, z) -> None:
+        if self.ctx.angle_snug is None:
+            return
+        turned = float(self.row_angle @ z) - self.ctx.angle_snug
+        if step.angle_min is not None and turned < step.angle_min:
+            self.ctx.nok.append(f"{step.name}: angle {math.degrees(turned):.4g} degrees from snug, below "
+                                f"the window's {math.degrees(step.angle_min):.4g} degrees")
+        if step.angle_max is not None and turned > step.angle_max and "angle_max" not in self.ctx.detected:
+            self.ctx.nok.append(f"{step.name}: angle {math.degrees(turned):.4g} degrees from snug, above "
+                                f"the window's {math.degrees(step.angle_max):.4g} degrees")
+
+    def _log_step(self, name, t0, t1, ended_by) -> None:
+        self.ctx.step_log.append({"name": name, "t_start": float(t0), "t_end": float(t1), "ended_by": ended_by})
+
+    def _to_brake(self, t: float, mode: Mode, why: str) -> Mode:
+        ctx = self.ctx
+        if mode.phase != "brake":
+            self._log_step(self.program.steps[mode.step].name, ctx.t_step, t, why)
+            ctx.t_brake = t
+            ctx.pending = []
+        if self.program.brake.mode == "short_circuit":
+            return mode._replace(phase="brake", sw=0, su=0)
+        return mode._replace(phase="brake")
+
+    # -- a start at head contact, running steadily ------------------------------------------
+    def steady_start(self, mode: Mode) -> np.ndarray:
+        """The state at head contact with the drive running steadily at the step's speed."""
+        M = self.matrix(mode)
+        speed = self.step_speed(mode)
+        rows, rhs = [], []
+        for name in STATE_NAMES:
+            if name in ("phi1", "phi2"):
+                continue
+            if name == "tf" and self.program.measurement.filter_time == 0:
+                rows.append(_e("tf")[:NX])
+                rhs.append(0.0)
+                continue
+            rows.append(M[_I[name], :NX])
+            rhs.append(-(M[_I[name], IT] * 0.0 + M[_I[name], I1]))
+        rows.append((_e("omega1") - self.tun.n * _e("omega2"))[:NX])
+        rhs.append(0.0)
+        rows.append(_e("phi2")[:NX])
+        rhs.append(self.joint.snug_angle)
+        x = np.linalg.solve(np.array(rows), np.array(rhs))
+        z = np.zeros(N)
+        z[:NX], z[I1] = x, 1.0
+        if not np.isclose(z[_I["omega2"]], speed, rtol=1e-6):
+            raise ValueError("tightening: no steady state at the final speed (check the gains)")
+        return z
+
+
+@dataclass
+class TighteningResult:
+    """The outcome of :func:`tighten`.
+
+    Torques [N m], angles [rad], times [s].  ``final_torque`` is what the tool
+    reports: the peak of its measured torque; ``peak_torque`` the largest
+    *joint* torque after shut-off (what the bolt got); ``final_angle`` the
+    angle the tool measured from snug to the end of the run.
+    """
+
+    verdict: str
+    nok: list
+    final_torque: float
+    peak_torque: float
+    shutoff_torque: float | None
+    final_angle: float | None
+    shutoff_time: float | None
+    snug_time: float | None
+    steps: list
+    sim: SimResult
+    program: Program
+    joint: Joint
+    tuning: CascadeTuning
+    target_torque: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.verdict == "OK"
+
+    @property
+    def overshoot(self) -> float | None:
+        """Peak torque after shut-off above the target, as a fraction of it."""
+        if self.target_torque is None:
+            return None
+        return self.peak_torque / self.target_torque - 1.0
+
+    def to_dict(self) -> dict:
+        """A JSON-able summary (SI units, with degrees for angles)."""
+        deg = (lambda a: None if a is None else math.degrees(a))
+        return {
+            "program": self.program.name, "joint": self.joint.name, "verdict": self.verdict,
+            "nok": list(self.nok),
+            "final_speed_rpm": self.program.final.speed * 30 / math.pi,
+            "target_torque_Nm": self.target_torque,
+            "final_torque_Nm": self.final_torque, "peak_torque_Nm": self.peak_torque,
+            "shutoff_torque_Nm": self.shutoff_torque,
+            "overshoot_percent": None if self.overshoot is None else 100 * self.overshoot,
+            "final_angle_deg": deg(self.final_angle), "shutoff_time_s": self.shutoff_time,
+            "peak_current_A": self.sim.peak("current"), "current_limit_A": self.tuning.i_max,
+            "steps": [dict(s) for s in self.steps],
+            "status": self.sim.status,
+        }
+
+
+def tighten(params: Parameters, program: Program | str | None = None, joint: Joint | str = "hard",
+            final_speed: float | None = None, target_torque: float | None = None,
+            snug_torque: float | None = None, i_max: float | None = None, a: float | None = None,
+            t_sigma: float | None = None, transducer_gain: float = 1.0, delay: float | None = None,
+            battery_resistance: float = 0.0, supply: float | None = None, from_snug: bool = False,
+            dt: float = 2e-4, method: str = "exact", rtol: float = 1e-10, atol: float = 1e-12) -> TighteningResult:
+    """Run one tightening with the current-controlled drive.
+
+    Parameters
+    ----------
+    params : Parameters
+    program : Program or path, optional
+        Default ``data/programs/two_step.yaml``.
+    joint : Joint or str
+        ``"hard"``, ``"soft"``, ``"m8"`` (``data/joints.yaml``) or a :class:`Joint`.
+    final_speed, target_torque, snug_torque : float, optional
+        Override the final step's speed [rad/s, output] and target [N m], and
+        the first step's snug torque [N m].
+    i_max, a, t_sigma : float, optional
+        Current limit [A], symmetrical-optimum ratio, small-delay sum [s]
+        (defaults: :func:`cascade.tuning`).
+    transducer_gain : float
+        Measured torque / true transmission torque (1: no error).
+    delay : float, optional
+        Shut-off delay after the deciding sample [s] (default: the program's).
+    battery_resistance, supply : float
+        Pack resistance [ohm] and its open-circuit voltage [V] (defaults: 0
+        and the supply of the tuning).
+    from_snug : bool
+        Start at head contact in the final step, running steadily at its
+        speed (skips the rundown; for Monte-Carlo runs).
+    dt : float
+        Output grid [s]; events and peaks do not depend on it.
+    method : str
+        ``"exact"`` or a ``solve_ivp`` method (``"Radau"``) for the reference.
+    """
+    prog = program if isinstance(program, Program) else load_program(program)
+    changes = {}
+    if final_speed is not None:
+        changes["speed"] = float(final_speed)
+    if target_torque is not None:
+        if prog.final.until != "target_torque":
+            raise ValueError(f"tighten: the program {prog.name!r} does not shut off on a target torque")
+        changes["target_torque"] = float(target_torque)
+    if changes:
+        prog = prog.with_final(**changes)
+    if snug_torque is not None:
+        prog = prog.with_step(prog.steps[0].name, snug_torque=float(snug_torque))
+    for i, s in enumerate(prog.steps):
+        if not (s.speed > 0 and math.isfinite(s.speed)):
+            raise ValueError(f"tighten: step {s.name!r}: the speed must be positive, got {s.speed!r}")
+    target = prog.final.target_torque
+    jt = joint if isinstance(joint, Joint) else load_joint(params, joint, target_torque=target)
+    tun = cascade_tuning(params, t_sigma=t_sigma, a=a, i_max=i_max)
+    model = TighteningModel(params, prog, jt, tun, tool_body(params), transducer_gain=transducer_gain,
+                            delay=delay, battery_resistance=battery_resistance, supply=supply)
+    model.ctx = _Ctx()
+    last = len(prog.steps) - 1
+    if from_snug:
+        mode = Mode(last, "run", 0, 0, 1, 1, 0)
+        z0 = model.steady_start(mode)
+        model.ctx.angle_snug = model.ctx.angle_step = float(model.row_angle @ z0)
+        model.ctx.t_snug = 0.0
+    else:
+        mode = Mode(0, "run", 0, 0, 0, 0, 0)
+        z0 = np.zeros(N)
+        z0[I1] = 1.0
+    t_end = sum(s.max_time for s in prog.steps) + prog.brake.duration + 10 * dt
+    pieces, events, status = hybrid.run(model, z0, mode, t_end, dt, method=method, rtol=rtol, atol=atol,
+                                        describe=model.describe())
+    t, Z, sig = _assemble(model, pieces)
+    ok_status = status == "stopped"
+    sim = SimResult(t=t, x=Z[:NX], signals_=sig, status="ok" if ok_status else status,
+                    flags=[] if ok_status else [status], events=events, method=method,
+                    stop_time=float(t[-1]), loop=model, pieces=pieces)
+    ctx = model.ctx
+    nok = list(ctx.nok)
+    if not ok_status:
+        nok.append(f"run ended early: {status}")
+    if ctx.t_shutoff is None and not nok:
+        nok.append("no shut-off")
+    t_off = ctx.t_shutoff
+    t_from = t_off if t_off is not None else (ctx.t_brake if ctx.t_brake is not None else 0.0)
+    peak = sim.extremum("torque_joint", "max", t_from=t_from)[1]
+    # the measured torque peaks after the sample that decided the shut-off
+    t_meas = t_from - model.delay - prog.measurement.period if t_off is not None else 0.0
+    reported = sim.extremum("torque_measured", "max", t_from=t_meas)[1]
+    shut_torque = sim.at("torque_measured", t_off) if t_off is not None else None
+    angle = (float(sim.at("angle_measured", float(t[-1]))) - ctx.angle_snug
+             if ctx.angle_snug is not None else None)
+    return TighteningResult(verdict="OK" if not nok else "NOK", nok=nok, final_torque=float(reported),
+                            peak_torque=float(peak), shutoff_torque=shut_torque, final_angle=angle,
+                            shutoff_time=t_off, snug_time=ctx.t_snug, steps=list(ctx.step_log), sim=sim,
+                            program=prog, joint=jt, tuning=tun, target_torque=target)
+
+
+def energy_overshoot(params: Parameters, joint: Joint, final_speed: float, shutoff_torque: float,
+                     delay: float = 0.0, n: float | None = None) -> float:
+    """Peak torque after shut-off by the energy balance [N m].
+
+    The rotor and gears' kinetic energy at the output, ``E = (J1 n^2 + J2) w^2/2``,
+    goes into the joint's spring of rate ``k`` after the torque ``T_s``::
+
+        T_peak = sqrt(T_s^2 + 2 k E)
+
+    plus what the joint gains while the tool still drives during the delay,
+    ``T_s -> T_s + k w delay``.  (The motor's torque during the delay and the
+    brake's are neglected: an upper estimate for a hard joint, see notebook 14.)
+    """
+    from .drivetrain import gear_ratio
+
+    n = gear_ratio(params) if n is None else n
+    e = 0.5 * reflected_inertia(params, n) * final_speed ** 2
+    ts = shutoff_torque + joint.rate * final_speed * delay
+    return math.sqrt(ts ** 2 + 2.0 * joint.rate * e)
+
+
+def clamping_cascade(params: Parameters, target_torque: float | None = None, mu: float | None = 0.0,
+                     speed: float | None = None, i_max: float | None = None, dt: float = 2e-4,
+                     method: str = "exact") -> TighteningResult:
+    """The report's clamping task with the cascade (notebook 13).
+
+    The report's joint (contact at angle 0, ``k_j``, thread friction ``mu``
+    and ``d_j``), one step at the report's 3 rad/s until the target torque
+    (measured continuously: no sampling delay), then the brake.
+    """
+    from .program import Brake, Measurement, Step
+
+    cc = params.tasks["clamping_control"]
+    speed = cc["reference"] if speed is None else speed
+    target = cc["target_torque"] if target_torque is None else target_torque
+    step = Step(name="clamping", until="target_torque", speed=speed, max_time=cc["t_max"],
+                target_torque=target)
+    prog = Program(name="the report's clamping with the cascade", steps=(step,),
+                   measurement=Measurement(sample_rate=1e9, filter_time=0.0, delay=0.0),
+                   brake=Brake(mode="short_circuit", duration=0.02))
+    return tighten(params, prog, report_joint(params, mu), i_max=i_max, dt=dt, method=method)
