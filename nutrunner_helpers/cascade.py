@@ -154,12 +154,16 @@ def phase_margin_so(a: float) -> float:
 
 
 def torque_at_current(params: Parameters, current: float, n: float | None = None) -> float:
-    """Steady output torque [N m] the motor gives at a current: ``n (k_M i - C_0)``."""
+    """Output torque [N m] at stall for a motor current: ``n k_M i``.
+
+    The drivetrain model (like the report's) has viscous motor friction
+    only; the datasheet's static friction ``C_0`` would take ``n C_0`` more.
+    """
     n = gear_ratio(params) if n is None else n
-    return n * (params.motor.kM * current - params.motor.C0)
+    return n * params.motor.kM * current
 
 
 def current_for_torque(params: Parameters, torque: float, n: float | None = None) -> float:
-    """Motor current [A] a steady output torque needs: ``(T/n + C_0)/k_M``."""
+    """Motor current [A] that holds an output torque at stall: ``T/(n k_M)``."""
     n = gear_ratio(params) if n is None else n
-    return (torque / n + params.motor.C0) / params.motor.kM
+    return torque / (n * params.motor.kM)

@@ -17,7 +17,8 @@ A *system* supplies three methods:
     the event functions that can end the mode; ``on_surface`` marks the
     surface the mode has just been entered through (only the slope decides);
 ``apply(name, t, z, mode) -> (mode, stop)``
-    the mode after the event (and whether the run ends there).
+    the mode after the event (and whether the run ends there); it may set a
+    state in ``z`` in place (a reset, e.g. a nut that sticks is at rest).
 
 ``method="Radau"`` (or another implicit ``solve_ivp`` method) replaces the
 exact piece and the event location by the ODE solver's own integration and

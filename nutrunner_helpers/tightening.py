@@ -258,8 +258,9 @@ class TighteningModel:
             "time": _T, "angle_motor": _e("phi1"), "angle_out": _e("phi2"),
             "joint_angle": self.row_a, "angle_measured": self.row_angle,
             "speed_motor": self.w1r, "speed_out": _e("omega2"),
-            "current": _e("i"), "current_reference": self._i_sat(mode),
-            "current_reference_unlimited": self.iref_u,
+            "current": _e("i"),
+            "current_reference": np.zeros(N) if self.short_circuit(mode) else self._i_sat(mode),
+            "current_reference_unlimited": np.zeros(N) if self.short_circuit(mode) else self.iref_u,
             "voltage": _e("u_a"), "voltage_command": u_s, "controller_output": u_c,
             "torque_motor": p.motor.kM * _e("i"), "torque_transmission": self.row_tt,
             "torque_measured": self.row_meas, "torque_joint": tj,
@@ -381,6 +382,7 @@ class TighteningModel:
         if name in ("yield", "unyield"):
             return mode._replace(y=int(name == "yield")), False
         if name == "stick":
+            z[_I["omega2"]] = 0.0          # stuck: at rest exactly (the event lies within round-off of 0)
             return mode._replace(s=0), False
         if name in ("slip_fwd", "slip_back"):
             return mode._replace(s=1 if name == "slip_fwd" else -1), False
