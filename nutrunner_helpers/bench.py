@@ -118,6 +118,28 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             "ratios": ratios}
 
 
+def tightening_cases(repeat: int = 15) -> dict:
+    """One full tightening (rundown, snug, final step, shut-off, brake) with the cascade,
+    exact against Radau at rtol 1e-10, on each joint; medians of this run."""
+    from .parameters import load_parameters
+    from .tightening import tighten
+
+    params = load_parameters()
+    rows = []
+    for joint in ("hard", "soft", "m8"):
+        t_ex, res = _median_time(lambda: tighten(params, joint=joint), repeat)
+        t_sn, _ = _median_time(lambda: tighten(params, joint=joint, from_snug=True), repeat)
+        t0 = time.perf_counter()
+        ref = tighten(params, joint=joint, method="Radau")
+        t_ref = time.perf_counter() - t0
+        rows.append({"joint": joint, "exact_ms": 1e3 * t_ex, "from_snug_ms": 1e3 * t_sn,
+                     "radau_ms": 1e3 * t_ref, "radau_over_exact": t_ref / t_ex,
+                     "events": len(res.sim.events),
+                     "rel_error_peak_torque": abs(res.peak_torque - ref.peak_torque) / ref.peak_torque,
+                     "rel_error_final_angle": abs(res.final_angle - ref.final_angle) / abs(ref.final_angle)})
+    return {"case": "tightening program data/programs/two_step.yaml with the cascade", "rows": rows}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m nutrunner_helpers.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--format", choices=["table", "json"], default="table")
@@ -126,6 +148,7 @@ def main(argv=None) -> int:
     if args.repeat < 1:
         ap.error(f"--repeat must be at least 1 (a median needs one run), got {args.repeat}")
     out = run(args.repeat)
+    out["tightening"] = tightening_cases(args.repeat)
     if args.format == "json":
         print(json.dumps(out, indent=1))
         return 0
@@ -138,6 +161,14 @@ def main(argv=None) -> int:
         print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
+    tig = out["tightening"]
+    print(tig["case"])
+    print(f"{'joint':6s} {'exact ms':>9s} {'from snug ms':>13s} {'Radau ms':>10s} {'x exact':>8s} {'events':>7s}"
+          "  rel. error peak torque / final angle")
+    for r in tig["rows"]:
+        print(f"{r['joint']:6s} {r['exact_ms']:9.2f} {r['from_snug_ms']:13.2f} {r['radau_ms']:10.0f} "
+              f"{r['radau_over_exact']:8.0f} {r['events']:7d}  {r['rel_error_peak_torque']:.1e} / "
+              f"{r['rel_error_final_angle']:.1e}")
     return 0
 
 
