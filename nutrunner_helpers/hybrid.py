@@ -13,9 +13,11 @@ A *system* supplies three methods:
 
 ``matrix(mode) -> M``
     the mode's matrix (the system caches it);
-``events(mode) -> [(name, row, direction, on_surface), ...]``
+``events(mode) -> [(name, row, direction, on_surface[, clock]), ...]``
     the event functions that can end the mode; ``on_surface`` marks the
     surface the mode has just been entered through (only the slope decides);
+    ``clock`` (optional, True) marks a rising clock event ``row = t - t_p``,
+    whose instant needs no root finding;
 ``apply(name, t, z, mode) -> (mode, stop)``
     the mode after the event (and whether the run ends there); it may set a
     state in ``z`` in place (a reset, e.g. a nut that sticks is at rest).
@@ -42,8 +44,11 @@ from .simulation import Piece, SimulationError, _guard, _WALL_LIMIT
 __all__ = ["run", "WINDOW"]
 
 #: Grid steps solved per chunk: a mode that lasts long is solved in chunks, so
-#: that an early event does not cost the solution of the whole horizon.
+#: that an early event does not cost the solution of the whole horizon.  After
+#: an event the first chunk is ``FIRST_WINDOW`` steps (events come in bursts),
+#: and each chunk that finds nothing doubles it, up to ``WINDOW``.
 WINDOW = 1024
+FIRST_WINDOW = 16
 
 
 def _candidates(M, Z, evs, early) -> np.ndarray:
@@ -104,29 +109,39 @@ def _levels(M, dt: float) -> int:
     return int(min(30, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
 
 
+def _is_clock(ev) -> bool:
+    """A pure clock event ``t - t_p`` (marked by the system with a fifth field True):
+    its instant is known, nothing to locate."""
+    return len(ev) > 4 and ev[4]
+
+
 def _first_event(M, tgrid, Z, evs, early):
     """The earliest event of a chunk: ``(t, k, tau, name)`` or None."""
-    need = _candidates(M, Z, evs, early)
+    clock = None
+    for ev in evs:
+        if _is_clock(ev):
+            row = ev[1]
+            name = ev[0]
+            t_p = -row[-1] / row[-2]
+            if t_p <= tgrid[-1] and (clock is None or t_p < clock[0]):
+                k = min(max(int(np.searchsorted(tgrid, t_p, side="left")), 1), len(tgrid) - 1)
+                clock = (t_p, k, max(0.0, t_p - tgrid[k - 1]), name)
+    evs = [e[:4] for e in evs if not _is_clock(e)]
+    need = _candidates(M, Z, evs, early) if evs else np.zeros(0, bool)
     evs = [e for e, keep in zip(evs, need) if keep]
     if not evs:
-        return None
+        return clock
     first = []
     for _, r, d, _ in evs:
         beyond = (d * (r @ Z))[1:] > 0
         first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
     k_first = min(first, default=Z.shape[1])
     t_first = tgrid[k_first] if k_first < Z.shape[1] else np.inf
-    best = None
+    best = clock
     for idx in np.argsort(first, kind="stable"):
         name, row, direction, on_surface = evs[idx]
         limit = t_first if best is None else min(best[0], t_first)
         hit = _pw.locate(M, tgrid, Z, row, direction, on_surface, t_limit=limit, early=early)
-        if hit is not None and not np.any(row[:-2]) and row[-2] != 0:
-            # a clock event (t = t_p): its instant is known exactly, not found by root finding
-            t_p = -row[-1] / row[-2]
-            k = int(np.searchsorted(tgrid, t_p, side="left"))
-            k = min(max(k, 1), len(tgrid) - 1)
-            hit = (k, max(0.0, t_p - tgrid[k - 1]))
         if hit is not None and (best is None or tgrid[hit[0] - 1] + hit[1] < best[0]):
             best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], name)
     return best
@@ -148,11 +163,13 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
     wall0 = _time.perf_counter()
     entered = True
     phis = {}
+    window = FIRST_WINDOW
     while t0 < t_end * (1 - 1e-12):
         M = system.matrix(mode)
         evs = system.events(mode)
         if method == "exact":
-            t1 = min(t0 + WINDOW * h, t_end)
+            t1 = min(t0 + window * h, t_end)
+            window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
             if not np.all(np.isfinite(Z)) or np.max(np.abs(Z[:-2])) > 1e12:
@@ -184,6 +201,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
         events.append((float(te), name, mode))
         z, t0 = ze, float(te)
         entered = True
+        window = FIRST_WINDOW
         if stop:
             status = "stopped"
             break
@@ -225,6 +243,7 @@ def _ivp_piece(M, z, t0, t_end, h, evs, method, rtol, atol):
     """
     from scipy.integrate import solve_ivp
 
+    evs = [e[:4] for e in evs]
     for name, row, d, on_surface in evs:
         if (_leaving(M, row, d, z) > 0) if on_surface else (d * float(row @ z) > 0):
             return t0, z.copy(), name, (np.array([t0, t0]), np.column_stack([z, z]))

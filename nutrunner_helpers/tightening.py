@@ -38,6 +38,7 @@ shut-off a processing delay later), the steps, the monitoring limits and the bra
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -47,7 +48,7 @@ from . import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
 from .parameters import Parameters, load_values
 from .program import Joint, Program, load_joint, load_program, report_joint
-from .simulation import SimResult, _assemble
+from .simulation import SimResult
 
 __all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
            "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
@@ -247,7 +248,10 @@ class TighteningModel:
 
     # -- named signals as rows -----------------------------------------------------------
     def signal_rows(self, mode: Mode, *_unused) -> dict:
-        """Every named signal as a row over ``z`` in one mode (SI units)."""
+        """Every named signal as a row over ``z`` in one mode (SI units), once per mode."""
+        return self.rows_of(mode)
+
+    def _signal_rows(self, mode: Mode) -> dict:
         p, b = self.params, self.body
         e_i, u_c, u_s = self._u_rows(mode)
         if mode.s != 0:
@@ -269,6 +273,13 @@ class TighteningModel:
             "reference_out": _e("r_f"),
             "battery_current": _e("i") * 0.0 if self.r_b == 0 else _e("i"),
         }
+
+    def rows_of(self, mode: Mode) -> dict:
+        """:meth:`signal_rows`, computed once per mode."""
+        cache = self.__dict__.setdefault("_rows", {})
+        if mode not in cache:
+            cache[mode] = self._signal_rows(mode)
+        return cache[mode]
 
     def signal_names(self) -> tuple:
         return tuple(self.signal_rows(Mode(0, "run", 0, 0, 0, 1, 0)))
@@ -329,10 +340,10 @@ class TighteningModel:
             step = self.program.steps[mode.step]
             ev += self._program_events(mode, step)
         else:
-            ev.append(("brake_end", _T - (ctx.t_brake + self.program.brake.duration) * _ONE, +1, False))
+            ev.append(("brake_end", _T - (ctx.t_brake + self.program.brake.duration) * _ONE, +1, False, True))
         if ctx.pending:
             t_p = min(p[0] for p in ctx.pending)
-            ev.append(("do", _T - t_p * _ONE, +1, False))
+            ev.append(("do", _T - t_p * _ONE, +1, False, True))
         return ev
 
     def _gradient_row(self, mode: Mode, ratio_g: float) -> np.ndarray:
@@ -365,7 +376,7 @@ class TighteningModel:
                     ev.append(("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1, False))
         if step.angle_max is not None and ctx.angle_snug is not None and "angle_max" not in det:
             ev.append(("det_angle_max", self.row_angle - (ctx.angle_snug + step.angle_max) * _ONE, +1, False))
-        ev.append(("timeout", _T - (ctx.t_step + step.max_time) * _ONE, +1, False))
+        ev.append(("timeout", _T - (ctx.t_step + step.max_time) * _ONE, +1, False, True))
         return ev
 
     # -- what an event does --------------------------------------------------------------------
@@ -491,6 +502,42 @@ class TighteningModel:
         if not np.isclose(z[_I["omega2"]], speed, rtol=1e-6):
             raise ValueError("tightening: no steady state at the final speed (check the gains)")
         return z
+
+
+class _Signals(Mapping):
+    """The named signals of a run, each computed from the pieces when first asked for."""
+
+    def __init__(self, model: TighteningModel, parts):
+        self._model, self._parts, self._done = model, parts, {}
+
+    def __getitem__(self, name):
+        if name not in self._done:
+            rows = [self._model.rows_of(mode) for mode, _ in self._parts]
+            if name not in rows[0]:
+                raise KeyError(name)
+            self._done[name] = np.concatenate([r[name] @ Zk for r, (_, Zk) in zip(rows, self._parts)])
+        return self._done[name]
+
+    def __iter__(self):
+        return iter(self._model.rows_of(self._parts[0][0]))
+
+    def __len__(self):
+        return len(self._model.rows_of(self._parts[0][0]))
+
+
+def _assemble(model: TighteningModel, pieces):
+    """Samples of the run (each piece's first sample repeats the one before and is dropped)."""
+    t_all, parts = [], []
+    last_t = -np.inf
+    for p in pieces:
+        keep = p.t > last_t
+        if not keep.any():
+            continue
+        t_all.append(p.t[keep])
+        parts.append((p.sat, p.Z[:, keep]))
+        last_t = max(last_t, p.t[-1])
+    Z = np.concatenate([Zk for _, Zk in parts], axis=1)
+    return np.concatenate(t_all), Z, _Signals(model, parts)
 
 
 @dataclass
