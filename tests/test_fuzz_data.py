@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters
-from nutrunner_helpers.schema import QUANTITIES
+from nutrunner_helpers.schema import QUANTITIES, VALUE_FILES
 
 FILES = sorted(p.name for p in DATA_DIR.glob("*.yaml"))
 SHIPPED = {name: (DATA_DIR / name).read_text(encoding="utf-8") for name in FILES}
@@ -122,6 +122,8 @@ def assert_physical(params) -> None:
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool,
                "materials.yaml": params.materials}
     for fname, sections in QUANTITIES.items():
+        if fname in VALUE_FILES:                   # read by load_values(), not part of Parameters
+            continue
         for section, keys in sections.items():
             for key, q in keys.items():
                 if fname == "tasks.yaml":
