@@ -17,7 +17,7 @@ from . import thermal as _th
 from .energy import cycle_energy, nuts_per_charge
 from .tasks import final_tightening, rundown_pi
 
-__all__ = ["Tightening", "tightening", "report_pulse", "heat_network", "per_charge",
+__all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",
            "soc_target_lost", "soc_inrush_cutoff", "energy_balance"]
 
 
@@ -31,7 +31,8 @@ class Tightening:
     ``time`` [s] (rundown plus clamping); ``charge`` [A s], and the
     energies [J] ``motor`` (``int u i dt``, the motor's electrical input),
     ``chemical`` and ``loss`` (the pack's); ``u_min_terminal`` [V], the
-    lowest terminal voltage.
+    lowest terminal voltage.  ``runs`` holds every simulation result of the
+    tightening in order (the report's: rundown, clamping; the cascade's: one).
     """
 
     rundown: object
@@ -46,6 +47,25 @@ class Tightening:
     chemical: float
     loss: float
     u_min_terminal: float
+    runs: tuple = ()
+
+    def __post_init__(self):
+        if not self.runs:
+            self.runs = tuple(r for r in (self.rundown, self.clamping) if r is not None)
+
+
+def battery_current_of(pk, u_ocv: float, res) -> np.ndarray:
+    """The battery current [A] of one run drawn from pack ``pk`` at open-circuit voltage ``u_ocv``.
+
+    The cascade's solver states its own (``battery_current``: the motor
+    current, its full-duty reading) when it has a source resistance; for the
+    report's loop it comes from the power balance of an ideal converter,
+    ``U i_b = u i`` (:func:`battery.battery_current`).
+    """
+    if pk is not None and pk.resistance > 0 and "battery_current" in res:
+        return np.asarray(res["battery_current"], float)
+    p_el = res["voltage"] * res["current"]
+    return _bat.battery_current(pk, u_ocv, p_el) if pk is not None else p_el / u_ocv
 
 
 def _battery_side(pk, u_ocv, runs):
@@ -56,7 +76,7 @@ def _battery_side(pk, u_ocv, runs):
     u_min = np.inf
     for res in runs:
         p_el = res["voltage"] * res["current"]
-        i_b = _bat.battery_current(pk, u_ocv, p_el) if pk is not None else p_el / u_ocv
+        i_b = battery_current_of(pk, u_ocv, res)
         q += float(trapezoid(i_b, res.t))
         e_motor += float(trapezoid(p_el, res.t))
         if pk is not None:
@@ -88,10 +108,32 @@ def tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, n_sample
                       chemical=u_ocv * q, loss=loss, u_min_terminal=u_min)
 
 
+def cascade_tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, joint: str = "hard") -> Tightening:
+    """The current-limited cascade's two-step tightening (:func:`tightening.tighten`), ideal or from a pack.
+
+    The cascade's solver takes the pack as ``supply`` (its open-circuit
+    voltage) and ``battery_resistance``; the battery side is accounted here
+    from its voltage and current as for the report's controller.
+    """
+    from .tightening import tighten
+
+    if pk is None:
+        u_ocv, kw = params.tasks["limits"]["voltage_max"], {}
+    else:
+        u_ocv = float(_bat.ocv(pk, soc))
+        kw = {"supply": u_ocv, "battery_resistance": pk.resistance}
+    res = tighten(params, joint=joint, **kw)
+    q, e_motor, loss, u_min = _battery_side(pk, u_ocv, (res.sim,))
+    return Tightening(rundown=res.sim, clamping=None, soc=None if pk is None else soc,
+                      ocv=None if pk is None else u_ocv, reached=res.ok, final_torque=res.final_torque,
+                      time=float(res.sim.t[-1]), charge=q, motor=e_motor, chemical=u_ocv * q, loss=loss,
+                      u_min_terminal=u_min, runs=(res.sim,))
+
+
 def report_pulse(params, t: Tightening | None = None) -> "_th.Pulse":
     """The heat pulse of one report tightening (ideal supply unless ``t`` is given)."""
     t = tightening(params) if t is None else t
-    return _th.pulse_from_runs(params, (t.rundown, t.clamping))
+    return _th.pulse_from_runs(params, t.runs)
 
 
 def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th.ThermalNetwork":
@@ -104,7 +146,15 @@ def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th
     return _th.network(params, red, T_amb)
 
 
-def per_charge(params, pk: "_bat.Pack", socs) -> dict:
+def _runner(controller: str):
+    if controller == "report":
+        return tightening
+    if controller == "cascade":
+        return cascade_tightening
+    raise ValueError(f"controller must be 'report' or 'cascade', got {controller!r}")
+
+
+def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dict:
     """Tightenings per charge three ways.
 
     ``eq55``: the report's eq. (55), ``U C / (2 E_clamping)``; ``ideal``: the
@@ -113,34 +163,48 @@ def per_charge(params, pk: "_bat.Pack", socs) -> dict:
     to the state of charge where the tool stops (the cut-off of the open-circuit
     voltage, or the target no longer reached, whichever comes first), with the
     charge per tightening ``q(s)`` simulated at the states of charge ``socs``
-    and interpolated linearly (as ``1/q``) between them.
+    and interpolated linearly (as ``1/q``) between them.  ``controller``:
+    ``"report"`` (the report's rundown and clamping) or ``"cascade"`` (the
+    current-limited two-step tightening); eq. (55) and the ideal whole cycle
+    are counted for the same controller.
 
     Returns the three counts, ``soc_stop``, ``stop_reason``, and the per-point
     arrays ``socs``, ``charge``, ``chemical``, ``loss``, ``motor``, ``reached``.
     """
-    ideal = tightening(params)
-    cyc = cycle_energy(ideal.rundown, ideal.clamping, params.battery,
-                       params.tasks["energy"]["phases_per_clamping"])
+    run = _runner(controller)
+    ideal = run(params)
+    stored = params.battery.voltage * params.battery.capacity
+    if controller == "report":
+        cyc = cycle_energy(ideal.rundown, ideal.clamping, params.battery,
+                           params.tasks["energy"]["phases_per_clamping"])
+        n55, n_ideal = cyc["nuts_eq55"], cyc["nuts_cycle"]
+    else:                                         # one run: eq. (55) has no clamping phase of its own
+        n55, n_ideal = np.nan, stored / ideal.motor
     socs = np.sort(np.asarray(socs, float))[::-1]
-    runs = [tightening(params, pk, s) for s in socs]
-    s_lost = soc_target_lost(params, pk)
+    runs = [run(params, pk, s) for s in socs]
+    s_lost = soc_target_lost(params, pk, controller=controller)
     s_cut = pk.soc_cutoff
     soc_stop, reason = (s_lost, "target no longer reached") if s_lost > s_cut else (s_cut, "cut-off voltage")
     inv_q = np.array([1.0 / r.charge for r in runs])
     grid = np.linspace(soc_stop, 1.0, 401)
     n_pack = float(pk.capacity * np.trapezoid(np.interp(grid, socs[::-1], inv_q[::-1]), grid))
-    return {"eq55": cyc["nuts_eq55"], "ideal": cyc["nuts_cycle"], "pack": n_pack,
+    return {"eq55": n55, "ideal": n_ideal, "pack": n_pack,
             "soc_stop": soc_stop, "stop_reason": reason, "soc_target_lost": s_lost, "soc_cutoff": s_cut,
             "socs": socs, "charge": np.array([r.charge for r in runs]),
             "chemical": np.array([r.chemical for r in runs]), "loss": np.array([r.loss for r in runs]),
             "motor": np.array([r.motor for r in runs]), "reached": np.array([r.reached for r in runs]),
-            "ideal_tightening": ideal, "energy_cycle_ideal": cyc["cycle"] if "cycle" in cyc else None}
+            "ideal_tightening": ideal, "energy_ideal": ideal.motor}
 
 
-def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500) -> float:
-    """Highest state of charge [-] at which the clamping no longer reaches the target (0: never)."""
+def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: str = "report") -> float:
+    """Highest state of charge [-] at which the tightening no longer reaches the target (0: never).
+
+    Found by bisection to 1e-5 on the yes/no answer of a run.
+    """
     def reaches(s):
-        return tightening(params, pk, s, n_samples=n_samples).reached
+        if controller == "report":
+            return tightening(params, pk, s, n_samples=n_samples).reached
+        return _runner(controller)(params, pk, s).reached
 
     lo, hi = float(pk.soc[0]), 1.0
     if reaches(lo):
@@ -182,8 +246,8 @@ def energy_balance(pk: "_bat.Pack", t: Tightening) -> dict:
     the terminal energy and the loss in time.
     """
     parts_t, parts_i, t0 = [], [], 0.0
-    for res in (t.rundown, t.clamping):
-        i_b = _bat.battery_current(pk, t.ocv, res["voltage"] * res["current"])
+    for res in t.runs:
+        i_b = battery_current_of(pk, t.ocv, res)
         parts_t.append(t0 + res.t[1:] if parts_t else t0 + res.t)
         parts_i.append(0.5 * (i_b[1:] + i_b[:-1]))
         t0 += float(res.t[-1])
