@@ -57,15 +57,22 @@ class Tightening:
 def battery_current_of(pk, u_ocv: float, res) -> np.ndarray:
     """The battery current [A] of one run drawn from pack ``pk`` at open-circuit voltage ``u_ocv``.
 
-    The cascade's solver states its own (``battery_current``: the motor
-    current, its full-duty reading) when it has a source resistance; for the
-    report's loop it comes from the power balance of an ideal converter,
-    ``U i_b = u i`` (:func:`battery.battery_current`).
+    From the power balance of an ideal converter, ``U i_b = u i``
+    (:func:`battery.battery_current`).  The cascade's actuator voltage lags
+    its limited command, so for an instant its ``u i`` can exceed what the
+    pack can give at all (``OCV^2 / 4 R_i``, only at extreme resistances);
+    there the cascade solver's own ``battery_current`` (the motor current,
+    its full-duty reading) is taken.
     """
-    if pk is not None and pk.resistance > 0 and "battery_current" in res:
-        return np.asarray(res["battery_current"], float)
     p_el = res["voltage"] * res["current"]
-    return _bat.battery_current(pk, u_ocv, p_el) if pk is not None else p_el / u_ocv
+    if pk is None:
+        return p_el / u_ocv
+    i_b = _bat.battery_current(pk, u_ocv, p_el)
+    bad = ~np.isfinite(i_b)
+    if bad.any():
+        fallback = np.asarray(res["battery_current"] if "battery_current" in res else res["current"], float)
+        i_b = np.where(bad, fallback, i_b)
+    return i_b
 
 
 def _battery_side(pk, u_ocv, runs):

@@ -177,3 +177,23 @@ def test_lumped_pulse_against_the_full_waveform(params, net):
     rise = x_full[0] - th.propagate(net, x, pulse.duration)[0]
     assert rise > 1.0
     assert abs(x_lumped[0] - x_full[0]) < 0.05 * rise
+
+
+def test_heat_view_moves_its_lines(params):
+    """The live view: a slider step moves the lines of the one figure and the readout."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from nutrunner_helpers.heat_view import HeatPanel
+
+    panel = HeatPanel(params)
+    fig = panel.fig
+    before = panel.lines["report"].get_ydata().copy()
+    heat, _ = panel.update(rate=1.0)
+    after = panel.lines["report"].get_ydata()
+    assert panel.fig is fig and not np.array_equal(before, after)
+    assert "highest rate" in panel.readout.value
+    # a hotter workshop lowers the highest rate
+    hot, _ = panel.update(ambient=40.0)
+    assert hot["report"][2] < heat["report"][2]
+    _, runs = panel.update(resistance=0.0)
+    assert runs["report"].loss == 0.0
