@@ -90,8 +90,7 @@ class ThermalNetwork:
 @dataclass(frozen=True)
 class Pulse:
     """The loss of one tightening, lumped: ``duration`` [s], mean ``i_sq`` [A^2]
-    over it, and mean housing loss ``p_housing`` [W]; ``energy_copper`` [J] at
-    the reference resistance, for display."""
+    over it, and mean housing loss ``p_housing`` [W]."""
 
     duration: float
     i_sq: float
@@ -117,6 +116,10 @@ def network(params, r_th2_reduction: float = 0.0, T_amb: float | None = None) ->
         Ambient temperature [K] (default: the datasheet's).
     """
     m, mat = params.motor, params.materials
+    if None in (m.R_th1, m.R_th2, m.tau_w1, m.tau_w2, m.T_w_max, m.T_amb):
+        raise ValueError(f"network: the datasheet of winding {m.variant} gives no thermal rows"
+                         " (thermal_resistance_..., thermal_time_constant_..., winding_temperature_max,"
+                         " ambient_temperature): the heat model needs them")
     if not 0.0 <= r_th2_reduction < 1.0:
         raise ValueError(f"network: r_th2_reduction must lie in [0, 1), got {r_th2_reduction!r}")
     alpha = mat.alpha_cu / (1.0 + mat.alpha_cu * (m.T_amb - mat.T_ref_cu))
