@@ -672,7 +672,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     ctx = model.ctx
     nok = list(ctx.nok)
     if not ok_status:
-        nok.append(f"run ended early: {status}")
+        nok.append(_early_end(status, events))
     if ctx.t_shutoff is None and not nok:
         nok.append("no shut-off")
     t_off = ctx.t_shutoff
@@ -688,6 +688,21 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
                             peak_torque=float(peak), shutoff_torque=shut_torque, final_angle=angle,
                             shutoff_time=t_off, snug_time=ctx.t_snug, steps=list(ctx.step_log), sim=sim,
                             program=prog, joint=jt, tuning=tun, target_torque=target)
+
+
+_SATURATION_EVENTS = {"ihi", "ilo", "iin", "uhi", "ulo", "uin"}
+
+
+def _early_end(status: str, events: list) -> str:
+    """Why a run ended before its brake did, in words a student can act on."""
+    recent = [e[1] for e in events[-100:]]
+    if status.startswith("chattering") and recent and \
+            sum(name in _SATURATION_EVENTS for name in recent) >= 0.9 * len(recent):
+        span = events[-1][0] - events[-len(recent)][0]
+        return (f"limit cycle: the loops swing between their limits ({len(recent)} saturation events in "
+                f"{1e3 * span:.3g} ms of the run); the speed loop has too little phase margin "
+                "(raise a, or lower the speed)")
+    return f"run ended early: {status}"
 
 
 def energy_overshoot(params: Parameters, joint: Joint, final_speed: float, shutoff_torque: float,

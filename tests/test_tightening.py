@@ -266,3 +266,10 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys):
         out = capsys.readouterr()
         assert out.out == "" and len(out.err.strip().splitlines()) == 1, (args, out.err)
         assert out.err.startswith("error:") and what in out.err, (args, out.err)
+
+
+def test_a_badly_damped_speed_loop_is_named_a_limit_cycle(params):
+    """a = 1.2 (phase margin 10 degrees): the loops swing between +-I_max; a flagged NOK, no hang."""
+    r = tightening.tighten(params, joint="hard", a=1.2)
+    assert not r.ok and any(x.startswith("limit cycle") for x in r.nok)
+    assert tightening.tighten(params, joint="hard", a=1.5).ok
