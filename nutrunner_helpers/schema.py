@@ -296,6 +296,15 @@ def _zero_ok(attr, si, **kw):
     return Quantity(attr, si, lo_closed=True, **kw)
 
 
+def _iso_joint() -> dict:
+    """An ISO 5393 test joint of ``joints.yaml``: defined by its angle from snug to the target."""
+    return {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+            "snug_angle": _zero_ok("snug_angle", "rad"),
+            "angle_to_target": _pos("angle_to_target", "rad"),
+            "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
+            "damping": _zero_ok("damping", "N*m*s/rad")}
+
+
 #: file -> section -> key -> Quantity.  The single declaration of every value's
 #: unit and physical range; zero is allowed only where it is physical.
 QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
@@ -393,16 +402,8 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "m8": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
                "snug_angle": _zero_ok("snug_angle", "rad"),
                "damping": _zero_ok("damping", "N*m*s/rad")},
-        "hard": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
-                 "snug_angle": _zero_ok("snug_angle", "rad"),
-                 "angle_to_target": _pos("angle_to_target", "rad"),
-                 "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
-                 "damping": _zero_ok("damping", "N*m*s/rad")},
-        "soft": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
-                 "snug_angle": _zero_ok("snug_angle", "rad"),
-                 "angle_to_target": _pos("angle_to_target", "rad"),
-                 "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
-                 "damping": _zero_ok("damping", "N*m*s/rad")},
+        "hard": _iso_joint(),
+        "soft": _iso_joint(),
     },
 }
 
