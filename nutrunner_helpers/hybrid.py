@@ -131,12 +131,7 @@ def _first_event(M, tgrid, Z, evs, early):
     evs = [e for e, keep in zip(evs, need) if keep]
     if not evs:
         return clock
-    first = []
-    for _, r, d, _ in evs:
-        beyond = (d * (r @ Z))[1:] > 0
-        first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
-    k_first = min(first, default=Z.shape[1])
-    t_first = tgrid[k_first] if k_first < Z.shape[1] else np.inf
+    first, t_first = _pw.first_beyond(tgrid, Z, evs)
     best = clock
     for idx in np.argsort(first, kind="stable"):
         name, row, direction, on_surface = evs[idx]

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-__all__ = ["powers", "piece", "rtsafe", "locate", "refine", "extrema", "crossings", "fine_step"]
+__all__ = ["powers", "piece", "first_beyond", "rtsafe", "locate", "refine", "extrema", "crossings", "fine_step"]
 
 _FAST_STEPS = 2        # grid steps after a switch that are always looked into
 _SUB = 16              # sub-steps per looked-into step
@@ -42,6 +42,23 @@ def powers(Phi, z0, K):
             Z = np.concatenate([Z, P @ Z], axis=1)
             P = P @ P
     return Z[:, : K + 1]
+
+
+def first_beyond(times, Z, events):
+    """Where each event function first lies beyond its surface on the samples.
+
+    ``events`` are tuples whose 2nd and 3rd items are ``row`` and
+    ``direction``.  Returns ``(first, t_first)``: for each event the index of
+    its first sample beyond (``Z.shape[1]`` if none), and the earliest such
+    instant (``inf`` if none).  No event can come after ``t_first``, so the
+    events are searched in the order of ``first``.
+    """
+    first = []
+    for ev in events:
+        beyond = (ev[2] * (ev[1] @ Z))[1:] > 0
+        first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
+    k_first = min(first, default=Z.shape[1])
+    return first, (times[k_first] if k_first < Z.shape[1] else np.inf)
 
 
 def log_points(M, z0, dt, levels: int = _LOG_LEVELS):

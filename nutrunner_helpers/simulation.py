@@ -538,12 +538,7 @@ def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
         evs = _events(loop, sat, fric, u_row, us_row, N)
         # Look first at the event whose function is beyond earliest on the grid;
         # no event can come after the first sample found beyond.
-        first = []
-        for _, r, d, _ in evs:
-            beyond = (d * (r @ Z))[1:] > 0
-            first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
-        k_first = min(first, default=Z.shape[1])
-        t_first = tgrid[k_first] if k_first < Z.shape[1] else np.inf
+        first, t_first = _pw.first_beyond(tgrid, Z, evs)
         early = (_pw.log_points(M, Z[:, 0], float(tgrid[1] - tgrid[0]))
                  if len(tgrid) > 1 and tgrid[1] > tgrid[0] else None)
         for idx in np.argsort(first, kind="stable"):
