@@ -181,9 +181,9 @@ class ClosedLoop:
 
     def u_top(self, x) -> float:
         """The top voltage limit in state ``x`` [V]: ``u_max``, less the source's drop."""
-        row = top_row(self, self.nx + 3)
         if not self.source_resistance:
-            return float(row[-1])
+            return self.controller.u_max          # the ideal source: no row to build per call
+        row = top_row(self, self.nx + 3)
         return float(row[: self.nx] @ x) + float(row[-1])
 
     def signal_rows(self, sat: int, fric: float, a: float, b: float) -> dict:
