@@ -52,5 +52,5 @@ heat:                  # notebook 17: the motor's heat over a shift (beyond the 
   rates:          {value: [1, 2, 3, 4], unit: "1/minute", note: "tightening rates shown over one hour"}
   horizon:        {value: 1, unit: "h", note: "the hour the figure shows"}
   shift_duration: {value: 8, unit: "h", note: "assumption: the report's battery charge (eq. 55) spent in one working shift; plausible 4-8 h"}
-  soc_points:     {value: [100, 90, 80, 70, 60, 50, 40, 30, 20, 10, 5, 2], unit: "%", note: "states of charge at which a tightening from the pack is simulated"}
+  soc_points:     {value: [100, 80, 60, 40, 20, 10, 5, 2], unit: "%", note: "states of charge at which a tightening from the pack is simulated (24 points change the count by 0.2 %)"}
   exercise_ambient_temperature: {value: 40, unit: "°C", note: "notebook 17's exercise: a hot workshop"}

@@ -206,7 +206,7 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
 def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: str = "report") -> float:
     """Highest state of charge [-] at which the tightening no longer reaches the target (0: never).
 
-    Found by bisection to 1e-5 on the yes/no answer of a run.
+    Found by bisection to 1e-3 on the yes/no answer of a run.
     """
     def reaches(s):
         if controller == "report":
@@ -221,7 +221,7 @@ def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: 
     for _ in range(40):                              # bisection on a yes/no answer
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
-        if hi - lo < 1e-5:
+        if hi - lo < 1e-3:                           # 0.1 % of a charge: the notebook prints one decimal of %
             break
     return hi
 
