@@ -203,6 +203,9 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
                                  f"{' or '.join(_NEEDS[s.until])}: the step has no stop condition")
         if vals["gradient_arm_angle"] is None:
             vals["gradient_arm_angle"] = 0.0
+        if (s.until == "yield" or vals["snug_gradient"] is not None) and not vals["gradient_arm_angle"] > 0:
+            raise ParameterError(f"{name}: {where}.gradient_arm_angle: a gradient step needs an arming "
+                                 "angle above 0 (the drive settles after a step change)")
         if vals["angle_min"] is not None and vals["angle_max"] is not None and vals["angle_min"] >= vals["angle_max"]:
             raise ParameterError(f"{name}: {where}.angle_min: must lie below angle_max")
         if vals["torque_limit"] is not None and vals["snug_torque"] is not None \

@@ -645,6 +645,9 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     for i, s in enumerate(prog.steps):
         if not (s.speed > 0 and math.isfinite(s.speed)):
             raise ValueError(f"tighten: step {s.name!r}: the speed must be positive, got {s.speed!r}")
+        if (s.until == "yield" or s.snug_gradient is not None) and not s.gradient_arm_angle > 0:
+            raise ValueError(f"tighten: step {s.name!r}: a gradient is measured from an arming angle on "
+                             "(the drive settles after a step change); set gradient_arm_angle > 0")
     target = prog.final.target_torque
     jt = joint if isinstance(joint, Joint) else load_joint(params, joint, target_torque=target)
     tun = cascade_tuning(params, t_sigma=t_sigma, a=a, i_max=i_max)
@@ -677,7 +680,14 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         nok.append("no shut-off")
     t_off = ctx.t_shutoff
     t_from = t_off if t_off is not None else (ctx.t_brake if ctx.t_brake is not None else 0.0)
-    peak = sim.extremum("torque_joint", "max", t_from=t_from)[1]
+    # the joint's torque peaks before the nut sticks for good: while it sticks, the transmission
+    # torque it holds stays inside the friction capacity, the joint torque where it stopped
+    t_to = np.inf
+    slips = [e[0] for e in events if e[0] >= t_from and e[1] in ("slip_fwd", "slip_back")]
+    sticks = [e[0] for e in events if e[0] >= t_from and e[1] == "stick"]
+    if sticks and not [t for t in slips if t > sticks[0]]:
+        t_to = sticks[0]
+    peak = sim.extremum("torque_joint", "max", t_from=t_from, t_to=t_to)[1]
     # the measured torque peaks after the sample that decided the shut-off
     t_meas = t_from - model.delay - prog.measurement.period if t_off is not None else 0.0
     reported = sim.extremum("torque_measured", "max", t_from=t_meas)[1]
