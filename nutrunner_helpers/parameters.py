@@ -576,3 +576,61 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
         sources=MappingProxyType(sources),
         derived=derived,
     )
+
+
+# -- capability.yaml (notebook 16) -------------------------------------------------
+__all__ += ["CapabilityParams", "load_capability"]
+
+
+@dataclass(frozen=True)
+class CapabilityParams:
+    """The Monte-Carlo capability study, in SI.
+
+    ``friction``: ``thread_mean``, ``thread_std``, ``thread_min``, ``thread_max``
+    and the same for ``head`` [-] (truncated normal draws of mu_G and mu_K);
+    ``tool``: ``delay_min``, ``delay_max`` [s] (uniform shut-off delay),
+    ``transducer_std`` [-] (relative, normal); ``requirement``:
+    ``torque_tolerance`` [-] (USL, LSL = target (1 +/- tol)), ``min_preload``
+    [N], ``cm_min``, ``cmk_min`` [-]; ``study``: ``tightenings_per_joint``,
+    ``notebook_joints`` (whole numbers); ``m8``: ``snug_torque`` [N m],
+    ``yield_ratio`` [-].  Each a read-only mapping of floats (counts are ints).
+    """
+
+    friction: Mapping[str, float]
+    tool: Mapping[str, float]
+    requirement: Mapping[str, float]
+    study: Mapping[str, int]
+    m8: Mapping[str, float]
+    source: str = field(compare=False, default="")
+
+
+def _check_capability(name: str, v: dict) -> None:
+    """Cross-field rules of ``capability.yaml``; each message names both fields."""
+    fr = v["friction"]
+    for part in ("thread", "head"):
+        lo, mean, hi = fr[f"{part}_min"], fr[f"{part}_mean"], fr[f"{part}_max"]
+        _require(lo < hi, f"{name}: friction.{part}_min: {lo:g} must be below friction.{part}_max = {hi:g}")
+        _require(lo <= mean <= hi, f"{name}: friction.{part}_mean: {mean:g} lies outside"
+                                   f" friction.{part}_min..friction.{part}_max = {lo:g}..{hi:g}")
+    tool = v["tool"]
+    _require(tool["delay_min"] <= tool["delay_max"],
+             f"{name}: tool.delay_min: {1e3 * tool['delay_min']:g} ms must not exceed tool.delay_max ="
+             f" {1e3 * tool['delay_max']:g} ms")
+    for key, n in v["study"].items():
+        _require(float(n).is_integer(), f"{name}: study.{key}: {n:g} is not a whole number of tightenings")
+
+
+def load_capability(data_dir: Path | str | None = None) -> CapabilityParams:
+    """Read ``capability.yaml``: the scatter of friction and tool, the tolerance, the study sizes.
+
+    Raises
+    ------
+    ParameterError
+        One line: the file, the key and what is wrong.
+    """
+    f = _read(_data_dir(data_dir), "capability.yaml")
+    v = {section: _values(f, section, spec) for section, spec in QUANTITIES["capability.yaml"].items()}
+    _check_capability(f.name, v)
+    v["study"] = {k: int(n) for k, n in v["study"].items()}
+    return CapabilityParams(**{k: MappingProxyType(d) for k, d in v.items()},
+                            source=" ".join(f.model.source.split()))

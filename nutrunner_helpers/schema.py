@@ -236,6 +236,7 @@ KINDS = {
     "rad": ("an angle", 1e-6, 1e4),
     "A*s": ("an electric charge", 1e-3, 1e9),
     "V/rad": ("an integral gain in V/rad", 1e-6, 1e8),
+    "N": ("a force", 1e-3, 1e8),
     "": ("a pure number", 1e-6, 1e6),
 }
 
@@ -368,6 +369,21 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
                             "target_torque_final": _pos("target_torque_final", "N*m")},
         "energy": {"phases_per_clamping": _pos("phases_per_clamping", "", hi=1000.0)},
     },
+    "capability.yaml": {
+        "friction": {"thread_mean": _pos("thread_mean", "", hi=1.0), "thread_std": _pos("thread_std", "", hi=1.0),
+                     "thread_min": _pos("thread_min", "", hi=1.0), "thread_max": _pos("thread_max", "", hi=1.0),
+                     "head_mean": _pos("head_mean", "", hi=1.0), "head_std": _pos("head_std", "", hi=1.0),
+                     "head_min": _pos("head_min", "", hi=1.0), "head_max": _pos("head_max", "", hi=1.0)},
+        "tool": {"delay_min": _zero_ok("delay_min", "s", hi=1.0), "delay_max": _pos("delay_max", "s", hi=1.0),
+                 "transducer_std": _zero_ok("transducer_std", "", hi=0.5)},
+        "requirement": {"torque_tolerance": _pos("torque_tolerance", "", hi=1.0, hi_open=True),
+                        "min_preload": _pos("min_preload", "N"),
+                        "cm_min": _pos("cm_min", "", hi=10.0), "cmk_min": _pos("cmk_min", "", hi=10.0)},
+        "study": {"tightenings_per_joint": _pos("tightenings_per_joint", "", lo=2, lo_closed=True, hi=1e5),
+                  "notebook_joints": _pos("notebook_joints", "", lo=2, lo_closed=True, hi=1e5)},
+        "m8": {"snug_torque": _pos("snug_torque", "N*m"),
+               "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True)},
+    },
 }
 
 
@@ -457,6 +473,9 @@ def _file_models() -> dict[str, type]:
     sections = {s: (_section_model("tasks.yaml", s, keys, TaskValue), ...)
                 for s, keys in QUANTITIES["tasks.yaml"].items()}
     models["tasks.yaml"] = create_model("tasks.yaml", __config__=_STRICT, source=(Source, ...), **sections)
+    cap = {s: (_section_model("capability.yaml", s, keys, ValueEntry), ...)
+           for s, keys in QUANTITIES["capability.yaml"].items()}
+    models["capability.yaml"] = create_model("capability.yaml", __config__=_STRICT, source=(Source, ...), **cap)
     key = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,60}$")]
     models["report_results.yaml"] = create_model(
         "report_results.yaml", __config__=_STRICT, source=(Source, ...),

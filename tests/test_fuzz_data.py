@@ -122,6 +122,8 @@ def assert_physical(params) -> None:
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
         for section, keys in sections.items():
+            if fname not in objects and fname != "tasks.yaml":
+                continue                     # a file of its own loader (e.g. capability.yaml)
             for key, q in keys.items():
                 if fname == "tasks.yaml":
                     value = params.tasks[section][key]
