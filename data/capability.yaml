@@ -18,8 +18,8 @@ friction:
   head_min:    {value: 0.08, unit: "", symbol: mu_K_min, note: "VDI 2230 friction class B, lower limit"}
   head_max:    {value: 0.16, unit: "", symbol: mu_K_max, note: "VDI 2230 friction class B, upper limit"}
 tool:
-  delay_min:      {value: 1.0, unit: "ms", symbol: tau_min, note: "assumption: the shut-off latency (filter, processing, switching the bridge off); plausible 0.2-3 ms"}
-  delay_max:      {value: 2.0, unit: "ms", symbol: tau_max, note: "assumption: latency plus one sample period of a 1 kHz torque sampling; the delay is drawn uniformly between min and max; plausible 0.5-5 ms"}
+  delay_min:      {value: 0.3, unit: "ms", symbol: tau_min, note: "assumption: the shortest processing delay from the deciding sample to the bridge switching off (the program's nominal delay is 0.5 ms; the sampling instant itself is simulated, not drawn); plausible 0.1-1 ms"}
+  delay_max:      {value: 0.7, unit: "ms", symbol: tau_max, note: "assumption: the longest one; the delay is drawn uniformly between min and max (a jitter of +/- 0.2 ms about 0.5 ms); plausible 0.3-3 ms"}
   transducer_std: {value: 1.0, unit: "%", symbol: s_g, note: "assumption: the relative error of the torque measurement, normal, one sigma; a transducer tool's accuracy of 3 % quoted as 3 sigma; plausible 0.5-2 % (current-based tools 2-3 %)"}
 requirement:
   torque_tolerance: {value: 10, unit: "%", symbol: tol, note: "assumption: USL and LSL at the target torque +/- 10 %, a common specification for a tightening of this class; plausible 5-15 %"}

@@ -1,0 +1,262 @@
+"""Monte-Carlo capability (notebook 16): statistics against hand-worked numbers, seeds, bad input."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import integrate, stats
+
+from nutrunner_helpers import capability as C
+from nutrunner_helpers import checks
+from nutrunner_helpers.exercises import Answer
+from nutrunner_helpers.exercises_capability import exercise_16_capability
+from nutrunner_helpers.parameters import ParameterError, load_capability
+
+
+@pytest.fixture(scope="module")
+def cap():
+    return load_capability()
+
+
+# -- Cm and Cmk against a sample worked by hand --------------------------------------
+# x = 9.8, 10.0, 10.2, 10.1, 9.9 N m: the sum is 50.0, so the mean is 10.0.
+# Deviations -0.2, 0, 0.2, 0.1, -0.1; squares 0.04, 0, 0.04, 0.01, 0.01, sum 0.10.
+# Sample variance 0.10/(5 - 1) = 0.025, s = sqrt(0.025) = 0.158113883.
+# LSL = 9.5, USL = 11 N m:
+#   6 s = 0.948683298 -> Cm = 1.5/0.948683298 = 1.58113883
+#   3 s = 0.474341649; USL - mean = 1.0, mean - LSL = 0.5 -> Cmk = 0.5/0.474341649 = 1.05409255
+# Population sigma (ddof 0) would be sqrt(0.10/5) = 0.141421356, Cm 1.76776695 (the wrong one).
+HAND = [9.8, 10.0, 10.2, 10.1, 9.9]
+
+
+def test_cm_cmk_against_the_hand_worked_sample():
+    c = C.capability(HAND, 9.5, 11.0)
+    assert c.n == 5
+    assert c.mean == pytest.approx(10.0, rel=1e-12)
+    assert c.std == pytest.approx(0.158113883, rel=1e-8)
+    assert c.six_sigma == pytest.approx(0.948683298, rel=1e-8)
+    assert c.cm == pytest.approx(1.58113883, rel=1e-8)
+    assert c.cmk == pytest.approx(1.05409255, rel=1e-8)
+    assert not c.passed and c.verdict == "fail"                  # 1.58 < 1.67, 1.05 < 1.33
+    assert c.cm != pytest.approx(1.76776695, rel=1e-3)           # not the population sigma
+
+
+def test_verdict_needs_both_indices():
+    # the same sample, limits 8 .. 12: Cm = 4/0.948683 = 4.216, Cmk = 2/0.474342 = 4.216 -> pass
+    assert C.capability(HAND, 8.0, 12.0).passed
+    # limits 9.95 .. 13: Cm = 3.05/0.948683 = 3.215 >= 1.67 but Cmk = 0.05/0.474342 = 0.105 -> fail
+    c = C.capability(HAND, 9.95, 13.0)
+    assert c.cm > 1.67 and c.cmk < 1.33 and not c.passed
+
+
+def test_statistics_against_the_standard_library():
+    x = np.random.default_rng(3).normal(25.0, 0.4, 37)
+    import statistics
+    c = C.capability(x, 22.5, 27.5)
+    assert c.mean == pytest.approx(statistics.fmean(x), rel=1e-12)
+    assert c.std == pytest.approx(statistics.stdev(x), rel=1e-10)
+
+
+def test_tightening_factor_and_fractions():
+    assert C.tightening_factor([10e3, 15e3, 20e3]) == pytest.approx(2.0)
+    assert C.fraction_below([1, 2, 3, 4], 2.5) == pytest.approx(0.5)
+    a, b = C.capability(HAND, 9, 11), C.capability([x + 0.3 for x in HAND], 9, 11)
+    assert C.mean_shift(b, a) == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("x, lsl, usl, words", [
+    ([1.0], 0, 2, "at least two"),
+    ([1.0, float("nan"), 2.0], 0, 3, "not finite"),
+    ([1.0, 2.0], 3, 1, "below the upper"),
+    ([2.0, 2.0, 2.0], 1, 3, "no scatter"),
+    ([1.0, 2.0], float("inf"), 3, "below the upper"),
+])
+def test_capability_bad_input(x, lsl, usl, words):
+    with pytest.raises(ValueError, match=words):
+        C.capability(x, lsl, usl)
+
+
+def test_tightening_factor_needs_positive_preloads():
+    with pytest.raises(ValueError, match="not positive"):
+        C.tightening_factor([1.0, 0.0, 2.0])
+
+
+# -- draws -----------------------------------------------------------------------------
+def test_seed_repeats_and_prefix(cap):
+    a, b = C.draw(cap, 50, 7), C.draw(cap, 50, 7)
+    for name in ("mu_G", "mu_K", "delay", "gain"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    c = C.draw(cap, 20, 7)
+    assert np.array_equal(c.mu_G, a.mu_G[:20]) and np.array_equal(c.gain, a.gain[:20])
+    assert not np.array_equal(C.draw(cap, 50, 8).mu_G, a.mu_G)
+
+
+def test_draws_follow_their_distributions(cap):
+    """Means against scipy's truncated normal and the uniform's midpoint, within 4 standard errors."""
+    n = 4000
+    d = C.draw(cap, n, 11)
+    fr, tool = cap.friction, cap.tool
+    for name, part in (("mu_G", "thread"), ("mu_K", "head")):
+        x = getattr(d, name)
+        lo, hi, m, s = fr[f"{part}_min"], fr[f"{part}_max"], fr[f"{part}_mean"], fr[f"{part}_std"]
+        assert x.min() >= lo and x.max() <= hi
+        ref = stats.truncnorm((lo - m) / s, (hi - m) / s, loc=m, scale=s)
+        assert abs(x.mean() - ref.mean()) < 4 * ref.std() / math.sqrt(n)
+        assert abs(x.std(ddof=1) / ref.std() - 1) < 0.05
+    assert d.delay.min() >= tool["delay_min"] and d.delay.max() <= tool["delay_max"]
+    mid, half = 0.5 * (tool["delay_min"] + tool["delay_max"]), 0.5 * (tool["delay_max"] - tool["delay_min"])
+    assert abs(d.delay.mean() - mid) < 4 * (half / math.sqrt(3)) / math.sqrt(n)
+    assert abs(d.gain.mean() - 1) < 4 * tool["transducer_std"] / math.sqrt(n)
+
+
+@pytest.mark.parametrize("n, seed, words", [
+    (1, 0, "at least 2"), (2.5, 0, "whole number"), ("10", 0, "whole number"), (True, 0, "whole number"),
+    (10 ** 9, 0, "at most"), (10, -1, "not be negative"), (10, 1.5, "whole number"), (10, "x", "whole number"),
+])
+def test_draw_bad_arguments(cap, n, seed, words):
+    with pytest.raises(ValueError, match=words):
+        C.draw(cap, n, seed)
+
+
+# -- the driver on a closed form ---------------------------------------------------------
+def test_driver_mean_against_the_closed_form_expectation(cap):
+    """MC mean of T = target/g + k w tau against its expectation by quadrature (another route).
+
+    E[1/g] for g ~ N(1, s) is integrated numerically; E[tau] is the uniform's midpoint.
+    """
+    target, rate, speed = 25.0, 80.0, 6.0
+    n = 3000
+    d = C.draw(cap, n, 5)
+    ticks = []
+    out = C.run(C.closed_form_run_one(target, rate, speed), d, progress=ticks.append)
+    assert len(ticks) == n and set(out) >= {"final_torque", "mu_G", "delay", "gain"}
+    s = cap.tool["transducer_std"]
+    inv_g, _ = integrate.quad(lambda g: stats.norm.pdf(g, 1, s) / g, 1 - 8 * s, 1 + 8 * s)
+    tau = 0.5 * (cap.tool["delay_min"] + cap.tool["delay_max"])
+    expected = target * inv_g + rate * speed * tau
+    spread = np.std(out["final_torque"], ddof=1)
+    assert abs(np.mean(out["final_torque"]) - expected) < 4 * spread / math.sqrt(n)
+
+
+def test_run_refuses_changing_keys(cap):
+    d = C.draw(cap, 3, 0)
+    with pytest.raises(ValueError, match="keys"):
+        C.run(lambda dr: {"a": 1.0} if dr.index == 0 else {"b": 1.0}, d)
+
+
+# -- data file ----------------------------------------------------------------------------
+def _edit(data_copy, section, key, value, unit=None):
+    path = data_copy / "capability.yaml"
+    doc = yaml.safe_load(path.read_text())
+    doc[section][key]["value"] = value
+    if unit is not None:
+        doc[section][key]["unit"] = unit
+    path.write_text(yaml.safe_dump(doc))
+
+
+@pytest.mark.parametrize("section, key, value, unit, words", [
+    ("tool", "delay_min", 5.0, None, "tool.delay_min: 5 ms must not exceed tool.delay_max"),
+    ("friction", "thread_mean", 0.2, None, "friction.thread_mean: 0.2 lies outside"),
+    ("friction", "head_min", 0.2, None, "friction.head_min: 0.2 must be below friction.head_max"),
+    ("study", "tightenings_per_joint", 12.5, None, "not a whole number"),
+    ("study", "tightenings_per_joint", 1, None, "study.tightenings_per_joint"),
+    ("requirement", "min_preload", 11, "N m", "expected a force"),
+    ("requirement", "torque_tolerance", 150, "%", "too large"),
+])
+def test_data_file_bad_values(data_copy, section, key, value, unit, words):
+    _edit(data_copy, section, key, value, unit)
+    with pytest.raises(ParameterError, match=words.replace(".", r"\.")):
+        load_capability(data_copy)
+
+
+def test_data_file_units_are_converted(cap):
+    assert cap.requirement["min_preload"] == pytest.approx(11e3)
+    assert cap.tool["delay_min"] == pytest.approx(0.3e-3)
+    assert cap.requirement["torque_tolerance"] == pytest.approx(0.10)
+    assert isinstance(cap.study["tightenings_per_joint"], int)
+
+
+# -- the exercise ---------------------------------------------------------------------------
+def rejected(answer, *words):
+    assert isinstance(answer, Answer) and not answer, repr(answer)
+    low = answer.message.lower()
+    assert all(w.lower() in low for w in words), answer.message
+    return answer
+
+
+SAMPLE = list(np.random.default_rng(1).normal(24.6, 0.35, 25))      # off-centre in 22.5 .. 27.5
+LIMITS = (22.5, 27.5)
+
+
+def _right():
+    c = C.capability(SAMPLE, *LIMITS)
+    return c
+
+
+def test_exercise_reexported():
+    assert checks.exercise_16_capability is exercise_16_capability
+
+
+def test_exercise_worked_solution(params):
+    c = _right()
+    assert c.mean - LIMITS[0] < LIMITS[1] - c.mean           # the lower side is the smaller: min matters
+    assert exercise_16_capability(params, SAMPLE, *LIMITS, c.cm, c.cmk)
+    assert exercise_16_capability(params, np.array(SAMPLE), *LIMITS, round(c.cm, 3), round(c.cmk, 3))
+
+
+def _wrong(kind):
+    c = _right()
+    x = np.asarray(SAMPLE)
+    s0 = np.std(x)
+    lsl, usl = LIMITS
+    up, low = (usl - c.mean) / (3 * c.std), (c.mean - lsl) / (3 * c.std)
+    return {
+        "cm_sigma": ((usl - lsl) / c.std, c.cmk, ["Cm", "6 sigma"]),
+        "cm_3sigma": ((usl - lsl) / (3 * c.std), c.cmk, ["3 sigma"]),
+        "cm_population": ((usl - lsl) / (6 * s0), c.cmk, ["population"]),
+        "cm_is_cmk": (c.cmk, c.cmk, ["that is cmk"]),
+        "cmk_upper": (c.cm, up, ["upper side", "smaller"]),
+        "cmk_max": (c.cm, max(up, low), ["smaller of the two sides"]),
+        "cmk_6s": (c.cm, c.cmk / 2, ["6 s"]),
+        "cmk_population": (c.cm, min(usl - c.mean, c.mean - lsl) / (3 * s0), ["population"]),
+        "cmk_is_cm": (c.cm, c.cm, ["that is cm"]),
+    }[kind]
+
+
+@pytest.mark.parametrize("kind", ["cm_sigma", "cm_3sigma", "cm_population", "cm_is_cmk", "cmk_upper",
+                                  "cmk_max", "cmk_6s", "cmk_population", "cmk_is_cm"])
+def test_exercise_rejects_common_mistakes(params, kind):
+    cm, cmk, words = _wrong(kind)
+    rejected(exercise_16_capability(params, SAMPLE, *LIMITS, cm, cmk), *words)
+
+
+@pytest.mark.parametrize("torques, lsl, usl, cm, cmk, words", [
+    (SAMPLE, 22.5, 27.5, None, 1.0, ["no answer"]),
+    (SAMPLE, 22.5, 27.5, "2.1", 1.0, ["text"]),
+    ([25.0], 22.5, 27.5, 2.0, 1.0, ["two"]),
+    ([25.0, 25.0], 22.5, 27.5, 2.0, 1.0, ["equal"]),
+    (SAMPLE, 27.5, 22.5, 2.0, 1.0, ["below"]),
+    ("abc", 22.5, 27.5, 2.0, 1.0, ["list or array"]),
+])
+def test_exercise_bad_input(params, torques, lsl, usl, cm, cmk, words):
+    rejected(exercise_16_capability(params, torques, lsl, usl, cm, cmk), *words)
+
+
+anything = st.one_of(st.none(), st.booleans(), st.text(max_size=5), st.floats(allow_nan=True, allow_infinity=True),
+                     st.integers(-10 ** 9, 10 ** 9), st.lists(st.floats(allow_nan=True), max_size=4))
+
+
+def test_exercise_never_raises(params):
+    @settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.tuples(anything, anything, anything, anything, anything))
+    def run(args):
+        answer = exercise_16_capability(params, *args)
+        assert isinstance(answer, Answer) and answer.message and "\n" not in answer.message
+        assert "could not evaluate" not in answer.message
+
+    run()
