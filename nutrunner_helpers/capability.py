@@ -35,7 +35,9 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 __all__ = ["Draw", "Draws", "draw", "run", "Capability", "capability", "tightening_factor",
-           "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed"]
+           "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
+           "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
+           "iso_capability", "strategy_study"]
 
 #: Most tightenings one study may run (a guard against a typo such as 10**9).
 N_MAX = 100_000
@@ -141,20 +143,60 @@ def draw(cap, n: int, seed: int) -> Draws:
     )
 
 
+_JOB: tuple | None = None          # (run_one, draws) of the pool being run, read by forked workers
+
+
+def _run_chunk(indices) -> list:
+    run_one, draws = _JOB
+    return [dict(run_one(draws[k])) for k in indices]
+
+
+def _fork_available() -> bool:
+    import multiprocessing as mp
+
+    return "fork" in mp.get_all_start_methods()
+
+
 def run(run_one: Callable[[Draw], Mapping], draws: Draws,
-        progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
+        progress: Callable[[int], None] | None = None, workers: int = 1) -> dict[str, np.ndarray]:
     """Run ``run_one`` on every draw; the results stacked, one array per key.
 
     ``run_one(draw)`` returns a mapping of numbers (or bools, or text); every
-    call must return the same keys.  ``progress(1)`` is called after each
-    tightening.  The draws' own arrays are added as ``mu_G``, ``mu_K``,
-    ``delay``, ``gain``.
+    call must return the same keys.  ``progress(k)`` is called after each
+    ``k`` tightenings done.  The draws' own arrays are added as ``mu_G``,
+    ``mu_K``, ``delay``, ``gain``.
+
+    ``workers > 1`` runs the draws in that many forked processes (where the
+    platform forks; else in this one).  Each draw's result depends on the
+    draw alone, so the arrays are the same, in the same order, whatever
+    ``workers`` is.
     """
-    rows = []
-    for d in draws:
-        rows.append(dict(run_one(d)))
-        if progress is not None:
-            progress(1)
+    global _JOB
+    n = len(draws)
+    workers = check_count(workers, "workers", least=1)
+    if workers > 1 and n >= 2 * workers and _fork_available():
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        rows: list = [None] * n
+        chunks = [c for c in np.array_split(np.arange(n), min(n, 8 * workers)) if len(c)]
+        _JOB = (run_one, draws)
+        try:
+            with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+                futures = {pool.submit(_run_chunk, c.tolist()): c for c in chunks}
+                for f in as_completed(futures):
+                    for k, row in zip(futures[f], f.result()):
+                        rows[k] = row
+                    if progress is not None:
+                        progress(len(futures[f]))
+        finally:
+            _JOB = None
+    else:
+        rows = []
+        for d in draws:
+            rows.append(dict(run_one(d)))
+            if progress is not None:
+                progress(1)
     if not rows:
         raise ValueError("no draws to run")
     keys = list(rows[0])
@@ -277,3 +319,244 @@ def closed_form_run_one(target: float, rate: float, speed: float) -> Callable[[D
         return {"shutoff_torque": shutoff, "final_torque": shutoff + rate * speed * d.delay,
                 "final_angle": shutoff / rate + speed * d.delay}
     return run_one
+
+
+# -- the M8 joint from VDI 2230, and the three strategies ------------------------------
+@dataclass(frozen=True)
+class BoltJoint:
+    """One random M8 joint: the tightening :class:`program.Joint` and its preload law.
+
+    ``lead`` = P/(2 pi) [m/rad] turns the angle after head contact into the
+    bolt's stretch; ``k_axial`` [N/m] the bolt's stiffness (VDI 2230 substitute
+    lengths, clamped parts rigid); ``F_yield`` [N] the preload at R_p0.2
+    (VDI 2230's rule, nu = 1, for this joint's mu_G); ``hardening`` [-] the
+    slope above it over the elastic one (E_t/E).
+    """
+
+    joint: object
+    mu_G: float
+    mu_K: float
+    lead: float
+    k_axial: float
+    F_yield: float
+    hardening: float
+
+    def preload(self, angle) -> np.ndarray:
+        """Preload [N] after the angle ``angle`` [rad] past head contact (the bilinear bolt law)."""
+        from . import vdi2230 as V
+
+        return V.bolt_force(self.lead * np.maximum(np.asarray(angle, dtype=float), 0.0), self.k_axial,
+                            self.F_yield, self.hardening)
+
+
+def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
+    """The M8 joint for the frictions ``mu_G``, ``mu_K`` [-], by VDI 2230.
+
+    After head contact a turn ``a`` stretches the bolt by ``(P/2 pi) a``; the
+    preload rises at ``c = (P/2 pi) k_axial`` [N/rad], and the torque at
+    ``c`` times the torque factor ``0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2``:
+    the pitch term is the joint's spring part (it gives the torque back when
+    the nut turns back), the two friction terms its friction part.  Above
+    ``F_yield`` both rise ``hardening`` times slower (:class:`program.Joint`'s
+    ``yield_angle`` and ``plastic_ratio``).  The prevailing torque, the snug
+    angle and the damping are those of ``data/joints.yaml``'s ``m8`` (``base``).
+    """
+    from dataclasses import replace
+
+    from . import vdi2230 as V
+    from .program import load_joint
+
+    t, g = bolt.thread, bolt.grade
+    base = load_joint(params, "m8") if base is None else base
+    lead = t.P / (2.0 * math.pi)
+    k_axial = V.bolt_stiffness(t, bolt.resilience, params.screw.E, params.screw.L0)
+    c = lead * k_axial
+    factor = float(V.torque_factor(t, mu_G, mu_K))
+    pitch = V.VDI_PITCH * t.P
+    F_y = float(V.preload_at_yield(t, g, mu_G, 1.0))
+    hardening = g.E_t / params.screw.E
+    joint = replace(base, name="m8 (VDI 2230)", spring_rate=c * pitch, friction_rate=c * (factor - pitch),
+                    yield_angle=F_y / c, plastic_ratio=hardening,
+                    description=f"M8 by VDI 2230: mu_G = {mu_G:.3f}, mu_K = {mu_K:.3f}")
+    return BoltJoint(joint=joint, mu_G=float(mu_G), mu_K=float(mu_K), lead=lead, k_axial=k_axial,
+                     F_yield=F_y, hardening=hardening)
+
+
+def strategy_programs(params, cap, bolt, program=None) -> dict:
+    """The three strategies on the M8 joint, as programs: ``{name: (Program, from_snug)}``.
+
+    Derived from the default program's final step (speed, measurement, brake)
+    and ``cap``:
+
+    ``torque``
+        one step to the torque that gives F_Mzul (nu = 0.9) at the *lowest*
+        friction of the class (VDI 2230's rule: the largest preload stays
+        permissible), started at head contact;
+    ``torque+angle``
+        the rundown to the snug torque ``cap.m8["snug_torque"]``, then a final
+        angle, *taught* as a plant does it: the angle the tool measures from
+        snug to the end in one run on the nominal joint (mean frictions) to the
+        torque that gives it F_Mzul at nu (the tool's angle includes the
+        gears' twist and the hand's give, so a hand-computed (F - F_snug)/c
+        would fall short);
+    ``yield``
+        one step until the measured gradient falls below
+        ``cap.m8["yield_ratio"]`` of its value when armed, armed halfway to
+        the nominal joint's yield angle, started at head contact.
+    """
+    from dataclasses import replace
+
+    from . import vdi2230 as V
+    from .program import load_program
+
+    prog = load_program() if program is None else program
+    fr = cap.friction
+    t, g = bolt.thread, bolt.grade
+    from .tightening import tighten
+
+    T_A = float(V.tightening_torque(t, g, fr["thread_min"], fr["head_min"], bolt.nu))
+    nom = m8_joint(params, bolt, fr["thread_mean"], fr["head_mean"])
+    K = float(V.torque_factor(t, fr["thread_mean"], fr["head_mean"]))
+    F_aim = float(V.preload_at_yield(t, g, fr["thread_mean"], bolt.nu))
+    final = prog.final
+    torque = replace(prog, name="torque", steps=(replace(final, target_torque=T_A),))
+    rundown = replace(prog.steps[0], snug_torque=cap.m8["snug_torque"], snug_gradient=None, torque_limit=None)
+    teach = replace(prog, name="teach-in", steps=(rundown, replace(
+        final, target_torque=nom.joint.prevailing_torque + K * F_aim)))
+    taught = tighten(params, teach, nom.joint, delay=0.5 * (cap.tool["delay_min"] + cap.tool["delay_max"]))
+    if not taught.ok:
+        raise ValueError(f"the teach-in run of the angle on the nominal M8 joint failed: {'; '.join(taught.nok)}")
+    angle_step = replace(final, until="angle", angle=taught.final_angle, target_torque=None)
+    t_angle = replace(prog, name="torque+angle", steps=(rundown, angle_step))
+    y_step = replace(final, until="yield", yield_ratio=cap.m8["yield_ratio"], target_torque=None,
+                     gradient_arm_angle=0.5 * nom.joint.yield_angle)
+    yld = replace(prog, name="yield", steps=(y_step,))
+    return {"torque": (torque, True), "torque+angle": (t_angle, False), "yield": (yld, True)}
+
+
+class TighteningRun:
+    """``run_one(draw)`` with the exact solver: one :func:`tightening.tighten` per draw.
+
+    ``joint_of(draw)`` gives the joint: a :class:`program.Joint`, or a
+    :class:`BoltJoint` (then the preload is computed from the joint's angle at
+    the end with the bilinear bolt law).  The draw's ``gain`` and ``delay`` go
+    to the transducer and the shut-off.  Returns ``ok``, ``final_torque``
+    (the tool's reading), ``peak_torque`` (the joint's largest torque after
+    shut-off, what a reference transducer in the joint reads),
+    ``final_angle`` [rad], ``stalled`` (the current reached its limit) and,
+    for a bolt, ``preload`` [N], ``F_yield`` [N] and ``beyond_yield``.
+    """
+
+    def __init__(self, params, program, joint_of, from_snug: bool = True):
+        self.params, self.program, self.joint_of, self.from_snug = params, program, joint_of, from_snug
+
+    def __call__(self, d: Draw) -> dict:
+        from .tightening import tighten
+
+        j = self.joint_of(d)
+        bolt = j if isinstance(j, BoltJoint) else None
+        r = tighten(self.params, self.program, bolt.joint if bolt else j, transducer_gain=d.gain,
+                    delay=d.delay, from_snug=self.from_snug)
+        nan = float("nan")
+        out = {"ok": r.ok, "nok": "; ".join(r.nok), "final_torque": r.final_torque,
+               "peak_torque": r.peak_torque,
+               "final_angle": nan if r.final_angle is None else r.final_angle,
+               "stalled": _stalled(r)}
+        if bolt is not None:
+            a_end = float(r.sim.at("joint_angle", float(r.sim.t[-1])))
+            out.update(preload=float(bolt.preload(a_end)), F_yield=bolt.F_yield,
+                       beyond_yield=bool(a_end > bolt.joint.yield_angle))
+        return out
+
+
+def _stalled(r) -> bool:
+    """The current reference reached its limit during the last step (the drive could not keep its speed)."""
+    last = len(r.program.steps) - 1
+    return any(name == "ihi" and mode.step == last and mode.phase == "run" for _, name, mode in r.sim.events)
+
+
+def _friction_scale(bolt, cap, d: Draw) -> float:
+    """The friction terms of the torque factor at the draw over those at the mean frictions."""
+    from . import vdi2230 as V
+
+    t, fr = bolt.thread, cap.friction
+    pitch = V.VDI_PITCH * t.P
+    return ((float(V.torque_factor(t, d.mu_G, d.mu_K)) - pitch)
+            / (float(V.torque_factor(t, fr["thread_mean"], fr["head_mean"])) - pitch))
+
+
+def iso_joint_of(params, cap, bolt, name: str, target_torque: float):
+    """``joint_of(draw)`` for an ISO 5393 test joint whose friction part scatters with the draw.
+
+    The joint of ``data/joints.yaml`` (rate from the angle to the target) has
+    its friction rate scaled by the draw's friction terms of the M8 torque
+    factor over the mean's (:func:`_friction_scale`): the test joint's
+    friction scatters as a bolt's does.
+    """
+    from dataclasses import replace
+
+    from .program import load_joint
+
+    base = load_joint(params, name, target_torque=target_torque)
+    return lambda d: replace(base, friction_rate=base.friction_rate * _friction_scale(bolt, cap, d))
+
+
+def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None, seed: int = 1,
+                   program=None, progress=None, workers: int = 1) -> dict:
+    """The capability test on an ISO 5393 joint: ``n`` tightenings with the default program's final step.
+
+    Started at head contact (``from_snug``), to the final step's target.
+    The statistics are of the joint's peak torque (what the standard's
+    reference transducer in the joint reads), against USL, LSL = target
+    (1 +/- tolerance).  Returns ``joint``, ``n``, ``seed``, ``target``,
+    ``capability`` (:class:`Capability`), ``runs`` (arrays, :func:`run`) and
+    ``nok`` (number of NOK verdicts).
+    """
+    from .program import load_program
+
+    from .program import JOINTS
+
+    if joint not in ("hard", "soft"):
+        raise ValueError(f"joint must be 'hard' or 'soft' (an ISO 5393 test joint), got {joint!r}"
+                         if joint in JOINTS else f"unknown joint {joint!r}; choose hard or soft")
+    prog = load_program() if program is None else program
+    n = cap.study["tightenings_per_joint"] if n is None else n
+    draws = draw(cap, n, seed)
+    target = prog.final.target_torque
+    runner = TighteningRun(params, prog, iso_joint_of(params, cap, bolt, joint, target), from_snug=True)
+    runs = run(runner, draws, progress=progress, workers=workers)
+    tol, req = cap.requirement["torque_tolerance"], cap.requirement
+    c = capability(runs["peak_torque"], target * (1 - tol), target * (1 + tol), req["cm_min"],
+                   req["cmk_min"], what=f"{joint} joint")
+    return {"joint": joint, "n": len(draws), "seed": draws.seed, "target": target, "capability": c,
+            "runs": runs, "nok": int(np.sum(~runs["ok"].astype(bool)))}
+
+
+def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, program=None,
+                   progress=None, workers: int = 1) -> dict:
+    """The three strategies (:func:`strategy_programs`) on the same ``n`` random M8 joints.
+
+    Returns ``{name: {"program", "runs", "alpha_A", "beyond_yield", "below_min",
+    "stalled", "preload": Capability-free summary (mean, std, min, max)}}``
+    and ``"draws"``.
+    """
+    n = cap.study["notebook_joints"] if n is None else n
+    draws = draw(cap, n, seed)
+    base = None
+    from .program import load_joint
+
+    base = load_joint(params, "m8")
+    joint_of = lambda d: m8_joint(params, bolt, d.mu_G, d.mu_K, base)       # noqa: E731
+    out = {"draws": draws}
+    F_min = cap.requirement["min_preload"]
+    for name, (prog, from_snug) in strategy_programs(params, cap, bolt, program).items():
+        runs = run(TighteningRun(params, prog, joint_of, from_snug), draws, progress=progress,
+                   workers=workers)
+        F = runs["preload"]
+        out[name] = {"program": prog, "runs": runs, "alpha_A": tightening_factor(F),
+                     "beyond_yield": float(np.mean(runs["beyond_yield"])),
+                     "below_min": fraction_below(F, F_min),
+                     "stalled": float(np.mean(runs["stalled"])),
+                     "preload": {"mean": float(np.mean(F)), "std": float(np.std(F, ddof=1)),
+                                 "min": float(np.min(F)), "max": float(np.max(F))}}
+    return out
