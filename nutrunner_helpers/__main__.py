@@ -1,5 +1,6 @@
 """Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``,
-``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--format table|json]``.
+``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--format table|json]``,
+``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--format table|json]``.
 
 Exit status: 0 when every row was computed, 1 when a row could not be computed
 for the given data (it prints as "not computed", with the reason), 2 for bad
@@ -24,9 +25,19 @@ def main(argv=None) -> int:
     tig.add_argument("--joint", default="hard", help="hard, soft or m8 (data/joints.yaml)")
     tig.add_argument("--final-speed", default=None, help="final step's output speed [rpm]")
     tig.add_argument("--format", choices=["table", "json"], default="table")
+    cpb = sub.add_parser("capability", help="Monte-Carlo capability test on an ISO 5393 joint (Cm, Cmk)")
+    cpb.add_argument("--joint", default="hard", help="hard or soft (ISO 5393 test joints)")
+    cpb.add_argument("--n", default=None, help="tightenings (default: data/capability.yaml, at least 2)")
+    cpb.add_argument("--seed", default="1", help="seed of the random draws, a whole number >= 0")
+    cpb.add_argument("--workers", default=None, help="processes (default: up to 2); results do not depend on it")
+    cpb.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
+                     help="progress bar on stderr (auto: in a terminal, after about a second)")
+    cpb.add_argument("--format", choices=["table", "json"], default="table")
     args = parser.parse_args(argv)
     if args.command == "tighten":
         return _tighten(args)
+    if args.command == "capability":
+        return _capability(args)
 
     from .parameters import ParameterError, load_parameters
     from .report import format_rows, report_rows
@@ -103,6 +114,73 @@ def _tighten_table(d: dict) -> str:
               f"peak current     {fmt(d['peak_current_A'], '.2f')} A (limit {d['current_limit_A']:.2f} A)",
               f"result           {d['verdict']}" + ("" if not d["nok"] else ": " + "; ".join(d["nok"]))]
     return "\n".join(lines)
+
+
+def _whole(text, what: str) -> int:
+    """A whole number from the command line, or ValueError naming the option."""
+    try:
+        return int(str(text).strip())
+    except ValueError:
+        raise ValueError(f"{what}: expected a whole number, got {text!r}") from None
+
+
+def _capability(args) -> int:
+    """``capability``: exit 0 when the tool passes, 1 when it fails, 2 for bad input (one line)."""
+    import json
+    import os
+
+    from .capability import check_count, check_seed, iso_capability
+    from .parameters import ParameterError, load_bolt, load_capability, load_parameters
+
+    try:
+        joint = str(args.joint).strip().lower()
+        if joint not in ("hard", "soft"):
+            raise ValueError(f"--joint: {args.joint!r} is not an ISO 5393 test joint; choose hard or soft")
+        cap = load_capability()
+        n = check_count(cap.study["tightenings_per_joint"] if args.n is None else _whole(args.n, "--n"), "--n")
+        seed = check_seed(_whole(args.seed, "--seed"), "--seed")
+        workers = (min(2, os.cpu_count() or 1) if args.workers is None
+                   else check_count(_whole(args.workers, "--workers"), "--workers", least=1))
+        params, bolt = load_parameters(), load_bolt()
+    except (ParameterError, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    from tqdm import tqdm
+
+    disable = {"auto": None, "always": False, "never": True}[args.progress]
+    with tqdm(total=n, desc=f"{joint} joint", unit="tightening", file=sys.stderr, disable=disable,
+              delay=0.0 if args.progress == "always" else 1.0, leave=False) as bar:
+        try:
+            res = iso_capability(params, cap, bolt, joint, n=n, seed=seed, progress=bar.update,
+                                 workers=workers)
+        except (ParameterError, ValueError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    c = res["capability"]
+    out = {"joint": joint, "n": c.n, "seed": seed, "target_torque_Nm": res["target"], "lsl_Nm": c.lsl,
+           "usl_Nm": c.usl, "mean_Nm": c.mean, "std_Nm": c.std, "six_sigma_Nm": c.six_sigma,
+           "six_sigma_percent": 100 * c.six_sigma / c.mean, "cm": c.cm, "cmk": c.cmk,
+           "cm_min": c.cm_min, "cmk_min": c.cmk_min, "verdict": c.verdict, "nok": res["nok"],
+           "statistic": "peak joint torque after shut-off (a reference transducer in the joint)"}
+    if args.format == "json":
+        print(json.dumps(out, indent=2))
+    else:
+        print(_capability_table(out))
+    return 0 if c.passed else 1
+
+
+def _capability_table(d: dict) -> str:
+    return "\n".join([
+        f"capability test on the ISO 5393 {d['joint']} joint (simplified, in the manner of the standard)",
+        f"tightenings      {d['n']} (seed {d['seed']}); NOK verdicts {d['nok']}",
+        f"statistic        {d['statistic']}",
+        f"tolerance        {d['lsl_Nm']:.4g} .. {d['usl_Nm']:.4g} N m (target {d['target_torque_Nm']:.4g} N m)",
+        f"mean             {d['mean_Nm']:.4f} N m",
+        f"std (sample)     {d['std_Nm']:.4f} N m",
+        f"6 sigma          {d['six_sigma_Nm']:.4f} N m ({d['six_sigma_percent']:.2f} % of the mean)",
+        f"Cm               {d['cm']:.3f} (required >= {d['cm_min']:g})",
+        f"Cmk              {d['cmk']:.3f} (required >= {d['cmk_min']:g})",
+        f"verdict          {d['verdict']}"])
 
 
 if __name__ == "__main__":

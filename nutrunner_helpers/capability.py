@@ -53,18 +53,18 @@ def check_count(n, what: str = "n", least: int = 2) -> int:
             raise ValueError(f"{what} must be a whole number of tightenings, got {n!r}")
     n = int(n)
     if not least <= n <= N_MAX:
-        why = (f"at least {least} (a standard deviation needs two values)" if n < least
-               else f"at most {N_MAX}")
+        why = (f"at most {N_MAX}" if n > least else
+               f"at least {least}" + (" (a standard deviation needs two values)" if least == 2 else ""))
         raise ValueError(f"{what} must be {why}, got {n}")
     return n
 
 
-def check_seed(seed) -> int:
+def check_seed(seed, what: str = "seed") -> int:
     """``seed`` as a non-negative int, or ValueError (one line)."""
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral):
-        raise ValueError(f"seed must be a whole number (e.g. 1), got {seed!r}")
+        raise ValueError(f"{what} must be a whole number (e.g. 1), got {seed!r}")
     if seed < 0:
-        raise ValueError(f"seed must not be negative, got {seed}")
+        raise ValueError(f"{what} must not be negative, got {seed}")
     return int(seed)
 
 

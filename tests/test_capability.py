@@ -260,3 +260,92 @@ def test_exercise_never_raises(params):
         assert "could not evaluate" not in answer.message
 
     run()
+
+
+# -- the command line -------------------------------------------------------------------------
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "nutrunner_helpers", "capability", *args],
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--n", "1"], "--n must be at least 2"),
+    (["--n", "2.5"], "--n: expected a whole number"),
+    (["--seed", "abc"], "--seed: expected a whole number"),
+    (["--seed", "-3"], "--seed must not be negative"),
+    (["--joint", "wobbly"], "not an ISO 5393 test joint"),
+    (["--joint", "m8"], "not an ISO 5393 test joint"),
+    (["--workers", "0"], "--workers must be at least 1"),
+])
+def test_cli_bad_arguments_exit_2_with_one_line(args, words):
+    p = _cli(*args)
+    assert p.returncode == 2, p.stderr
+    assert p.stdout == ""
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], p.stderr
+
+
+def test_cli_json_is_never_mixed_with_progress():
+    """With the progress bar forced on, stdout is one JSON document and the bar is on stderr."""
+    p = _cli("--joint", "soft", "--n", "6", "--seed", "2", "--workers", "1", "--progress", "always",
+             "--format", "json")
+    assert p.returncode in (0, 1), p.stderr
+    out = json.loads(p.stdout)                       # nothing but the JSON on stdout
+    assert out["n"] == 6 and out["joint"] == "soft" and out["verdict"] in ("pass", "fail")
+    assert "tightening" in p.stderr                  # tqdm's bar went to stderr
+    assert all(math.isfinite(out[k]) for k in ("mean_Nm", "std_Nm", "cm", "cmk"))
+
+
+def test_cli_same_seed_same_numbers_whatever_the_workers():
+    a = json.loads(_cli("--n", "8", "--seed", "4", "--workers", "1", "--format", "json").stdout)
+    b = json.loads(_cli("--n", "8", "--seed", "4", "--workers", "2", "--format", "json").stdout)
+    assert a == b
+
+
+# -- the exact solver route (one small study) -----------------------------------------------------
+@pytest.fixture(scope="module")
+def bolt():
+    from nutrunner_helpers.parameters import load_bolt
+    return load_bolt()
+
+
+def test_iso_mean_against_the_energy_balance(params, cap, bolt):
+    """The MC mean peak torque on the hard joint against tightening.energy_overshoot at the nominal draw.
+
+    energy_overshoot is an upper estimate (it neglects the motor's torque in the delay and the
+    brake), so the MC mean must lie between the target/E[gain] and it, within 2 %.
+    """
+    from nutrunner_helpers import program, tightening
+
+    res = C.iso_capability(params, cap, bolt, "hard", n=12, seed=3)
+    target = res["target"]
+    joint = program.load_joint(params, "hard", target_torque=target)
+    prog = program.load_program()
+    mid = 0.5 * (cap.tool["delay_min"] + cap.tool["delay_max"])
+    upper = tightening.energy_overshoot(params, joint, prog.final.speed, target,
+                                        delay=mid + prog.measurement.period)
+    mean = res["capability"].mean
+    assert target * 0.98 < mean < upper * 1.02, (mean, target, upper)
+    assert res["nok"] == 0
+
+
+def test_m8_joint_rates_match_the_vdi_torque_rate(params, bolt):
+    """Spring plus friction rate is vdi2230.torque_rate; the preload law meets F_yield at the yield angle."""
+    from nutrunner_helpers import vdi2230 as V
+
+    bj = C.m8_joint(params, bolt, 0.10, 0.14)
+    k = V.bolt_stiffness(bolt.thread, bolt.resilience, params.screw.E, params.screw.L0)
+    assert bj.joint.rate == pytest.approx(float(V.torque_rate(bolt.thread, 0.10, 0.14, k)), rel=1e-12)
+    assert float(bj.preload(bj.joint.yield_angle)) == pytest.approx(bj.F_yield, rel=1e-12)
+    # the joint's own torque law, turned back to a preload by the torque factor (another route)
+    a = 0.5 * bj.joint.yield_angle
+    T = bj.joint.torque(bj.joint.snug_angle + a) - bj.joint.prevailing_torque
+    assert T / float(V.torque_factor(bolt.thread, 0.10, 0.14)) == pytest.approx(float(bj.preload(a)), rel=1e-12)
+
+
+def test_run_same_results_in_forked_workers(cap):
+    d = C.draw(cap, 12, 9)
+    f = C.closed_form_run_one(20.0, 50.0, 5.0)
+    one, two = C.run(f, d), C.run(f, d, workers=2)
+    for key in one:
+        assert np.array_equal(one[key], two[key])
