@@ -33,6 +33,25 @@ def _median_time(fn, repeat):
     return statistics.median(times), out
 
 
+def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
+    """Wall time of ``n`` Monte-Carlo tightenings of the capability test (hard joint, from snug).
+
+    ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
+    """
+    from .capability import iso_capability
+    from .parameters import load_bolt, load_capability, load_parameters
+
+    params, cap, bolt = load_parameters(), load_capability(), load_bolt()
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    iso_capability(params, cap, bolt, "hard", n=2, seed=0)              # warm caches once
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = iso_capability(params, cap, bolt, "hard", n=n, seed=1, workers=workers)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"name": f"capability: {n} tightenings, hard joint, from snug, {workers} worker(s)",
+            "tightenings": n, "workers": workers, "wall_s": wall, "parent_cpu_s": cpu,
+            "ms_per_tightening": 1e3 * wall / n, "cm": res["capability"].cm}
+
+
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     import control
 
@@ -110,7 +129,9 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     ratios = {c["name"]: c["median_ms"] / wb for c in cases[1:]}
     case = (f"clamping PI: P={ctrl.kp:.4g} V·s/rad, I={ctrl.ki:.4g} V/rad, K_pf={ctrl.prefilter:.5g},"
             f" mu={mu:g}, stop at {target:g} N m")
-    return {"case": case,
+    capab = capability_timing()
+    capab["x_workbook_run"] = capab["ms_per_tightening"] / wb
+    return {"case": case, "capability": capab,
             "slider_view": "notebook 09 clamping view (3 axes), P moved; simulation + set_data + full Agg redraw",
             "stop_time_s": t_stop, "cases": cases,
             "slider_update_ms": 1e3 * statistics.median(totals),
@@ -138,6 +159,9 @@ def main(argv=None) -> int:
         print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
+    c = out["capability"]
+    print(f"{c['name']}: {c['wall_s']:.2f} s wall, {c['ms_per_tightening']:.2f} ms each"
+          f" ({c['x_workbook_run']:.1f} x the workbook clamping run)")
     return 0
 
 
