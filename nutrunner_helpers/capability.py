@@ -21,6 +21,11 @@ tightenings), the 6 sigma scatter, ``Cm = (USL - LSL)/(6 s)`` and
 preload the tightening factor ``alpha_A = F_max/F_min`` of the sample
 (:func:`tightening_factor`).
 
+The M8 joints of the strategies are built from VDI 2230 (:func:`m8_joint`,
+:mod:`vdi2230`), the strategies are programs of :mod:`program`
+(:func:`strategy_programs`), and :func:`iso_capability` and
+:func:`strategy_study` run them.
+
 Nothing here reads the clock; a ``progress`` callback, if given, is told
 after each tightening and decides nothing.
 """
@@ -28,11 +33,15 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Mapping
 
 import numpy as np
 from scipy.special import ndtr, ndtri
+
+from . import vdi2230 as V
+from .program import JOINTS, Joint, load_joint, load_program
+from .tightening import tighten
 
 __all__ = ["Draw", "Draws", "draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
@@ -333,7 +342,7 @@ class BoltJoint:
     slope above it over the elastic one (E_t/E).
     """
 
-    joint: object
+    joint: Joint
     mu_G: float
     mu_K: float
     lead: float
@@ -343,8 +352,6 @@ class BoltJoint:
 
     def preload(self, angle) -> np.ndarray:
         """Preload [N] after the angle ``angle`` [rad] past head contact (the bilinear bolt law)."""
-        from . import vdi2230 as V
-
         return V.bolt_force(self.lead * np.maximum(np.asarray(angle, dtype=float), 0.0), self.k_axial,
                             self.F_yield, self.hardening)
 
@@ -361,11 +368,6 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
     ``yield_angle`` and ``plastic_ratio``).  The prevailing torque, the snug
     angle and the damping are those of ``data/joints.yaml``'s ``m8`` (``base``).
     """
-    from dataclasses import replace
-
-    from . import vdi2230 as V
-    from .program import load_joint
-
     t, g = bolt.thread, bolt.grade
     base = load_joint(params, "m8") if base is None else base
     lead = t.P / (2.0 * math.pi)
@@ -404,16 +406,9 @@ def strategy_programs(params, cap, bolt, program=None) -> dict:
         ``cap.m8["yield_ratio"]`` of its value when armed, armed halfway to
         the nominal joint's yield angle, started at head contact.
     """
-    from dataclasses import replace
-
-    from . import vdi2230 as V
-    from .program import load_program
-
     prog = load_program() if program is None else program
     fr = cap.friction
     t, g = bolt.thread, bolt.grade
-    from .tightening import tighten
-
     T_A = float(V.tightening_torque(t, g, fr["thread_min"], fr["head_min"], bolt.nu))
     nom = m8_joint(params, bolt, fr["thread_mean"], fr["head_mean"])
     K = float(V.torque_factor(t, fr["thread_mean"], fr["head_mean"]))
@@ -451,8 +446,6 @@ class TighteningRun:
         self.params, self.program, self.joint_of, self.from_snug = params, program, joint_of, from_snug
 
     def __call__(self, d: Draw) -> dict:
-        from .tightening import tighten
-
         j = self.joint_of(d)
         bolt = j if isinstance(j, BoltJoint) else None
         r = tighten(self.params, self.program, bolt.joint if bolt else j, transducer_gain=d.gain,
@@ -477,8 +470,6 @@ def _stalled(r) -> bool:
 
 def _friction_scale(bolt, cap, d: Draw) -> float:
     """The friction terms of the torque factor at the draw over those at the mean frictions."""
-    from . import vdi2230 as V
-
     t, fr = bolt.thread, cap.friction
     pitch = V.VDI_PITCH * t.P
     return ((float(V.torque_factor(t, d.mu_G, d.mu_K)) - pitch)
@@ -493,10 +484,6 @@ def iso_joint_of(params, cap, bolt, name: str, target_torque: float):
     factor over the mean's (:func:`_friction_scale`): the test joint's
     friction scatters as a bolt's does.
     """
-    from dataclasses import replace
-
-    from .program import load_joint
-
     base = load_joint(params, name, target_torque=target_torque)
     return lambda d: replace(base, friction_rate=base.friction_rate * _friction_scale(bolt, cap, d))
 
@@ -512,10 +499,6 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     ``capability`` (:class:`Capability`), ``runs`` (arrays, :func:`run`) and
     ``nok`` (number of NOK verdicts).
     """
-    from .program import load_program
-
-    from .program import JOINTS
-
     if joint not in ("hard", "soft"):
         raise ValueError(f"joint must be 'hard' or 'soft' (an ISO 5393 test joint), got {joint!r}"
                          if joint in JOINTS else f"unknown joint {joint!r}; choose hard or soft")
@@ -536,15 +519,14 @@ def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, progr
                    progress=None, workers: int = 1) -> dict:
     """The three strategies (:func:`strategy_programs`) on the same ``n`` random M8 joints.
 
-    Returns ``{name: {"program", "runs", "alpha_A", "beyond_yield", "below_min",
-    "stalled", "preload": Capability-free summary (mean, std, min, max)}}``
-    and ``"draws"``.
+    Returns ``{"draws": Draws, name: {...}}`` where each strategy's dict has
+    ``program``, ``runs`` (:func:`run`'s arrays), ``alpha_A`` (F_max/F_min),
+    ``beyond_yield``, ``below_min`` (below ``requirement.min_preload``) and
+    ``stalled`` (shares, 0..1), and ``preload`` (mean, std with ddof = 1,
+    min, max [N]).
     """
     n = cap.study["notebook_joints"] if n is None else n
     draws = draw(cap, n, seed)
-    base = None
-    from .program import load_joint
-
     base = load_joint(params, "m8")
     joint_of = lambda d: m8_joint(params, bolt, d.mu_G, d.mu_K, base)       # noqa: E731
     out = {"draws": draws}
