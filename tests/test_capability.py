@@ -277,12 +277,14 @@ def _cli(*args):
     (["--joint", "m8"], "not an ISO 5393 test joint"),
     (["--workers", "0"], "--workers must be at least 1"),
 ])
-def test_cli_bad_arguments_exit_2_with_one_line(args, words):
-    p = _cli(*args)
-    assert p.returncode == 2, p.stderr
-    assert p.stdout == ""
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], p.stderr
+def test_cli_bad_arguments_exit_2_with_one_line(capsys, args, words):
+    from nutrunner_helpers.__main__ import main
+
+    assert main(["capability", *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], err
 
 
 def test_cli_json_is_never_mixed_with_progress():
@@ -296,10 +298,15 @@ def test_cli_json_is_never_mixed_with_progress():
     assert all(math.isfinite(out[k]) for k in ("mean_Nm", "std_Nm", "cm", "cmk"))
 
 
-def test_cli_same_seed_same_numbers_whatever_the_workers():
-    a = json.loads(_cli("--n", "8", "--seed", "4", "--workers", "1", "--format", "json").stdout)
-    b = json.loads(_cli("--n", "8", "--seed", "4", "--workers", "2", "--format", "json").stdout)
-    assert a == b
+def test_cli_same_seed_same_numbers_whatever_the_workers(capsys):
+    from nutrunner_helpers.__main__ import main
+
+    out = []
+    for workers in ("1", "2"):
+        assert main(["capability", "--n", "8", "--seed", "4", "--workers", workers, "--progress", "never",
+                     "--format", "json"]) in (0, 1)
+        out.append(json.loads(capsys.readouterr().out))
+    assert out[0] == out[1] and out[0]["n"] == 8
 
 
 # -- the exact solver route (one small study) -----------------------------------------------------
