@@ -31,6 +31,7 @@ __all__ = [
     "BatteryParams", "ToolSpec", "ReportResult", "Parameters",
     "DATA_DIR", "load_parameters", "load_motor", "load_report_results",
     "motor_variants", "datasheet_table", "printed_half_unit", "EXPLANATION_FIELDS",
+    "ThreadParams", "BoltGrade", "BoltResilience", "BoltParams", "load_bolt",
 ]
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -630,3 +631,96 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
         sources=MappingProxyType(sources),
         derived=derived,
     )
+
+
+# -- thread_M8.yaml: the bolt of notebook 15 (VDI 2230) -------------------------------
+@dataclass(frozen=True)
+class ThreadParams:
+    """Metric thread and head of one bolt, in SI: ``d``, ``P``, ``d2``, ``d3`` [m]
+    (nominal, pitch, pitch and minor diameter, as tabulated), ``A_s``, ``A_d3``
+    [m^2] (stress and minor-diameter area, as tabulated), ``flank_angle`` [rad],
+    ``d_W`` (head bearing face) and ``d_h`` (clearance hole) [m]."""
+
+    d: float
+    P: float
+    d2: float
+    d3: float
+    A_s: float
+    A_d3: float
+    flank_angle: float
+    d_W: float
+    d_h: float
+
+
+@dataclass(frozen=True)
+class BoltGrade:
+    """Strength class: ``R_p02``, ``R_m`` [Pa] and the hardening modulus ``E_t`` [Pa]
+    of a bilinear law above R_p0.2 (a stated assumption)."""
+
+    R_p02: float
+    R_m: float
+    E_t: float
+
+
+@dataclass(frozen=True)
+class BoltResilience:
+    """VDI 2230 substitute lengths over ``d`` of the head, the engaged thread and the
+    nut [-], and the loaded free thread length ``free_thread_length`` [m]."""
+
+    head_ratio: float
+    engaged_ratio: float
+    nut_ratio: float
+    free_thread_length: float
+
+
+@dataclass(frozen=True)
+class BoltParams:
+    """Everything ``thread_M8.yaml`` holds, in SI floats; ``nu`` is the assembly
+    utilisation [-]; ``published`` maps each published value's key to SI."""
+
+    thread: ThreadParams
+    grade: BoltGrade
+    resilience: BoltResilience
+    nu: float
+    published: Mapping[str, float]
+    source: str = field(compare=False, default="")
+
+
+def _check_bolt(name: str, t: ThreadParams, g: BoltGrade) -> None:
+    """Cross-field rules of ``thread_M8.yaml``; each message names both fields."""
+    _require(t.d3 < t.d2 < t.d, f"{name}: thread.pitch_diameter: d_3 < d_2 < d must hold, got"
+                                f" {t.d3 * 1e3:g} mm, {t.d2 * 1e3:g} mm, {t.d * 1e3:g} mm")
+    _require(t.P < t.d, f"{name}: thread.pitch: {t.P * 1e3:g} mm must be below thread.nominal_diameter ="
+                        f" {t.d * 1e3:g} mm")
+    _require(t.d < t.d_h < t.d_W, f"{name}: head.hole_diameter: d < d_h < d_W must hold, got"
+                                  f" {t.d * 1e3:g} mm, {t.d_h * 1e3:g} mm, {t.d_W * 1e3:g} mm")
+    _require(t.A_d3 < t.A_s < math.pi * t.d ** 2 / 4,
+             f"{name}: thread.stress_area: A_d3 < A_s < pi d^2/4 must hold, got {t.A_d3 * 1e6:g} mm^2,"
+             f" {t.A_s * 1e6:g} mm^2, {math.pi * t.d ** 2 / 4 * 1e6:.4g} mm^2")
+    _require(g.R_p02 <= g.R_m, f"{name}: grade.yield_strength: {g.R_p02 / 1e6:g} MPa must not exceed"
+                               f" grade.tensile_strength = {g.R_m / 1e6:g} MPa")
+
+
+def load_bolt(data_dir: Path | str | None = None) -> BoltParams:
+    """Load ``thread_M8.yaml`` (the bolt of notebook 15) in SI.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Parameter directory (default, ``None``: the workbook's ``data/``).
+
+    Raises
+    ------
+    ParameterError
+        One line: the file, the key and what is wrong.
+    """
+    fname = "thread_M8.yaml"
+    f = _read(_data_dir(data_dir), fname)
+    spec = QUANTITIES[fname]
+    v = {section: _values(f, section, keys) for section, keys in spec.items()}
+    thread = ThreadParams(**v["thread"], **v["head"])
+    grade = BoltGrade(**v["grade"])
+    _check_bolt(f.name, thread, grade)
+    return BoltParams(thread=thread, grade=grade, resilience=BoltResilience(**v["resilience"]),
+                      nu=v["assembly"]["nu"], published=MappingProxyType(dict(v["published"])),
+                      source=" ".join(f.model.source.split()))

@@ -241,6 +241,8 @@ KINDS = {
     "N*s/m": ("a linear damping", 1e-6, 1e9),
     "A*s/rad": ("a speed-loop gain in A s/rad", 1e-9, 1e6),
     "V/A": ("a current-loop gain in V/A", 1e-6, 1e6),
+    "N": ("a force", 1e-3, 1e8),
+    "m^2": ("an area", 1e-12, 1e2),
     "": ("a pure number", 1e-6, 1e6),
 }
 
@@ -404,11 +406,36 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
                  "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
                  "damping": _zero_ok("damping", "N*m*s/rad")},
     },
+    "thread_M8.yaml": {
+        "thread": {"nominal_diameter": _pos("d", "m"), "pitch": _pos("P", "m"),
+                   "pitch_diameter": _pos("d2", "m"), "minor_diameter": _pos("d3", "m"),
+                   "stress_area": _pos("A_s", "m^2"), "minor_area": _pos("A_d3", "m^2"),
+                   "flank_angle": _pos("flank_angle", "rad", hi=3.0)},
+        "head": {"bearing_diameter": _pos("d_W", "m"), "hole_diameter": _pos("d_h", "m")},
+        "grade": {"yield_strength": _pos("R_p02", "Pa"), "tensile_strength": _pos("R_m", "Pa"),
+                  "hardening_modulus": _zero_ok("E_t", "Pa")},
+        "resilience": {"head_length_ratio": _pos("head_ratio", "", hi=5.0),
+                       "engaged_thread_ratio": _pos("engaged_ratio", "", hi=5.0),
+                       "nut_ratio": _pos("nut_ratio", "", hi=5.0),
+                       "free_thread_length": _zero_ok("free_thread_length", "m")},
+        "assembly": {"utilisation": _pos("nu", "", hi=1.0)},
+        "published": {"t1986_mu_low": _pos("t1986_mu_low", "", hi=1.0, hi_open=True),
+                      "t1986_preload_low": _pos("t1986_preload_low", "N"),
+                      "t1986_torque_low": _pos("t1986_torque_low", "N*m"),
+                      "t1986_mu_high": _pos("t1986_mu_high", "", hi=1.0, hi_open=True),
+                      "t1986_preload_high": _pos("t1986_preload_high", "N"),
+                      "t1986_torque_high": _pos("t1986_torque_high", "N*m"),
+                      "t1986_preload_step": _pos("t1986_preload_step", "N"),
+                      "t1986_torque_step": _pos("t1986_torque_step", "N*m"),
+                      "strobl_mu": _pos("strobl_mu", "", hi=1.0, hi_open=True),
+                      "strobl_torque": _pos("strobl_torque", "N*m"),
+                      "strobl_torque_step": _pos("strobl_torque_step", "N*m")},
+    },
 }
 
 #: Files of ``data/`` that hold plain ``{section: {key: {value, unit}}}`` mappings
 #: and are read by :func:`parameters.load_values` (not part of ``Parameters``).
-VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml")
+VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml", "thread_M8.yaml")
 
 #: The quantities of a tightening program (``data/programs/*.yaml``): section -> key -> Quantity.
 PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {

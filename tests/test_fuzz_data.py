@@ -121,6 +121,8 @@ def assert_physical(params) -> None:
     objects = {"motor_4490H.yaml": params.motor, "drivetrain.yaml": params.drivetrain,
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
+        if fname not in objects and fname != "tasks.yaml":
+            continue            # not read by load_parameters (thread_M8.yaml: load_bolt, tests/test_vdi2230.py)
         for section, keys in sections.items():
             for key, q in keys.items():
                 if fname == "tasks.yaml":
