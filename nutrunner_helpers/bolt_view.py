@@ -2,13 +2,15 @@
 
 Three sliders (mu_G, mu_K, the tightening torque).  The figure is drawn once;
 a slider step recomputes the closed forms of :mod:`nutrunner_helpers.vdi2230`
-(microseconds), moves the lines with ``set_data``, resizes the bars and asks
-the canvas for one redraw.  With ``%matplotlib widget`` (ipympl) the canvas
+(microseconds), moves the lines with ``set_data``, resizes the bars and blits
+them onto the cached background (the axes' limits never move), as
+:class:`~nutrunner_helpers.widgets.SliderPanel` does.  With ``%matplotlib widget`` (ipympl) the canvas
 sits below the sliders.
 """
 from __future__ import annotations
 
 import html
+import time
 
 import numpy as np
 
@@ -19,6 +21,15 @@ __all__ = ["BoltPanel", "bolt_view"]
 
 _PARTS = (("pitch", "pitch (stretches the bolt)", "C0"), ("thread", "thread friction", "C1"),
           ("head", "head friction", "C2"))
+
+
+def _in_kernel() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    ip = get_ipython()
+    return ip is not None and getattr(ip, "kernel", None) is not None
 
 
 class BoltPanel:
@@ -52,12 +63,17 @@ class BoltPanel:
         with plt.ioff():
             self.fig, (self.ax_u, self.ax_s) = plt.subplots(1, 2, figsize=(8.6, 3.4), dpi=96,
                                                             gridspec_kw={"width_ratios": [1.25, 1]})
+        self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
+        self.output = None if self._ipympl else W.Output()      # the inline backend: redraw into it
         self._build_axes()
-        self.updates, self.last = 0, None
+        self._animate()
+        self.updates, self.blits, self.last = 0, 0, None
+        self.timings = []          # (compute s, compute+draw s) per change, as SliderPanel.timings
         self.update()
         for w in self.sliders.values():
             w.observe(lambda change: self.update(), names="value")
-        self.widget = W.VBox([W.HBox([W.VBox(list(self.sliders.values())), self.readout]), self.fig.canvas])
+        canvas = self.fig.canvas if self._ipympl else self.output
+        self.widget = W.VBox([W.HBox([W.VBox(list(self.sliders.values())), self.readout]), canvas])
         self.widget.add_class("nutrunner-panel")
 
     def _build_axes(self):
@@ -85,6 +101,37 @@ class BoltPanel:
             self.fig.canvas.footer_visible = False
             self.fig.canvas.toolbar_visible = False
 
+    def _animate(self):
+        """Mark the moving artists; a full draw caches the background without them."""
+        self._animated = [self.line_el, self.line_vdi, self.dot_el, self.dot_vdi, self.vline,
+                          *self.bars, *self.bar_text]
+        self._background = None
+        if self._ipympl:
+            for artist in self._animated:
+                artist.set_animated(True)
+            self.fig.canvas.mpl_connect("draw_event", self._on_draw)
+
+    def _on_draw(self, event):
+        canvas = self.fig.canvas
+        self._background = canvas.copy_from_bbox(self.fig.bbox)
+        for artist in self._animated:
+            self.fig.draw_artist(artist)
+
+    def _redraw(self):
+        """Blit the moving artists onto the cached background (the axes' limits never move)."""
+        canvas = self.fig.canvas
+        if getattr(canvas, "syncing_data_url", False):
+            canvas.draw_idle()       # no browser has shown the canvas yet (nbval, nbconvert)
+            return
+        if self._background is None:
+            canvas.draw()            # pushes the frame; _on_draw caches the background
+            return
+        canvas.restore_region(self._background)
+        for artist in self._animated:
+            self.fig.draw_artist(artist)
+        canvas.blit(self.fig.bbox)
+        self.blits += 1
+
     @property
     def values(self) -> dict:
         return {k: float(w.value) for k, w in self.sliders.items()}
@@ -103,6 +150,7 @@ class BoltPanel:
 
     def update(self):
         """Recompute at the slider values and move the lines, the dots and the bars."""
+        t0 = time.perf_counter()
         v = self.values
         t, g, M = self.t, self.g, v["M"]
         try:
@@ -112,6 +160,7 @@ class BoltPanel:
         except ValueError as exc:                 # a slider never shows a traceback
             self.readout.value = f"<b style='color:#b42318'>{html.escape(str(exc))}</b>"
             return
+        t1 = time.perf_counter()
         self.line_el.set_data(self.torques, u_el)
         self.line_vdi.set_data(self.torques, u_vdi)
         self.dot_el.set_data([M], [100.0 * float(r["utilisation"])])
@@ -125,8 +174,16 @@ class BoltPanel:
             left += w
         self.last = r
         self.readout.value = self._html(r, M)
-        self.fig.canvas.draw_idle()
+        if self._ipympl:
+            self._redraw()
+        elif _in_kernel():
+            from IPython.display import display
+
+            with self.output:
+                self.output.clear_output(wait=True)
+                display(self.fig)
         self.updates += 1
+        self.timings.append((t1 - t0, time.perf_counter() - t0))
 
     def _html(self, r, M) -> str:
         ok = float(r["utilisation"]) <= 1.0

@@ -50,7 +50,7 @@ __all__ = [
     "polar_modulus", "stress_components", "assembly_stress", "preload_at_yield",
     "preload_elastic_limit", "tightening_torque", "preload_at_torque", "utilisation",
     "tightening", "bolt_resilience", "bolt_stiffness", "torque_rate", "bolt_force",
-    "torque_angle",
+    "hardening_ratio", "torque_angle",
 ]
 
 #: VDI 2230's printed coefficient of the pitch term, for 1/(2 pi).
@@ -334,12 +334,34 @@ def bolt_force(elongation, k_axial: float, F_yield: float, hardening: float):
     return np.where(x <= x_y, k_axial * x, F_yield + hardening * k_axial * (x - x_y))
 
 
-def torque_angle(t: ThreadParams, grade: BoltGrade, angle, mu_G, mu_K, k_axial: float, E: float):
+def hardening_ratio(t: ThreadParams, r: BoltResilience, E: float, E_t: float, clamp_length: float) -> float:
+    """Slope of the bolt above yield over its elastic slope [-], when only the thread yields.
+
+    The thread (free loaded thread and engaged thread, on A_d3) carries the
+    highest stress and yields first; the shank, the head and the nut stay
+    elastic.  With the thread's resilience raised by E/E_t above yield::
+
+        k_plastic / k = delta_S / (delta_S - delta_thread + delta_thread E / E_t)
+
+    where delta_thread = (l_Gew + l_G) / (E A_d3).  This is the stated
+    simplification of a bilinear law: no gradual yield, no necking.
+    """
+    if not (math.isfinite(E_t) and 0 <= E_t <= E):
+        raise ValueError(f"E_t: the hardening modulus must lie in [0, E], got {E_t!r}")
+    total = bolt_resilience(t, r, E, clamp_length)
+    thread = (r.free_thread_length + r.engaged_ratio * t.d) / (t.A_d3 * E)
+    if E_t == 0:
+        return 0.0
+    return total / (total - thread + thread * E / E_t)
+
+
+def torque_angle(t: ThreadParams, grade: BoltGrade, angle, mu_G, mu_K, k_axial: float, hardening: float):
     """Tightening torque [N m] against the angle past snug [rad], elastic-plastic.
 
     The bolt stretches by (P/2 pi) angle; it yields at F_M0.2 (VDI's rule,
-    :func:`preload_at_yield` with nu = 1) and hardens above with E_t/E.
+    :func:`preload_at_yield` with nu = 1) and above it the preload rises with
+    ``hardening`` times the elastic slope (:func:`hardening_ratio`).
     """
     F = bolt_force(t.P / (2.0 * math.pi) * _nonneg(angle, "angle", "rad"), k_axial,
-                   float(preload_at_yield(t, grade, mu_G, 1.0)), grade.E_t / E)
+                   float(preload_at_yield(t, grade, mu_G, 1.0)), hardening)
     return F * torque_factor(t, mu_G, mu_K)

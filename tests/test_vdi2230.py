@@ -107,7 +107,7 @@ def test_torque_rate_is_the_slope_of_the_torque_angle_curve(bolt, params):
     t, g, r = bolt.thread, bolt.grade, bolt.resilience
     k = V.bolt_stiffness(t, r, params.screw.E, params.screw.L0)
     phi = np.array([0.5, 0.5 + 1e-6])
-    M = V.torque_angle(t, g, phi, 0.1, 0.12, k, params.screw.E)
+    M = V.torque_angle(t, g, phi, 0.1, 0.12, k, V.hardening_ratio(t, r, params.screw.E, g.E_t, params.screw.L0))
     assert (M[1] - M[0]) / 1e-6 == pytest.approx(V.torque_rate(t, 0.1, 0.12, k), rel=1e-8)
 
 
@@ -119,6 +119,20 @@ def test_bolt_stiffness_of_a_plain_rod(bolt, params):
                              free_thread_length=0.0)
     assert V.bolt_stiffness(bolt.thread, r0, params.screw.E, params.screw.L0) == pytest.approx(
         screw.axial_stiffness(params.screw), rel=1e-12)
+
+
+def test_hardening_ratio_limits(bolt, params):
+    """All of the bolt in the thread: the ratio is E_t/E; nothing in the thread: it stays elastic."""
+    import dataclasses
+
+    t, g, E = bolt.thread, bolt.grade, params.screw.E
+    all_thread = dataclasses.replace(bolt.resilience, head_ratio=0.0, nut_ratio=0.0, engaged_ratio=0.0,
+                                     free_thread_length=params.screw.L0)
+    assert V.hardening_ratio(t, all_thread, E, g.E_t, params.screw.L0) == pytest.approx(g.E_t / E, rel=1e-12)
+    no_thread = dataclasses.replace(all_thread, free_thread_length=0.0)
+    assert V.hardening_ratio(t, no_thread, E, g.E_t, params.screw.L0) == pytest.approx(1.0, rel=1e-12)
+    ratio = V.hardening_ratio(t, bolt.resilience, E, g.E_t, params.screw.L0)
+    assert g.E_t / E < ratio < 1
 
 
 def test_bilinear_law_is_continuous_and_hardens(bolt, params):
@@ -218,3 +232,20 @@ def test_exercise_rejects_the_common_mistakes(bolt):
 def test_exercise_never_raises(bolt, answer):
     ans = checks.exercise_15_torque(bolt, 0.10, answer)
     assert not ans and ans.message
+
+
+# -- the slider panel -------------------------------------------------------------------
+def test_bolt_panel_moves_its_lines_and_readout(bolt):
+    from nutrunner_helpers.bolt_view import bolt_view
+
+    panel = bolt_view(bolt, 25.0, 0.10)
+    x0, y0 = panel.line_data("elastic")
+    F0, text0 = float(panel.last["F"]), panel.readout.value
+    panel.set(mu_G=0.14)
+    assert not np.array_equal(y0, panel.line_data("elastic")[1])
+    assert float(panel.last["F"]) < F0 and panel.readout.value != text0
+    split = panel.last["split"]
+    assert sum(bar.get_width() for bar in panel.bars) == pytest.approx(split["total"], rel=1e-12)
+    assert split["total"] == pytest.approx(25.0, rel=1e-12)
+    with pytest.raises(KeyError):
+        panel.set(mu=0.1)
