@@ -203,35 +203,44 @@ def test_bad_data_is_refused_naming_the_file_and_key(data_copy, old, new, where)
 
 
 # -- the exercise ---------------------------------------------------------------------
+MU_G, MU_K = 0.10, 0.16          # the notebook's exercise: oiled thread, dry nut face
+
+
 def test_exercise_accepts_the_torque_at_nu(bolt):
-    right = V.tightening_torque(bolt.thread, bolt.grade, 0.10, 0.10, bolt.nu)
-    assert checks.exercise_15_torque(bolt, 0.10, right)
-    assert checks.exercise_15_torque(bolt, 0.10, float(f"{right:.3g}"))
+    right = V.tightening_torque(bolt.thread, bolt.grade, MU_G, MU_K, bolt.nu)
+    assert checks.exercise_15_torque(bolt, MU_G, MU_K, right)
+    assert checks.exercise_15_torque(bolt, MU_G, MU_K, float(f"{right:.3g}"))
+    same = V.tightening_torque(bolt.thread, bolt.grade, 0.10, 0.10, bolt.nu)
+    assert checks.exercise_15_torque(bolt, 0.10, 0.10, same)
 
 
 def test_exercise_rejects_the_common_mistakes(bolt):
-    t, g, mu, nu = bolt.thread, bolt.grade, 0.10, bolt.nu
-    K = V.torque_factor(t, mu, mu)
-    F_zul = V.preload_at_yield(t, g, mu, nu)
+    t, g, nu = bolt.thread, bolt.grade, bolt.nu
+    K = V.torque_factor(t, MU_G, MU_K)
+    F_zul = V.preload_at_yield(t, g, MU_G, nu)
     wrong = {
-        "no head friction": F_zul * (V.VDI_PITCH * t.P + V.VDI_THREAD * t.d2 * mu),
+        "no head friction": F_zul * (V.VDI_PITCH * t.P + V.VDI_THREAD * t.d2 * MU_G),
         "F/A without torsion": nu * g.R_p02 * t.A_s * K,
-        "full elastic torsion": V.preload_elastic_limit(t, g, mu, nu) * K,
-        "nu = 1": V.preload_at_yield(t, g, mu, 1.0) * K,
+        "nominal area": nu * g.R_p02 * math.pi * t.d ** 2 / 4 * K,
+        "full elastic torsion": V.preload_elastic_limit(t, g, MU_G, nu) * K,
+        "nu = 1": V.preload_at_yield(t, g, MU_G, 1.0) * K,
+        "swapped": V.preload_at_yield(t, g, MU_K, nu) * V.torque_factor(t, MU_K, MU_G),
+        "mu_G for both": F_zul * V.torque_factor(t, MU_G, MU_G),
         "N mm": 1e3 * F_zul * K,
     }
     for name, value in wrong.items():
-        ans = checks.exercise_15_torque(bolt, mu, float(value))
+        ans = checks.exercise_15_torque(bolt, MU_G, MU_K, float(value))
         assert not ans, name
         assert "is not it:" in ans.message, (name, ans.message)
-    ans = checks.exercise_15_torque(bolt, 5.7, F_zul * K)        # the friction angle in degrees
+    ans = checks.exercise_15_torque(bolt, 5.7, MU_K, F_zul * K)        # the friction angle in degrees
     assert not ans and "degrees" in ans.message
 
 
 @pytest.mark.parametrize("answer", [None, "21.6", float("nan"), -21.6, [21.6], True])
 def test_exercise_never_raises(bolt, answer):
-    ans = checks.exercise_15_torque(bolt, 0.10, answer)
+    ans = checks.exercise_15_torque(bolt, MU_G, MU_K, answer)
     assert not ans and ans.message
+    assert not checks.exercise_15_torque(None, MU_G, MU_K, 21.6)
 
 
 # -- the slider panel -------------------------------------------------------------------
