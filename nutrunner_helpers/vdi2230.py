@@ -319,17 +319,20 @@ def bolt_force(elongation, k_axial: float, F_yield: float, hardening: float):
     ----------
     elongation : float or array
         Stretch of the joint [m] (>= 0).
-    k_axial : float
+    k_axial : float or array
         Elastic stiffness [N/m].
-    F_yield : float
+    F_yield : float or array
         Preload at which the bolt yields [N] (e.g. :func:`preload_at_yield` with nu = 1).
-    hardening : float
-        Slope above yield over the elastic slope, E_t/E [-] (a stated assumption).
+    hardening : float or array
+        Slope above yield over the elastic slope [-] (:func:`hardening_ratio`).
+
+    All arguments broadcast (one bolt per element, e.g. for Monte-Carlo joints).
     """
     x = _nonneg(elongation, "elongation", "m")
-    if not (k_axial > 0 and F_yield > 0 and 0 <= hardening <= 1):
+    k_axial, F_yield, hardening = (np.asarray(v, dtype=float) for v in (k_axial, F_yield, hardening))
+    if not (np.all(k_axial > 0) and np.all(F_yield > 0) and np.all((hardening >= 0) & (hardening <= 1))):
         raise ValueError(f"bolt_force: need k_axial > 0, F_yield > 0 and 0 <= hardening <= 1,"
-                         f" got {k_axial!r}, {F_yield!r}, {hardening!r}")
+                         f" got {k_axial!r:.40}, {F_yield!r:.40}, {hardening!r:.40}")
     x_y = F_yield / k_axial
     return np.where(x <= x_y, k_axial * x, F_yield + hardening * k_axial * (x - x_y))
 
@@ -360,8 +363,9 @@ def torque_angle(t: ThreadParams, grade: BoltGrade, angle, mu_G, mu_K, k_axial: 
 
     The bolt stretches by (P/2 pi) angle; it yields at F_M0.2 (VDI's rule,
     :func:`preload_at_yield` with nu = 1) and above it the preload rises with
-    ``hardening`` times the elastic slope (:func:`hardening_ratio`).
+    ``hardening`` times the elastic slope (:func:`hardening_ratio`).  ``angle``,
+    ``mu_G`` and ``mu_K`` broadcast against each other.
     """
     F = bolt_force(t.P / (2.0 * math.pi) * _nonneg(angle, "angle", "rad"), k_axial,
-                   float(preload_at_yield(t, grade, mu_G, 1.0)), hardening)
+                   preload_at_yield(t, grade, mu_G, 1.0), hardening)
     return F * torque_factor(t, mu_G, mu_K)
