@@ -339,7 +339,7 @@ class BoltJoint:
     bolt's stretch; ``k_axial`` [N/m] the bolt's stiffness (VDI 2230 substitute
     lengths, clamped parts rigid); ``F_yield`` [N] the preload at R_p0.2
     (VDI 2230's rule, nu = 1, for this joint's mu_G); ``hardening`` [-] the
-    slope above it over the elastic one (E_t/E).
+    slope above it over the elastic one (:func:`vdi2230.hardening_ratio`).
     """
 
     joint: Joint
@@ -364,8 +364,9 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
     ``c`` times the torque factor ``0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2``:
     the pitch term is the joint's spring part (it gives the torque back when
     the nut turns back), the two friction terms its friction part.  Above
-    ``F_yield`` both rise ``hardening`` times slower (:class:`program.Joint`'s
-    ``yield_angle`` and ``plastic_ratio``).  The prevailing torque, the snug
+    ``F_yield`` both rise ``hardening`` times slower (:func:`vdi2230.hardening_ratio`:
+    only the thread yields; :class:`program.Joint`'s ``yield_angle`` and
+    ``plastic_ratio``).  The prevailing torque, the snug
     angle and the damping are those of ``data/joints.yaml``'s ``m8`` (``base``).
     """
     t, g = bolt.thread, bolt.grade
@@ -376,7 +377,7 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
     factor = float(V.torque_factor(t, mu_G, mu_K))
     pitch = V.VDI_PITCH * t.P
     F_y = float(V.preload_at_yield(t, g, mu_G, 1.0))
-    hardening = g.E_t / params.screw.E
+    hardening = V.hardening_ratio(t, bolt.resilience, params.screw.E, g.E_t, params.screw.L0)
     joint = replace(base, name="m8 (VDI 2230)", spring_rate=c * pitch, friction_rate=c * (factor - pitch),
                     yield_angle=F_y / c, plastic_ratio=hardening,
                     description=f"M8 by VDI 2230: mu_G = {mu_G:.3f}, mu_K = {mu_K:.3f}")

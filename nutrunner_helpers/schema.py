@@ -450,7 +450,7 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
 
 #: Files of ``data/`` that hold plain ``{section: {key: {value, unit}}}`` mappings
 #: and are read by :func:`parameters.load_values` (not part of ``Parameters``).
-VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml")
+VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml", "thread_M8.yaml")
 
 #: The quantities of a tightening program (``data/programs/*.yaml``): section -> key -> Quantity.
 PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
@@ -573,10 +573,6 @@ def _file_models() -> dict[str, type]:
 
 
 MODELS = _file_models()
-MODELS["thread_M8.yaml"] = create_model(
-    "thread_M8.yaml", __config__=_STRICT, source=(Source, ...),
-    **{s: (_section_model("thread_M8.yaml", s, keys, ValueEntry), ...)
-       for s, keys in QUANTITIES["thread_M8.yaml"].items()})
 
 
 def _loc(loc: tuple, entry_value: bool = True) -> str:

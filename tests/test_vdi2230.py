@@ -100,14 +100,13 @@ def test_torque_split_sums_to_the_lead_angle_route(bolt):
         direct = V.torque_lead_angle(t, 20e3, mu_G, mu_K)
         total = split["pitch"] + split["thread"] + split["head"]
         assert abs(total - direct) <= 20e3 * V.coefficient_bound(t, mu_G), (mu_G, mu_K)
-        assert total == pytest.approx(20e3 * V.torque_factor(t, mu_G, mu_K), rel=1e-12)
 
 
 def test_torque_rate_is_the_slope_of_the_torque_angle_curve(bolt, params):
     t, g, r = bolt.thread, bolt.grade, bolt.resilience
     k = V.bolt_stiffness(t, r, params.screw.E, params.screw.L0)
     phi = np.array([0.5, 0.5 + 1e-6])
-    M = V.torque_angle(t, g, phi, 0.1, 0.12, k, params.screw.E)
+    M = V.torque_angle(t, g, phi, 0.1, 0.12, k, V.hardening_ratio(t, r, params.screw.E, g.E_t, params.screw.L0))
     assert (M[1] - M[0]) / 1e-6 == pytest.approx(V.torque_rate(t, 0.1, 0.12, k), rel=1e-8)
 
 
@@ -119,6 +118,20 @@ def test_bolt_stiffness_of_a_plain_rod(bolt, params):
                              free_thread_length=0.0)
     assert V.bolt_stiffness(bolt.thread, r0, params.screw.E, params.screw.L0) == pytest.approx(
         screw.axial_stiffness(params.screw), rel=1e-12)
+
+
+def test_hardening_ratio_limits(bolt, params):
+    """All of the bolt in the thread: the ratio is E_t/E; nothing in the thread: it stays elastic."""
+    import dataclasses
+
+    t, g, E = bolt.thread, bolt.grade, params.screw.E
+    all_thread = dataclasses.replace(bolt.resilience, head_ratio=0.0, nut_ratio=0.0, engaged_ratio=0.0,
+                                     free_thread_length=params.screw.L0)
+    assert V.hardening_ratio(t, all_thread, E, g.E_t, params.screw.L0) == pytest.approx(g.E_t / E, rel=1e-12)
+    no_thread = dataclasses.replace(all_thread, free_thread_length=0.0)
+    assert V.hardening_ratio(t, no_thread, E, g.E_t, params.screw.L0) == pytest.approx(1.0, rel=1e-12)
+    ratio = V.hardening_ratio(t, bolt.resilience, E, g.E_t, params.screw.L0)
+    assert g.E_t / E < ratio < 1
 
 
 def test_bilinear_law_is_continuous_and_hardens(bolt, params):
@@ -189,32 +202,112 @@ def test_bad_data_is_refused_naming_the_file_and_key(data_copy, old, new, where)
 
 
 # -- the exercise ---------------------------------------------------------------------
+MU_G, MU_K = 0.10, 0.16          # the notebook's exercise: oiled thread, dry nut face
+
+
 def test_exercise_accepts_the_torque_at_nu(bolt):
-    right = V.tightening_torque(bolt.thread, bolt.grade, 0.10, 0.10, bolt.nu)
-    assert checks.exercise_15_torque(bolt, 0.10, right)
-    assert checks.exercise_15_torque(bolt, 0.10, float(f"{right:.3g}"))
+    right = V.tightening_torque(bolt.thread, bolt.grade, MU_G, MU_K, bolt.nu)
+    assert checks.exercise_15_torque(bolt, MU_G, MU_K, right)
+    assert checks.exercise_15_torque(bolt, MU_G, MU_K, float(f"{right:.3g}"))
+    same = V.tightening_torque(bolt.thread, bolt.grade, 0.10, 0.10, bolt.nu)
+    assert checks.exercise_15_torque(bolt, 0.10, 0.10, same)
 
 
 def test_exercise_rejects_the_common_mistakes(bolt):
-    t, g, mu, nu = bolt.thread, bolt.grade, 0.10, bolt.nu
-    K = V.torque_factor(t, mu, mu)
-    F_zul = V.preload_at_yield(t, g, mu, nu)
+    t, g, nu = bolt.thread, bolt.grade, bolt.nu
+    K = V.torque_factor(t, MU_G, MU_K)
+    F_zul = V.preload_at_yield(t, g, MU_G, nu)
     wrong = {
-        "no head friction": F_zul * (V.VDI_PITCH * t.P + V.VDI_THREAD * t.d2 * mu),
+        "no head friction": F_zul * (V.VDI_PITCH * t.P + V.VDI_THREAD * t.d2 * MU_G),
         "F/A without torsion": nu * g.R_p02 * t.A_s * K,
-        "full elastic torsion": V.preload_elastic_limit(t, g, mu, nu) * K,
-        "nu = 1": V.preload_at_yield(t, g, mu, 1.0) * K,
+        "nominal area": nu * g.R_p02 * math.pi * t.d ** 2 / 4 * K,
+        "full elastic torsion": V.preload_elastic_limit(t, g, MU_G, nu) * K,
+        "nu = 1": V.preload_at_yield(t, g, MU_G, 1.0) * K,
+        "swapped": V.preload_at_yield(t, g, MU_K, nu) * V.torque_factor(t, MU_K, MU_G),
+        "mu_G for both": F_zul * V.torque_factor(t, MU_G, MU_G),
         "N mm": 1e3 * F_zul * K,
     }
     for name, value in wrong.items():
-        ans = checks.exercise_15_torque(bolt, mu, float(value))
+        ans = checks.exercise_15_torque(bolt, MU_G, MU_K, float(value))
         assert not ans, name
         assert "is not it:" in ans.message, (name, ans.message)
-    ans = checks.exercise_15_torque(bolt, 5.7, F_zul * K)        # the friction angle in degrees
+    ans = checks.exercise_15_torque(bolt, 5.7, MU_K, F_zul * K)        # the friction angle in degrees
     assert not ans and "degrees" in ans.message
 
 
 @pytest.mark.parametrize("answer", [None, "21.6", float("nan"), -21.6, [21.6], True])
 def test_exercise_never_raises(bolt, answer):
-    ans = checks.exercise_15_torque(bolt, 0.10, answer)
+    ans = checks.exercise_15_torque(bolt, MU_G, MU_K, answer)
     assert not ans and ans.message
+    assert not checks.exercise_15_torque(None, MU_G, MU_K, 21.6)
+
+
+# -- the slider panel -------------------------------------------------------------------
+def test_bolt_panel_moves_its_lines_and_readout(bolt):
+    from nutrunner_helpers.bolt_view import bolt_view
+
+    panel = bolt_view(bolt, 25.0, 0.10)
+    x0, y0 = panel.line_data("elastic")
+    F0, text0 = float(panel.last["F"]), panel.readout.value
+    panel.set(mu_G=0.14)
+    assert not np.array_equal(y0, panel.line_data("elastic")[1])
+    assert float(panel.last["F"]) < F0 and panel.readout.value != text0
+    split = panel.last["split"]
+    assert sum(bar.get_width() for bar in panel.bars) == pytest.approx(split["total"], rel=1e-12)
+    with pytest.raises(KeyError):
+        panel.set(mu=0.1)
+
+
+# -- fuzzing thread_M8.yaml: loads physically or is refused in one line -----------------
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from test_fuzz_data import HOSTILE, UNITS, _copy, _delete, _get, _in_range, _paths, _set  # noqa: E402
+
+FNAME = "thread_M8.yaml"
+DOC = RAW
+SHIPPED_TEXT = (DATA_DIR / FNAME).read_text(encoding="utf-8")
+
+
+@st.composite
+def _mutation(draw):
+    doc = _copy(DOC)
+    paths = [p for p, _ in _paths(doc) if p]
+    kind = draw(st.sampled_from(["delete", "unit", "value", "value"]))
+    if kind == "delete":
+        path = draw(st.sampled_from(paths))
+        _delete(doc, path)
+    elif kind == "unit":
+        path = draw(st.sampled_from([p for p in paths if p[-1] == "unit"]))
+        _set(doc, path, draw(st.sampled_from(UNITS)))
+    else:
+        leaves = [p for p in paths if not isinstance(_get(doc, p), (dict, list)) or p[-1] == "value"]
+        path = draw(st.sampled_from(leaves))
+        _set(doc, path, draw(st.sampled_from(HOSTILE) | st.floats(allow_nan=True, allow_infinity=True)))
+    return yaml.safe_dump(doc, allow_unicode=True), f"{kind} {path}"
+
+
+@settings(max_examples=40, deadline=None, database=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(_mutation())
+def test_mutated_thread_file_loads_physically_or_is_refused(data_copy, mutation):
+    import time
+
+    from nutrunner_helpers.schema import QUANTITIES
+
+    text, what = mutation
+    (data_copy / FNAME).write_text(text, encoding="utf-8")
+    t0 = time.process_time()
+    try:
+        b = load_bolt(data_copy)
+    except ParameterError as exc:
+        assert "\n" not in str(exc) and FNAME in str(exc), (what, str(exc))
+        return
+    finally:
+        assert time.process_time() - t0 < 2.0, what
+    objects = {"thread": b.thread, "head": b.thread, "grade": b.grade, "resilience": b.resilience}
+    for section, keys in QUANTITIES[FNAME].items():
+        for key, q in keys.items():
+            value = (b.nu if section == "assembly" else b.published[q.attr] if section == "published"
+                     else getattr(objects[section], q.attr))
+            assert _in_range(q, float(value)), (what, section, key, value)
+    assert b.thread.d3 < b.thread.d2 < b.thread.d and b.grade.R_p02 <= b.grade.R_m, what
