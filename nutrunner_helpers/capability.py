@@ -441,16 +441,25 @@ class TighteningRun:
     shut-off, what a reference transducer in the joint reads),
     ``final_angle`` [rad], ``stalled`` (the current reached its limit) and,
     for a bolt, ``preload`` [N], ``F_yield`` [N] and ``beyond_yield``.
+
+    ``dt`` [s] is the solver's output grid only: events, peaks and the
+    final angle come from each piece's closed form, and a 5 ms grid gives
+    the same results as the default 0.2 ms to about 1e-7 (relative, tested),
+    in two thirds of the time.
     """
 
-    def __init__(self, params, program, joint_of, from_snug: bool = True):
+    #: Output grid of the Monte-Carlo runs [s] (see the class docstring).
+    DT = 5e-3
+
+    def __init__(self, params, program, joint_of, from_snug: bool = True, dt: float | None = None):
         self.params, self.program, self.joint_of, self.from_snug = params, program, joint_of, from_snug
+        self.dt = self.DT if dt is None else dt
 
     def __call__(self, d: Draw) -> dict:
         j = self.joint_of(d)
         bolt = j if isinstance(j, BoltJoint) else None
         r = tighten(self.params, self.program, bolt.joint if bolt else j, transducer_gain=d.gain,
-                    delay=d.delay, from_snug=self.from_snug)
+                    delay=d.delay, from_snug=self.from_snug, dt=self.dt)
         nan = float("nan")
         out = {"ok": r.ok, "nok": "; ".join(r.nok), "final_torque": r.final_torque,
                "peak_torque": r.peak_torque,

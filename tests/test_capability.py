@@ -356,3 +356,18 @@ def test_run_same_results_in_forked_workers(cap):
     one, two = C.run(f, d), C.run(f, d, workers=2)
     for key in one:
         assert np.array_equal(one[key], two[key])
+
+
+def test_output_grid_does_not_change_the_results(params, cap, bolt):
+    """The MC runs' 5 ms output grid against the solver's default grid, on both ISO joints and a bolt."""
+    from nutrunner_helpers import program
+
+    prog = program.load_program()
+    d = C.draw(cap, 3, 2)
+    for joint_of in (C.iso_joint_of(params, cap, bolt, "hard", prog.final.target_torque),
+                     C.iso_joint_of(params, cap, bolt, "soft", prog.final.target_torque),
+                     lambda dr: C.m8_joint(params, bolt, dr.mu_G, dr.mu_K)):
+        coarse = C.run(C.TighteningRun(params, prog, joint_of), d)
+        fine = C.run(C.TighteningRun(params, prog, joint_of, dt=2e-4), d)
+        for key in ("peak_torque", "final_torque", "final_angle"):
+            assert np.allclose(coarse[key], fine[key], rtol=1e-6, atol=0), key
