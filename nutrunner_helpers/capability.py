@@ -43,7 +43,7 @@ from . import vdi2230 as V
 from .program import JOINTS, Joint, load_joint, load_program
 from .tightening import tighten
 
-__all__ = ["Draw", "Draws", "draw", "run", "Capability", "capability", "tightening_factor",
+__all__ = ["Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
            "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
            "iso_capability", "strategy_study"]
@@ -110,11 +110,11 @@ class Draws:
     def __iter__(self):
         return (self[k] for k in range(len(self)))
 
-    def nominal(self, cap) -> Draw:
-        """The draw at the nominal values: mean frictions, mid delay, gain 1."""
-        fr, tool = cap.friction, cap.tool
-        return Draw(-1, fr["thread_mean"], fr["head_mean"],
-                    0.5 * (tool["delay_min"] + tool["delay_max"]), 1.0)
+
+def nominal_draw(cap) -> Draw:
+    """The draw at the nominal values of ``cap``: mean frictions, the middle delay, gain 1 (index -1)."""
+    fr, tool = cap.friction, cap.tool
+    return Draw(-1, fr["thread_mean"], fr["head_mean"], 0.5 * (tool["delay_min"] + tool["delay_max"]), 1.0)
 
 
 def _truncated_normal(gen: np.random.Generator, mean: float, std: float, lo: float, hi: float,
@@ -419,7 +419,7 @@ def strategy_programs(params, cap, bolt, program=None) -> dict:
     rundown = replace(prog.steps[0], snug_torque=cap.m8["snug_torque"], snug_gradient=None, torque_limit=None)
     teach = replace(prog, name="teach-in", steps=(rundown, replace(
         final, target_torque=nom.joint.prevailing_torque + K * F_aim)))
-    taught = tighten(params, teach, nom.joint, delay=0.5 * (cap.tool["delay_min"] + cap.tool["delay_max"]))
+    taught = tighten(params, teach, nom.joint, delay=nominal_draw(cap).delay)
     if not taught.ok:
         raise ValueError(f"the teach-in run of the angle on the nominal M8 joint failed: {'; '.join(taught.nok)}")
     angle_step = replace(final, until="angle", angle=taught.final_angle, target_torque=None)
