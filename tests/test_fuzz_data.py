@@ -99,7 +99,7 @@ def mutations(draw):
         return fname, yaml.safe_dump(doc, allow_unicode=True).encode(), f"value {path} = {value!r:.40}"
     codec = draw(st.sampled_from(["latin-1", "utf-16", "utf-16-le", "cp1252"]))
     text = SHIPPED[fname] + "# Größe, Elastizitätsmodul\n"
-    return fname, text.encode(codec), f"encoding {codec}"
+    return fname, text.encode(codec, errors="replace"), f"encoding {codec}"   # Ω has no latin-1 byte
 
 
 def _get(doc, path):
