@@ -33,6 +33,25 @@ def _median_time(fn, repeat):
     return statistics.median(times), out
 
 
+def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
+    """Wall time of ``n`` Monte-Carlo tightenings of the capability test (hard joint, from snug).
+
+    ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
+    """
+    from .capability import iso_capability
+    from .parameters import load_bolt, load_capability, load_parameters
+
+    params, cap, bolt = load_parameters(), load_capability(), load_bolt()
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    iso_capability(params, cap, bolt, "hard", n=2, seed=0)              # warm caches once
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = iso_capability(params, cap, bolt, "hard", n=n, seed=1, workers=workers)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"name": f"capability: {n} tightenings, hard joint, from snug, {workers} worker(s)",
+            "tightenings": n, "workers": workers, "wall_s": wall, "parent_cpu_s": cpu,
+            "ms_per_tightening": 1e3 * wall / n, "cm": res["capability"].cm}
+
+
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     import control
 
@@ -149,6 +168,7 @@ def main(argv=None) -> int:
         ap.error(f"--repeat must be at least 1 (a median needs one run), got {args.repeat}")
     out = run(args.repeat)
     out["tightening"] = tightening_cases(args.repeat)
+    out["capability"] = capability_timing()
     if args.format == "json":
         print(json.dumps(out, indent=1))
         return 0
@@ -169,6 +189,9 @@ def main(argv=None) -> int:
         print(f"{r['joint']:6s} {r['exact_ms']:9.2f} {r['from_snug_ms']:13.2f} {r['radau_ms']:10.0f} "
               f"{r['radau_over_exact']:8.0f} {r['events']:7d}  {r['rel_error_peak_torque']:.1e} / "
               f"{r['rel_error_final_angle']:.1e}")
+    c = out["capability"]
+    print(f"{c['name']}: {c['wall_s']:.2f} s wall, {c['ms_per_tightening']:.2f} ms each"
+          f" ({c['ms_per_tightening'] / wb:.1f} x the workbook clamping run)")
     return 0
 
 

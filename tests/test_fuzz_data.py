@@ -99,7 +99,7 @@ def mutations(draw):
         return fname, yaml.safe_dump(doc, allow_unicode=True).encode(), f"value {path} = {value!r:.40}"
     codec = draw(st.sampled_from(["latin-1", "utf-16", "utf-16-le", "cp1252"]))
     text = SHIPPED[fname] + "# Größe, Elastizitätsmodul\n"
-    return fname, text.encode(codec), f"encoding {codec}"
+    return fname, text.encode(codec, errors="replace"), f"encoding {codec}"   # Ω has no latin-1 byte
 
 
 def _get(doc, path):
@@ -121,6 +121,8 @@ def assert_physical(params) -> None:
     objects = {"motor_4490H.yaml": params.motor, "drivetrain.yaml": params.drivetrain,
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
+        if fname not in objects and fname != "tasks.yaml":
+            continue            # not read by load_parameters (thread_M8.yaml: load_bolt, tests/test_vdi2230.py)
         for section, keys in sections.items():
             for key, q in keys.items():
                 if fname == "tasks.yaml":
