@@ -167,9 +167,11 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
-            if not np.all(np.isfinite(Z)) or np.max(np.abs(Z[:-2])) > 1e12:
-                status = "unstable"
-                break
+            finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:-2]), axis=0) < 1e12)
+            blown = not finite.all()
+            if blown:            # an unstable mode: look for an event before it blows up
+                K = max(1, int(np.argmin(finite)) - 1)
+                tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
             if entered and len(tgrid) > 1 and tgrid[1] > tgrid[0]:
                 dt0 = float(tgrid[1] - tgrid[0])
                 early = _pw.log_points(M, Z[:, 0], dt0, levels=_levels(M, dt0))
@@ -180,6 +182,9 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             if best is None:
                 pieces.append(Piece(M, tgrid, Z, mode, 0.0, 0.0, 0.0))
                 z, t0 = Z[:, -1], float(t1)
+                if blown:
+                    status = "unstable"
+                    break
                 continue
             te, k, tau, name = best
             ze = expm(M * tau) @ Z[:, k - 1]
