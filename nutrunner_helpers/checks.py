@@ -58,3 +58,4 @@ def report_check(params, key: str, value_si: float) -> dict:
 
 
 from .exercises import *  # noqa: E402,F401,F403
+from .exercises_cascade import *  # noqa: E402,F401,F403
