@@ -413,29 +413,38 @@ def overshoot_figure(speeds_rpm, curves, target: float, band: float = 0.02):
     return fig, ax
 
 
-def voltage_vs_cascade_figure(res_voltage, res_cascade, i_limit: float, target: float, u_max: float):
+def voltage_vs_cascade_figure(res_voltage, cascades: dict, target: float, u_max: float):
     """The report's voltage-mode PI beside the cascade, on the same clamping task.
 
-    ``res_voltage`` is a SimResult of :func:`tasks.clamping_run`; ``res_cascade``
-    a TighteningResult of :func:`cascade_run`.
+    Parameters
+    ----------
+    res_voltage : SimResult
+        A run of :func:`tasks.clamping_run`.
+    cascades : dict
+        ``label -> TighteningResult`` of :func:`tightening.clamping_cascade`;
+        each one's ``I_max`` is drawn as a dashed line of its colour.
+    target, u_max : float
+        Target torque [N m] and supply [V].
     """
     import matplotlib.pyplot as plt
 
-    sim = res_cascade.sim
     fig, ax = plt.subplots(2, 2, figsize=(8.0, 5.2), sharex=True)
     fit_pane(fig)
     pairs = [("current", "Current", "A"), ("voltage", "Voltage", "V"),
              ("speed_out", "Output speed", "rad/s"), ("torque_transmission", "Output torque", "N*m")]
     for a, (sig, q, u) in zip(ax.flat, pairs):
-        a.plot(res_voltage.t, res_voltage[sig], label="report: voltage-mode PI")
-        a.plot(sim.t, sim[sig], label="cascade")
+        a.plot(res_voltage.t, res_voltage[sig], color="0.35", label="report: voltage-mode PI")
+        for k, (name, res) in enumerate(cascades.items()):
+            a.plot(res.sim.t, res.sim[sig], color=f"C{k}", label=name)
         a.set_ylabel(label(q, u))
         a.grid(alpha=0.3)
-    ax[0, 0].axhline(i_limit, color="#b42318", ls="--", lw=0.9, label=f"I_max = {i_limit:.4g} A")
+    for k, res in enumerate(cascades.values()):
+        ax[0, 0].axhline(res.tuning.i_max, color=f"C{k}", ls="--", lw=0.9)
     ax[0, 1].axhline(u_max, color="0.4", ls="--", lw=0.8)
-    ax[1, 1].axhline(target, color="#b42318", ls="--", lw=0.9, label="target")
-    ax[0, 0].legend(fontsize=7)
-    ax[1, 1].legend(fontsize=7, loc="lower right")
+    ax[1, 1].axhline(target, color="#b42318", ls=":", lw=0.9)
+    ax[0, 0].legend(fontsize=7, loc="upper right")
+    ax[0, 0].text(0.02, 0.03, "dashed: each cascade's I_max", transform=ax[0, 0].transAxes, fontsize=7)
+    ax[1, 1].text(0.02, 0.9, "dotted: the target", transform=ax[1, 1].transAxes, fontsize=7)
     for a in ax[1]:
         a.set_xlabel(label("Time", "s"))
     fig.tight_layout()
@@ -455,7 +464,7 @@ def operator_figure(speeds_rpm, curves):
     for k, (name, c) in enumerate(curves.items()):
         ax[0].plot(speeds_rpm, c["torque"], "o-", ms=3.5, lw=0.8, color=f"C{k}", label=name)
         ax[1].plot(speeds_rpm, display(c["angle"], "rad", "deg"), "o-", ms=3.5, lw=0.8, color=f"C{k}", label=name)
-    ax[0].set_ylabel(label("Peak reaction torque at the handle", "N*m"))
+    ax[0].set_ylabel(label("Peak handle torque", "N*m"))
     ax[1].set_ylabel(label("Peak handle rotation", "deg"))
     for a in ax:
         a.set_xlabel(label("Final speed at the output", RPM))

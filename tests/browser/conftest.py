@@ -23,7 +23,8 @@ ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 # screenshots and the cut-down notebooks of test_latency live there: not tests
 collect_ignore_glob = ["artifacts/*"]
 
-NOTEBOOKS = ["03_speed_pi", "07_rundown_speed_control", "09_clamping_control", "10_stress_friction"]
+NOTEBOOKS = ["03_speed_pi", "07_rundown_speed_control", "09_clamping_control", "10_stress_friction",
+             "13_current_cascade", "14_tightening_program"]
 CHROMIUM = os.environ.get("NUTRUNNER_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 
 
