@@ -106,6 +106,19 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
         totals.append(panel.timings[-1][1])
     plt.close(panel.fig)
 
+    # notebook 14's slider: a whole tightening program (rundown, final step, shut-off, brake), full redraw
+    from .tightening_views import program_view
+
+    panel14 = program_view(params)
+    sims14, totals14 = [], []
+    panel14.sliders["final_speed"].unobserve_all()
+    for v in np.linspace(40.0, 80.0, max(repeat, 10)):
+        panel14.sliders["final_speed"].value = float(v)
+        panel14.update(full_draw=True)
+        sims14.append(panel14.timings[-1][0])
+        totals14.append(panel14.timings[-1][1])
+    plt.close(panel14.fig)
+
     wb = cases[0]["median_ms"]
     ratios = {c["name"]: c["median_ms"] / wb for c in cases[1:]}
     case = (f"clamping PI: P={ctrl.kp:.4g} V·s/rad, I={ctrl.ki:.4g} V/rad, K_pf={ctrl.prefilter:.5g},"
@@ -115,6 +128,11 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             "stop_time_s": t_stop, "cases": cases,
             "slider_update_ms": 1e3 * statistics.median(totals),
             "slider_simulation_ms": 1e3 * statistics.median(sims),
+            "slider14_view": "notebook 14 program view (3 axes, steps shaded), final speed moved; "
+                             "simulation + set_data + full Agg redraw",
+            "slider14_update_ms": 1e3 * statistics.median(totals14),
+            "slider14_simulation_ms": 1e3 * statistics.median(sims14),
+            "slider14_vs_09": statistics.median(totals14) / statistics.median(totals),
             "ratios": ratios}
 
 
@@ -138,6 +156,8 @@ def main(argv=None) -> int:
         print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
+    print(f"notebook 14 slider update, simulation + full redraw (median): {out['slider14_update_ms']:.1f} ms "
+          f"(simulation alone {out['slider14_simulation_ms']:.1f} ms), x{out['slider14_vs_09']:.2f} notebook 09's")
     return 0
 
 

@@ -79,8 +79,9 @@ def _reference_while_driving(res) -> np.ndarray:
 
 def _metrics(res, extra: dict | None = None) -> dict:
     sim = res.sim
-    met = {"peak_current": float(np.max(np.abs(sim["current"]))),
-           "peak_voltage": float(np.max(sim["voltage"])),
+    met = {"status": _status(res), "verdict": res.verdict,
+           "peak_current": float(np.max(np.abs(sim["current"]))),
+           "peak_voltage": float(np.max(np.abs(sim["voltage"]))),
            "flags": list(res.nok)}
     met.update(extra or {})
     return met
@@ -305,7 +306,11 @@ def shade_steps(ax, steps, time_unit: str = "s", alpha: float = 1.0, labels: boo
 
 
 def program_view(params, dt: float = 2e-3) -> TighteningPanel:
-    """Notebook 14: the default program; sliders final speed, snug torque, target torque; a joint choice."""
+    """Notebook 14: the default program; sliders final speed, snug torque, target torque; a joint choice.
+
+    Three panels, as notebook 09's (the current is notebook 13's subject): the torque with the
+    target, the output speed and the reaction torque at the handle.
+    """
     from . import program as P
 
     prog = P.load_program()
@@ -321,7 +326,6 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
         Panel([Trace("torque_transmission", "output torque"), Trace("torque_measured", "measured", {"ls": ":"}),
                Trace("target_line", "target", {"ls": "--", "color": "#b42318", "lw": 0.9})], "Output torque", "N*m"),
         Panel([Trace("speed_out", "output speed")], "Output speed", "rad/s", RPM),
-        Panel([Trace("current", "current"), Trace("current_reference", "reference", {"ls": ":"})], "Current", "A"),
         Panel([Trace("handle_torque", "at the handle")], "Reaction torque", "N*m"),
     ]
     sliders = [Slider("final_speed", "final", RPM, 10.0, 250.0, 5.0, final.speed * 30 / math.pi, ".0f"),
