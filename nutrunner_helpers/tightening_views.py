@@ -260,7 +260,7 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
         Panel([Trace("speed_out", "output speed")], "Output speed", "rad/s"),
     ]
     sliders = [Slider("i_max", "I_max", "A", 10.0, 80.0, 0.25, T.current_limit(params), ".2f"),
-               Slider("a", "a", "-", 1.2, 4.0, 0.05, tun.a, ".2f"),
+               Slider("a", "a", "-", 1.5, 4.0, 0.05, tun.a, ".2f"),
                Slider("t_sigma_us", "T_σ", "µs", 20.0, 1000.0, 5.0, 1e6 * tun.t_sigma, ".0f")]
     title = f"The report's clamping task with the cascade\n{_key([s['name'] for s in base.steps])}"
     return TighteningPanel(run, sliders, panels, "s", title,

@@ -59,7 +59,8 @@ def test_the_joint_choice_reaches_the_run(program_panel, params):
         p.set(joint=joint)
         assert p.values["joint"] == joint
         peaks[joint] = p.last_metrics["peak_torque"]
-        direct = tightening.tighten(params, joint=joint).peak_torque
+        direct = tightening.tighten(params, joint=joint, dt=2e-3).peak_torque     # the view's output grid
+        # the slider's speed goes through rpm and back, a last-bit change that moves the peak by ~1e-11
         assert peaks[joint] == pytest.approx(direct, rel=1e-9), joint
     assert len(set(round(v, 6) for v in peaks.values())) == 3, "each joint gives its own peak"
 
