@@ -80,7 +80,7 @@ def _reference_while_driving(res) -> np.ndarray:
 def _metrics(res, extra: dict | None = None) -> dict:
     sim = res.sim
     met = {"status": _status(res), "verdict": res.verdict,
-           "peak_current": float(np.max(np.abs(sim["current"]))),
+           "peak_current": float(sim.peak("current")),            # exact: the current limit is the point
            "peak_voltage": float(np.max(np.abs(sim["voltage"]))),
            "flags": list(res.nok)}
     met.update(extra or {})
@@ -100,12 +100,16 @@ def cascade_run(params, i_max: float, a: float, t_sigma: float, base=None, dt: f
 
     base = tightening.clamping_cascade(params, dt=dt) if base is None else base
     res = tightening.tighten(params, base.program, joint=base.joint, i_max=i_max, a=a, t_sigma=t_sigma, dt=dt)
+    tun = res.tuning
     met = _metrics(res, {"stop_time": res.shutoff_time if res.shutoff_time is not None else float("nan"),
-                         "final_torque": res.final_torque, "peak_torque": res.peak_torque})
+                         "final_torque": res.final_torque, "peak_torque": res.peak_torque,
+                         "peak_speed_out": float(np.max(res.sim["speed_out"])),
+                         "crossover": 1.0 / (tun.a * tun.t_sub)})
     return res, met
 
 
-_ROWS_13 = [("final_torque", "torque held at the end", "N·m"), ("peak_torque", "peak torque after shut-off", "N·m")]
+_ROWS_13 = [("final_torque", "torque held at the end", "N·m"), ("peak_torque", "peak torque after shut-off", "N·m"),
+            ("peak_speed_out", "peak output speed", "rad/s"), ("crossover", "speed-loop crossover 1/(a T_sub)", "rad/s")]
 _ROWS_14 = [("final_torque", "torque held at the end", "N·m"), ("peak_torque", "peak torque after shut-off", "N·m"),
             ("overshoot_pct", "overshoot over the target", "%"), ("final_angle_deg", "angle from snug", "°"),
             ("handle_peak", "peak reaction torque at the handle", "N·m")]
