@@ -77,10 +77,12 @@ def _reference_while_driving(res) -> np.ndarray:
     return ref
 
 
-def _metrics(res, extra: dict | None = None) -> dict:
+def _metrics(res, extra: dict | None = None, exact_current: bool = True) -> dict:
+    """The readout's metrics; the peak current exact (notebook 13's subject) or from the samples."""
     sim = res.sim
+    peak_i = float(sim.peak("current")) if exact_current else float(np.max(np.abs(sim["current"])))
     met = {"status": _status(res), "verdict": res.verdict,
-           "peak_current": float(sim.peak("current")),            # exact: the current limit is the point
+           "peak_current": peak_i,
            "peak_voltage": float(np.max(np.abs(sim["voltage"]))),
            "flags": list(res.nok)}
     met.update(extra or {})
@@ -287,7 +289,7 @@ def program_run(params, final_speed_rpm: float, snug_torque: float, target_torqu
     res = tightening.tighten(params, prog, joint=joint, final_speed=w, target_torque=float(target_torque),
                              snug_torque=float(snug_torque), dt=dt)
     angle = res.final_angle
-    met = _metrics(res, {"final_torque": res.final_torque, "peak_torque": res.peak_torque,
+    met = _metrics(res, exact_current=False, extra={"final_torque": res.final_torque, "peak_torque": res.peak_torque,
                          "overshoot_pct": 100.0 * res.overshoot if res.overshoot is not None else float("nan"),
                          "final_angle_deg": math.degrees(angle) if angle is not None else float("nan"),
                          "handle_peak": float(np.max(np.abs(res.sim["handle_torque"])))})
@@ -323,8 +325,7 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
     def run(final_speed, snug_torque, target_torque, joint="hard"):
         res, met = program_run(params, final_speed, snug_torque, target_torque, joint, prog, dt)
         ones = np.ones_like(res.sim.t)
-        return _Shown(res.sim, _status(res), {"target_line": target_torque * ones,
-                                              "current_reference": _reference_while_driving(res)}, res.steps), met
+        return _Shown(res.sim, _status(res), {"target_line": target_torque * ones}, res.steps), met
 
     panels = [
         Panel([Trace("torque_transmission", "output torque"), Trace("torque_measured", "measured", {"ls": ":"}),
