@@ -16,7 +16,9 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     rep = sub.add_parser("report", help="every result of the report, recomputed side by side")
     rep.add_argument("--format", choices=["table", "json", "markdown"], default="table")
-    rep.add_argument("--motor", default="024B", help="winding variant: 024B, 036B or 048B")
+    rep.add_argument("--motor", default=None,
+                     help="SERIES-WINDING, e.g. 4490H-024B or 3564K-036B, or a bare winding of the default"
+                          " series (024B); default: $NUTRUNNER_MOTOR, else data/course.yaml's default_motor")
     rep.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     args = parser.parse_args(argv)
 
@@ -32,7 +34,7 @@ def main(argv=None) -> int:
     except (KeyError, ValueError) as exc:
         print(f"error: {str(exc).strip(chr(39))}", file=sys.stderr)
         return 2
-    print(format_rows(rows, args.format, params.motor.variant))
+    print(format_rows(rows, args.format, params.motor.name))
     failed = [r["key"] for r in rows if r["status"] == "not computed"]
     if failed:
         print(f"error: {len(failed)} result(s) could not be computed for these data: {', '.join(failed)}",

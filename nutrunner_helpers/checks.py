@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
-from .report import compare, row_result, tolerance_text  # noqa: F401  (compare: re-exported)
+from .report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
 
-__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "Answer"]
+__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "Answer"]
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
@@ -42,13 +42,19 @@ def report_check(params, key: str, value_si: float) -> dict:
     Returns a dict with ``workbook``, ``report``, ``rel_diff`` and ``status``
     (``reproduced`` within the report's printed precision, or the wider
     tolerance ``report_results.yaml`` states with its reason; else
-    ``differs``, with the physical explanation printed).  Only the row's own
-    computation is run for the explanation (see :func:`report.row_result`).
+    ``differs``, with the physical explanation printed; or ``not applicable
+    to this motor`` when the loaded motor is not the report's, the workbook's
+    value printed alone).  Only the row's own computation is run for the
+    explanation (see :func:`report.row_result`).
     """
     row = row_result(params, key, value_si)
     rr = params.report[key]
     unit = rr.display_unit or "dimensionless"
     shown = "" if unit == "dimensionless" else unit
+    if row["status"] == NOT_APPLICABLE:
+        print(f"{key}: workbook {row['workbook']:.5g} {shown} | report: {NOT_APPLICABLE}"
+              f" ({row['note']})")
+        return {k: row[k] for k in ("key", "workbook", "report", "rel_diff", "status")}
     reltxt = "" if row["rel_diff"] is None else f", rel. diff {100 * row['rel_diff']:+.2f} %"
     print(f"{key}: workbook {row['workbook']:.5g} {shown} | report {row['report']:.5g} {shown}"
           f" ({rr.figure or rr.section}){reltxt} -> {row['status']} (tolerance {tolerance_text(rr)})")

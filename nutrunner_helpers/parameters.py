@@ -9,12 +9,13 @@ frozen dataclasses of plain floats.
 Any problem raises :class:`ParameterError`, whose message names the file, the
 key and what is wrong, e.g.::
 
-    ParameterError: data/motor_4490H.yaml: rows.terminal_resistance: expected
+    ParameterError: data/motors/4490H.yaml: rows.terminal_resistance: expected
     an electrical resistance (like 'ohm'), got 'mNm'
 """
 from __future__ import annotations
 
 import math
+import os
 import re
 import string
 from dataclasses import dataclass, field
@@ -23,7 +24,8 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from . import schema
-from .schema import QUANTITIES, ParameterError, Quantity, display_name, read_yaml, short
+from .schema import (MOTOR_FILE, MOTOR_REQUIRED_ROWS, QUANTITIES, ParameterError, Quantity, display_name,
+                     read_yaml, short)
 from .units import UnitError, conversion_factor, parse_unit, to_si
 
 __all__ = [
@@ -31,6 +33,7 @@ __all__ = [
     "BatteryParams", "ToolSpec", "ReportResult", "Parameters",
     "DATA_DIR", "load_parameters", "load_motor", "load_report_results",
     "motor_variants", "datasheet_table", "printed_half_unit", "EXPLANATION_FIELDS",
+    "MOTOR_ENV", "resolve_motor", "motor_name", "motor_series", "available_motors",
 ]
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -54,25 +57,27 @@ EXPLANATION_FIELDS = frozenset({
 })
 
 # Attribute and SI unit of each datasheet row (from the one table in schema.py).
-_MOTOR_ROWS = {key: (q.attr, q.si_unit) for key, q in QUANTITIES["motor_4490H.yaml"]["rows"].items()}
+_MOTOR_ROWS = {key: (q.attr, q.si_unit) for key, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
 
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Faulhaber 4490 H datasheet of one winding, in SI.
+    """One winding of a motor datasheet (``data/motors/SERIES.yaml``), in SI.
 
     Attributes (all floats): ``U_N`` [V], ``R`` [ohm], ``eta_max`` [-],
     ``n0`` [rad/s], ``I0`` [A], ``M_H`` [N m], ``C0`` [N m], ``Cv``
     [N m s/rad], ``k_n`` [rad/s/V], ``kE`` [V s/rad], ``kM`` [N m/A],
     ``k_I`` [A/(N m)], ``slope_nM`` [rad/s/(N m)], ``L`` [H], ``tau_m`` [s],
     ``J`` [kg m^2], ``alpha_max`` [rad/s^2], ``M_N`` [N m], ``I_N`` [A],
-    ``n_N`` [rad/s].  ``variant`` is the winding name, e.g. ``"024B"``.
+    ``n_N`` [rad/s].  A row the sheet does not print and the workbook does
+    not need (:data:`schema.MOTOR_REQUIRED_ROWS` lists those it needs) is
+    ``None``.  ``variant`` is the winding name, e.g. ``"024B"``; ``series``
+    the datasheet's, e.g. ``"4490H"``; ``name`` is both, ``"4490H-024B"``.
     """
 
     variant: str
     U_N: float
     R: float
-    eta_max: float
     n0: float
     I0: float
     M_H: float
@@ -81,22 +86,34 @@ class MotorParams:
     k_n: float
     kE: float
     kM: float
-    k_I: float
-    slope_nM: float
     L: float
     tau_m: float
     J: float
     alpha_max: float
-    M_N: float
     I_N: float
-    n_N: float
+    eta_max: float | None = None
+    k_I: float | None = None
+    slope_nM: float | None = None
+    M_N: float | None = None
+    n_N: float | None = None
+    series: str = "4490H"
+
+    @property
+    def name(self) -> str:
+        """``SERIES-WINDING``, e.g. ``"4490H-024B"``."""
+        return f"{self.series}-{self.variant}"
 
 
 @dataclass(frozen=True)
 class DrivetrainParams:
     """Two-inertia drivetrain: ``k_t`` [N m/rad], ``d_t``, ``d_j`` [N m s/rad],
     ``J1``, ``J2`` [kg m^2] (motor side and output side), and the gears'
-    ``pressure_angle`` [rad] (their tooth profile)."""
+    ``pressure_angle`` [rad] (their tooth profile).
+
+    ``J1`` depends on the motor: its rotor inertia plus the gears' share
+    ``J_gears = J1_report - J_rotor_report`` (the report's J_1 and the 4490 H
+    rotor inertia it contains, both from ``drivetrain.yaml``).
+    """
 
     k_t: float
     d_t: float
@@ -104,6 +121,13 @@ class DrivetrainParams:
     J1: float
     J2: float
     pressure_angle: float
+    J1_report: float
+    J_rotor_report: float
+
+    @property
+    def J_gears(self) -> float:
+        """The gears' and input shaft's share of ``J1`` [kg m^2], seen at the motor."""
+        return self.J1_report - self.J_rotor_report
 
 
 @dataclass(frozen=True)
@@ -187,8 +211,15 @@ class Parameters:
     report: Mapping[str, ReportResult]
     data_dir: Path = field(compare=False)
     sources: Mapping[str, str] = field(compare=False, default_factory=dict)
+    report_motor: str = field(compare=False, default="4490H-024B")
+    """The motor (``SERIES-WINDING``) the report's stated results were computed for (``course.yaml``)."""
     derived: Mapping[str, str] = field(compare=False, default_factory=dict)
     """Task values taken from another file, e.g. ``{"limits.voltage_max": "motor.nominal_voltage"}``."""
+
+    @property
+    def report_applies(self) -> bool:
+        """True when the loaded motor is the one the report's results were computed for."""
+        return self.motor.name == self.report_motor
 
 
 # -- reading one file -----------------------------------------------------------
@@ -284,6 +315,11 @@ def _require(ok: bool, message: str) -> None:
 
 
 # -- the motor ----------------------------------------------------------------------
+#: The environment variable that overrides ``course.yaml``'s ``default_motor``.
+MOTOR_ENV = "NUTRUNNER_MOTOR"
+_TEMPLATE = "TEMPLATE"
+
+
 def _normalise_variant(variant: str) -> str:
     return str(variant).replace(" ", "").upper()
 
@@ -297,54 +333,165 @@ def _motor_variants(f: _File) -> list[str]:
                  f"{f.name}: default_variant: {f.model.default_variant!r} is not one of variants"
                  f" ({', '.join(variants)})")
     for key in _MOTOR_ROWS:
-        listed = getattr(f.model.rows, key).values
-        for v in listed:
+        row = getattr(f.model.rows, key)
+        for v in (row.values if row is not None else ()):
             _require(v in variants, f"{f.name}: rows.{key}.values.{v}: not a winding of variants"
                                     f" ({', '.join(variants)})")
     return variants
 
 
-def _motor(f: _File, variant: str) -> MotorParams:
+def _motor(f: _File, variant: str, series: str = "") -> MotorParams:
     variants = _motor_variants(f)
     want = _normalise_variant(variant)
     if want not in variants:
         raise ParameterError(
             f"{f.name}: unknown motor variant {short(variant)}; choose one of {', '.join(variants)}")
     values = {}
-    for key, q in QUANTITIES["motor_4490H.yaml"]["rows"].items():
+    for key, q in QUANTITIES[MOTOR_FILE]["rows"].items():
         row = getattr(f.model.rows, key)
         where = f"rows.{key}.values.{want}"
+        if row is None:                       # an optional row the sheet does not print
+            values[q.attr] = None
+            continue
         if want not in row.values:
-            raise ParameterError(f"{f.name}: {where}: missing key")
+            use = MOTOR_REQUIRED_ROWS.get(key)
+            raise ParameterError(f"{f.name}: {where}: missing key"
+                                 + (f" (the workbook needs it: {use})" if use else
+                                    " (an optional row: give it for every winding, or leave the row out)"))
         values[q.attr] = _to_si(row.values[want], row.unit, q, f.name, where)
-    return MotorParams(variant=want, **values)
+    return MotorParams(variant=want, series=series or _series_id(f), **values)
 
 
-def motor_variants(data_dir: Path | str | None = None) -> tuple[str, ...]:
-    """Winding variants listed in ``motor_4490H.yaml`` (e.g. ``('024B', ...)``)."""
-    return tuple(_motor_variants(_read(_data_dir(data_dir), "motor_4490H.yaml")))
+def _series_id(f: _File) -> str:
+    """The series part of a motor's name: the file's stem (``4490H.yaml`` -> ``4490H``)."""
+    return Path(f.name).stem
 
 
-def load_motor(variant: str = "024B", data_dir: Path | str | None = None) -> MotorParams:
-    """Load one winding of the 4490 H datasheet in SI.
+def _motors_dir(root: Path) -> Path:
+    return root / "motors"
+
+
+def motor_series(data_dir: Path | str | None = None) -> tuple[str, ...]:
+    """The datasheets of ``data/motors/`` by series name (``('3564K', '4490H')``), sorted.
+
+    ``TEMPLATE.yaml`` is not a datasheet and is left out.
+    """
+    d = _motors_dir(_data_dir(data_dir))
+    if not d.is_dir():
+        raise ParameterError(f"{display_name(d)}: does not exist (expected one YAML datasheet per motor series)")
+    return tuple(sorted(p.stem for p in d.glob("*.yaml") if p.stem != _TEMPLATE))
+
+
+def _read_motor(root: Path, series: str) -> _File:
+    path = _motors_dir(root) / f"{series}.yaml"
+    name = display_name(path)
+    raw = read_yaml(path)
+    return _File(name=name, raw=raw, model=schema.validate(MOTOR_FILE, raw, name))
+
+
+def _course(root: Path):
+    return _read(root, "course.yaml").model
+
+
+def _series_lookup(root: Path, series: str, name: str, origin: str = "motor name") -> str:
+    available = motor_series(root)
+    by_key = {_normalise_variant(s): s for s in available}
+    key = _normalise_variant(series)
+    if key not in by_key:
+        raise ParameterError(f"{origin}: unknown motor series {short(series)} in {short(name)}; choose one of"
+                             f" {', '.join(available)} in {display_name(_motors_dir(root))} (a motor is named"
+                             f" SERIES-WINDING, e.g. {available[0] if available else '4490H'}-024B)")
+    return by_key[key]
+
+
+def resolve_motor(motor: str | None = None, data_dir: Path | str | None = None) -> tuple[str, str]:
+    """``(series, winding)`` of a motor name, checked against ``data/motors/``.
+
+    ``motor`` is ``SERIES-WINDING`` (``"4490H-024B"``; spaces and case do not
+    matter), a bare winding of the default motor's series (``"024B"``), a bare
+    series (``"3564K"``: its ``default_variant``), or ``None``: the
+    environment variable ``NUTRUNNER_MOTOR`` if it is set, else
+    ``course.yaml``'s ``default_motor``.  The winding itself is checked when
+    the datasheet is read (:func:`load_motor`).
+    """
+    root = _data_dir(data_dir)
+    course_file = _read(root, "course.yaml")
+    course = course_file.model
+    origin = "motor name"
+    if motor is None:
+        env = os.environ.get(MOTOR_ENV, "").strip()
+        motor, origin = (env, MOTOR_ENV) if env else (course.default_motor, f"{course_file.name}: default_motor")
+    text = str(motor).strip()
+    if not text:
+        raise ParameterError(f"{origin}: empty (name a motor like {course.default_motor})")
+    default_series, _, _ = course.default_motor.partition("-")
+    if "-" in text:
+        series, _, winding = text.partition("-")
+    elif _normalise_variant(text) in {_normalise_variant(s) for s in motor_series(root)}:
+        series, winding = text, ""
+    else:
+        series, winding = default_series, text
+        origin = f"{origin} (a bare winding of {course_file.name}'s default series {default_series})"
+    series = _series_lookup(root, series, text, origin)
+    if not winding.strip():
+        f = _read_motor(root, series)
+        winding = f.model.default_variant or f.model.variants[0]
+    return series, _normalise_variant(winding)
+
+
+def motor_name(series: str, winding: str) -> str:
+    """``'4490H-024B'``."""
+    return f"{series}-{winding}"
+
+
+def motor_variants(data_dir: Path | str | None = None, series: str | None = None) -> tuple[str, ...]:
+    """Winding variants of one series (default: the default motor's), e.g. ``('024B', ...)``."""
+    root = _data_dir(data_dir)
+    series = resolve_motor(None, root)[0] if series is None else _series_lookup(root, series, series)
+    return tuple(_motor_variants(_read_motor(root, series)))
+
+
+def available_motors(data_dir: Path | str | None = None) -> tuple[str, ...]:
+    """Every motor of ``data/motors/`` by name, ``('3564K-012B', ..., '4490H-048B')``."""
+    root = _data_dir(data_dir)
+    return tuple(motor_name(s, v) for s in motor_series(root)
+                 for v in _motor_variants(_read_motor(root, s)))
+
+
+def load_motor(variant: str | None = None, data_dir: Path | str | None = None) -> MotorParams:
+    """Load one motor's datasheet column in SI.
 
     Parameters
     ----------
-    variant : str
-        ``"024B"`` (default), ``"036B"`` or ``"048B"``; spaces are ignored.
+    variant : str, optional
+        ``"SERIES-WINDING"`` (``"4490H-024B"``, ``"3564K-036B"``), a bare
+        winding of the default series (``"024B"``), or ``None``: the course's
+        motor (``NUTRUNNER_MOTOR``, else ``course.yaml``); spaces are ignored.
     data_dir : path, optional
-        Directory with ``motor_4490H.yaml`` (default: the workbook's ``data/``).
+        Directory with ``motors/`` and ``course.yaml`` (default: the workbook's ``data/``).
     """
-    return _motor(_read(_data_dir(data_dir), "motor_4490H.yaml"), variant)
+    root = _data_dir(data_dir)
+    series, winding = resolve_motor(variant, root)
+    return _motor(_read_motor(root, series), winding, series)
 
 
-def datasheet_table(variant: str = "024B", data_dir: Path | str | None = None) -> list[dict]:
-    """Rows of the datasheet for display: key, symbol, printed value and unit, SI value."""
-    f = _read(_data_dir(data_dir), "motor_4490H.yaml")
-    motor = _motor(f, variant)
+def datasheet_table(variant: str | None = None, data_dir: Path | str | None = None) -> list[dict]:
+    """Rows of the datasheet for display: key, symbol, printed value and unit, SI value.
+
+    A row the sheet does not print has ``printed`` and ``si`` ``None`` and
+    ``unit`` ``"not printed"``.
+    """
+    root = _data_dir(data_dir)
+    series, winding = resolve_motor(variant, root)
+    f = _read_motor(root, series)
+    motor = _motor(f, winding, series)
     out = []
     for key, (attr, si_unit) in _MOTOR_ROWS.items():
-        row = f.raw["rows"][key]
+        row = f.raw["rows"].get(key)
+        if row is None:
+            out.append({"key": key, "row": None, "symbol": attr, "printed": None, "unit": "not printed",
+                        "si": None, "si_unit": si_unit or "-"})
+            continue
         out.append({"key": key, "row": row.get("row"), "symbol": row.get("symbol", attr),
                     "printed": row["values"][motor.variant], "unit": row["unit"],
                     "si": getattr(motor, attr), "si_unit": si_unit or "-"})
@@ -352,7 +499,7 @@ def datasheet_table(variant: str = "024B", data_dir: Path | str | None = None) -
 
 
 # -- tasks: values, values derived from the motor, cross-field rules ---------------
-_MOTOR_BY_KEY = QUANTITIES["motor_4490H.yaml"]["rows"]
+_MOTOR_BY_KEY = QUANTITIES[MOTOR_FILE]["rows"]
 
 
 def _task_value(f: _File, section: str, key: str, q: Quantity, motor: MotorParams,
@@ -521,12 +668,12 @@ def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, Repo
     return _results(_read(_data_dir(data_dir), "report_results.yaml"))
 
 
-_FILES = ("motor_4490H.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",
+_FILES = ("course.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",
           "tasks.yaml", "report_results.yaml")
 
 
-def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -> Parameters:
-    """Load every file of ``data/`` for one motor variant.
+def load_parameters(variant: str | None = None, data_dir: Path | str | None = None) -> Parameters:
+    """Load every file of ``data/`` for one motor.
 
     Every file is read once, checked against its schema (:mod:`.schema`),
     converted to SI with its physical range checked, and the cross-field
@@ -537,8 +684,11 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
 
     Parameters
     ----------
-    variant : str
-        Motor winding, ``"024B"`` (default), ``"036B"`` or ``"048B"``.
+    variant : str, optional
+        The motor, ``"SERIES-WINDING"`` (``"4490H-024B"``, ``"3564K-036B"``) or a
+        bare winding of the default series (``"036B"``).  ``None`` (default):
+        the environment variable ``NUTRUNNER_MOTOR`` if set, else
+        ``course.yaml``'s ``default_motor``.
     data_dir : path, optional
         Parameter directory (default, ``None``: the workbook's ``data/``;
         an empty string is an error).
@@ -555,18 +705,22 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
     """
     root = _data_dir(data_dir)
     files = {fname: _read(root, fname) for fname in _FILES}
-    motor = _motor(files["motor_4490H.yaml"], variant)
+    series, winding = resolve_motor(variant, root)
+    motor_file = _read_motor(root, series)
+    motor = _motor(motor_file, winding, series)
     blocks = {fname: _values(files[fname], "values", QUANTITIES[fname]["values"])
               for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml")}
+    drivetrain = _drivetrain(files["drivetrain.yaml"], blocks["drivetrain.yaml"], motor)
     tool = ToolSpec(**blocks["tool.yaml"])
     screw = ScrewParams(**blocks["screw.yaml"])
     _check_other_files(files, tool, screw)
     tasks, derived = _load_tasks(files["tasks.yaml"], motor, tool)
     sources = {fname: " ".join(f.model.source.split()) for fname, f in files.items()
-               if fname != "report_results.yaml"}
+               if fname not in ("report_results.yaml", "course.yaml")}
+    sources[f"motors/{series}.yaml"] = " ".join(motor_file.model.source.split())
     return Parameters(
         motor=motor,
-        drivetrain=DrivetrainParams(**blocks["drivetrain.yaml"]),
+        drivetrain=drivetrain,
         screw=screw,
         battery=BatteryParams(**blocks["battery.yaml"]),
         tool=tool,
@@ -575,4 +729,20 @@ def load_parameters(variant: str = "024B", data_dir: Path | str | None = None) -
         data_dir=root,
         sources=MappingProxyType(sources),
         derived=derived,
+        report_motor=_report_motor(files["course.yaml"], root),
     )
+
+
+def _report_motor(f: _File, root: Path) -> str:
+    series, winding = resolve_motor(f.model.report_motor, root)
+    _motor(_read_motor(root, series), winding, series)       # the winding exists
+    return motor_name(series, winding)
+
+
+def _drivetrain(f: _File, values: dict, motor: MotorParams) -> DrivetrainParams:
+    """The drivetrain with ``J1`` = the motor's rotor + the gears' share."""
+    share = values["J1_report"] - values["J_rotor_report"]
+    _require(share >= 0, f"{f.name}: values.rotor_inertia_in_input_inertia:"
+                         f" {values['J_rotor_report']:.4g} kg m^2 exceeds values.input_inertia ="
+                         f" {values['J1_report']:.4g} kg m^2 (the rotor is part of J_1)")
+    return DrivetrainParams(J1=motor.J + share, **values)

@@ -28,8 +28,27 @@ from .parameters import Parameters, load_parameters
 from .simulation import SimulationError
 from .units import convert, to_si
 
-__all__ = ["workbook_values", "report_rows", "format_rows", "explain",
-           "compare", "tolerance_text", "row_result", "GROUP_OF", "TASK_OF_SECTION"]
+__all__ = ["workbook_values", "report_rows", "format_rows", "explain", "compare", "tolerance_text",
+           "row_result", "applies", "GROUP_OF", "TASK_OF_SECTION", "MOTOR_INDEPENDENT",
+           "NOT_APPLICABLE", "STATUSES"]
+
+#: The status of a row whose report value was computed for another motor.
+NOT_APPLICABLE = "not applicable to this motor"
+#: Every status a row can have.
+STATUSES = ("reproduced", "differs", NOT_APPLICABLE, "not computed")
+
+#: Report results that no motor row enters (the screw alone): they apply to any motor.
+MOTOR_INDEPENDENT = frozenset({"screw_joint_stiffness"})
+
+
+def applies(params, key: str) -> bool:
+    """True when the report's value of ``key`` applies to the loaded motor.
+
+    The report's results were computed for one motor (``course.yaml``
+    ``report_motor``); for another, only the rows of :data:`MOTOR_INDEPENDENT`
+    can be compared with it.
+    """
+    return params.report_applies or key in MOTOR_INDEPENDENT
 
 TASK_OF_SECTION = {
     "2": "02 motor verification", "3": "03 speed PI", "4": "04 model reduction",
@@ -331,12 +350,17 @@ def explain(rr, workbook: float, report: float, ctx: dict) -> str:
         raise ValueError(f"report_results.yaml: results.{rr.key}.explanation: cannot fill in {exc}") from None
 
 
-def row_result(params: Parameters, key: str, value_si: float | None = None) -> dict:
+def row_result(params: Parameters, key: str, value_si: float | None = None,
+               as_report_motor: bool = False) -> dict:
     """One report row: the workbook's value beside the report's, with status and note.
 
     ``value_si`` is the workbook's value if the caller computed it (a check
     cell); otherwise the row's group computes it.  The note (the explanation
-    of a difference) is filled in from the row's own group only.
+    of a difference) is filled in from the row's own group only.  For a motor
+    other than the report's, a row that depends on the motor has the status
+    :data:`NOT_APPLICABLE` (the workbook's value is still computed), unless
+    ``as_report_motor`` asks for the comparison anyway (to see how far
+    another motor lands from the report).
     """
     rr = params.report[key]
     group = GROUP_OF.get(key)
@@ -345,7 +369,7 @@ def row_result(params: Parameters, key: str, value_si: float | None = None) -> d
     base = {"key": key, "task": TASK_OF_SECTION.get(rr.section.split(".")[0], rr.section),
             "quantity": rr.quantity, "unit": _pretty_unit(rr.display_unit), "section": rr.section,
             "figure": rr.figure, "tolerance": rr.tolerance}
-    need_group = value_si is None or bool(rr.explanation)
+    need_group = value_si is None or (bool(rr.explanation) and (as_report_motor or applies(params, key)))
     values, ctx, error = _group(params, group) if need_group else ({}, {}, None)
     if value_si is None:
         if error is not None or key not in values:
@@ -353,6 +377,11 @@ def row_result(params: Parameters, key: str, value_si: float | None = None) -> d
             return dict(base, workbook=None, report=rep, rel_diff=None, status="not computed",
                         note=error or "not computed")
         value_si = values[key]
+    if not (as_report_motor or applies(params, key)):
+        wb, rep, _, _ = compare(rr, value_si)
+        return dict(base, workbook=wb, report=rep, rel_diff=None, status=NOT_APPLICABLE,
+                    note=f"the report's value is for the {params.report_motor}, this motor is the"
+                         f" {params.motor.name}")
     wb, rep, rel, ok = compare(rr, value_si)
     note = ""
     if not ok:
@@ -400,7 +429,7 @@ def _fmt(x) -> str:
     return f"{x:.4g}" if mag < 1000 else f"{x:.0f}"
 
 
-def format_rows(rows: list[dict], fmt: str = "table", motor: str = "024B") -> str:
+def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B") -> str:
     """Render rows as ``table`` (plain text), ``markdown`` or ``json``."""
     if fmt == "json":
         keep = ("key", "task", "quantity", "unit", "workbook", "report", "rel_diff", "status", "note")
@@ -416,7 +445,7 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "024B") -> st
     body = []
     for r in rows:
         rel = "-" if r["rel_diff"] is None else f"{100 * r['rel_diff']:+.3g} %"
-        status = r["status"] if r["status"] == "reproduced" else f"{r['status']}: {r['note']}"
+        status = r["status"] if r["status"] in ("reproduced", NOT_APPLICABLE) else f"{r['status']}: {r['note']}"
         body.append([r["key"], r["task"], r["quantity"], r["unit"], _fmt(r["workbook"]),
                      _fmt(r["report"]), rel, status])
     if fmt == "markdown":
@@ -441,9 +470,11 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "024B") -> st
 
 
 def summary(rows: list[dict]) -> str:
-    """'27 of 42 results reproduced, 15 differ' (and how many could not be computed)."""
+    """'27 of 42 results reproduced, 15 differ' (and how many do not apply or could not be computed)."""
     n_ok = sum(r["status"] == "reproduced" for r in rows)
     n_diff = sum(r["status"] == "differs" for r in rows)
+    n_na = sum(r["status"] == NOT_APPLICABLE for r in rows)
     n_nc = sum(r["status"] == "not computed" for r in rows)
     text = f"{n_ok} of {len(rows)} results reproduced, {n_diff} differ"
+    text += f", {n_na} {NOT_APPLICABLE} (the report's values are for another motor)" if n_na else ""
     return text + (f", {n_nc} not computed" if n_nc else "")

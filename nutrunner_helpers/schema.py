@@ -32,7 +32,8 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StringConstra
 from .units import MAX_UNIT_LENGTH
 
 __all__ = ["ParameterError", "Quantity", "QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
-           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short"]
+           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short",
+           "MOTOR_FILE", "MOTOR_REQUIRED_ROWS", "MOTOR_NAME_PATTERN"]
 
 #: Largest data file read, in bytes.
 MAX_FILE_BYTES = 256 * 1024
@@ -291,10 +292,38 @@ def _zero_ok(attr, si, **kw):
     return Quantity(attr, si, lo_closed=True, **kw)
 
 
+#: The key of QUANTITIES and MODELS that every datasheet of ``data/motors/`` uses.
+MOTOR_FILE = "motors/*.yaml"
+
+#: The datasheet rows a motor file must print, and what uses each (the
+#: message of a missing row names it).  Every other row of
+#: ``QUANTITIES[MOTOR_FILE]["rows"]`` is optional: shown when present, ``None``
+#: when the sheet does not print it.
+MOTOR_REQUIRED_ROWS = {
+    "nominal_voltage": "the supply of every task (tasks.yaml: limits.voltage_max and the steps)",
+    "terminal_resistance": "the motor model (notebook 01 onwards)",
+    "no_load_speed": "the datasheet check (notebook 02)",
+    "no_load_current": "the datasheet check (notebook 02)",
+    "stall_torque": "the gear ratio n = tool max torque / M_H (notebook 05)",
+    "friction_torque_static": "the datasheet check (notebook 02) and the stall torque (notebook 05)",
+    "friction_torque_dynamic": "the motor model's viscous friction (notebook 01 onwards)",
+    "speed_constant": "the exercise of notebook 02",
+    "back_emf_constant": "the motor model (notebook 01 onwards)",
+    "torque_constant": "the motor model (notebook 01 onwards)",
+    "terminal_inductance": "the motor model (notebook 01 onwards)",
+    "mechanical_time_constant": "the datasheet check (notebooks 02 and 04)",
+    "rotor_inertia": "the motor model and J_1 = rotor + gears (notebook 06)",
+    "angular_acceleration_max": "the datasheet check (notebook 02)",
+    "rated_current": "the current limit, tasks.yaml limits.current_max_ratio × I_N (notebook 03 onwards)",
+}
+
+#: A motor's name: ``SERIES-WINDING`` (``4490H-024B``) or a bare winding (``024B``).
+MOTOR_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9 ._]{0,30}(-[A-Za-z0-9 ._]{1,30})?$"
+
 #: file -> section -> key -> Quantity.  The single declaration of every value's
 #: unit and physical range; zero is allowed only where it is physical.
 QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
-    "motor_4490H.yaml": {"rows": {
+    MOTOR_FILE: {"rows": {
         "nominal_voltage": _pos("U_N", "V"),
         "terminal_resistance": _pos("R", "ohm"),
         "efficiency_max": _pos("eta_max", "", hi=1.0),
@@ -320,7 +349,8 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "transmission_stiffness": _pos("k_t", "N*m/rad"),
         "transmission_damping": _zero_ok("d_t", "N*m*s/rad"),
         "joint_damping": _zero_ok("d_j", "N*m*s/rad"),
-        "input_inertia": _pos("J1", "kg*m^2"),
+        "input_inertia": _pos("J1_report", "kg*m^2"),
+        "rotor_inertia_in_input_inertia": _pos("J_rotor_report", "kg*m^2"),
         "output_inertia": _pos("J2", "kg*m^2"),
         "pressure_angle": _pos("pressure_angle", "rad", hi=1.5),
     }},
@@ -416,6 +446,7 @@ class MotorRow(BaseModel):
     symbol: Optional[Name] = None
     unit: UnitText
     values: Annotated[dict[Name, Number], Field(min_length=1, max_length=20)]
+    note: Optional[Text] = None
 
 
 class ResultEntry(BaseModel):
@@ -445,12 +476,17 @@ def _section_model(fname: str, section: str, keys: dict, entry) -> type:
 
 def _file_models() -> dict[str, type]:
     models = {}
-    motor = QUANTITIES["motor_4490H.yaml"]["rows"]
-    models["motor_4490H.yaml"] = create_model(
-        "motor_4490H.yaml", __config__=_STRICT, source=(Source, ...), series=(Optional[Text], None),
+    motor = QUANTITIES[MOTOR_FILE]["rows"]
+    rows = {k: (MotorRow, ...) if k in MOTOR_REQUIRED_ROWS else (Optional[MotorRow], None) for k in motor}
+    models[MOTOR_FILE] = create_model(
+        MOTOR_FILE, __config__=_STRICT, source=(Source, ...), series=(Optional[Text], None),
         variants=(Annotated[list[Name], Field(min_length=1, max_length=20)], ...),
         default_variant=(Optional[Name], None),
-        rows=(create_model("rows", __config__=_STRICT, **{k: (MotorRow, ...) for k in motor}), ...))
+        rows=(create_model("rows", __config__=_STRICT, **rows), ...))
+    motor_name = Annotated[str, StringConstraints(pattern=MOTOR_NAME_PATTERN)]
+    models["course.yaml"] = create_model(
+        "course.yaml", __config__=_STRICT, source=(Source, ...), default_motor=(motor_name, ...),
+        report_motor=(motor_name, ...))
     for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml"):
         values = _section_model(fname, "values", QUANTITIES[fname]["values"], ValueEntry)
         models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), values=(values, ...))
@@ -525,7 +561,11 @@ def validate(fname: str, doc: dict, name: str) -> BaseModel:
         err = exc.errors(include_url=False)[0]
         where = _loc(err["loc"], entry_value=fname != "report_results.yaml")
         where = f"{where}: " if where else ""
-        raise ParameterError(f"{name}: {where}{_what(err)}") from None
+        what = _what(err)
+        loc = err["loc"]
+        if fname == MOTOR_FILE and err["type"] == "missing" and len(loc) == 2 and loc[0] == "rows":
+            what = f"missing row (the workbook needs it: {MOTOR_REQUIRED_ROWS.get(loc[1], 'see TEMPLATE.yaml')})"
+        raise ParameterError(f"{name}: {where}{what}") from None
 
 
 def is_finite(x: float) -> bool:

@@ -34,25 +34,27 @@ t = dynamicsymbols._t          # the time symbol vlatex prints derivatives of wi
 s = sp.symbols("s")
 
 #: One symbol per quantity: (LaTeX symbol, quantity, SI unit, parameter attribute,
-#: data file, key in that file, the report's name when it differs).  Notebook 00
+#: data file, key in that file, the report's name when it differs).  ``motors/*.yaml`` is the
+#: loaded motor's datasheet (``data/motors/SERIES.yaml``).  Notebook 00
 #: shows it with the loaded values; the sympy symbols below use these names.
 NOMENCLATURE = (
-    ("U_N", "nominal (supply) voltage", "V", "motor.U_N", "motor_4490H.yaml", "rows.nominal_voltage", ""),
-    ("R", "terminal resistance", "ohm", "motor.R", "motor_4490H.yaml", "rows.terminal_resistance", ""),
-    ("L", "terminal inductance", "H", "motor.L", "motor_4490H.yaml", "rows.terminal_inductance", ""),
-    ("k_E", "back-EMF constant", "V*s/rad", "motor.kE", "motor_4490H.yaml", "rows.back_emf_constant", "K_e"),
-    ("k_M", "torque constant", "N*m/A", "motor.kM", "motor_4490H.yaml", "rows.torque_constant", "K_m"),
-    ("J", "rotor inertia", "kg*m^2", "motor.J", "motor_4490H.yaml", "rows.rotor_inertia", ""),
-    ("C_v", "dynamic (viscous) friction", "N*m*s/rad", "motor.Cv", "motor_4490H.yaml",
+    ("U_N", "nominal (supply) voltage", "V", "motor.U_N", "motors/*.yaml", "rows.nominal_voltage", ""),
+    ("R", "terminal resistance", "ohm", "motor.R", "motors/*.yaml", "rows.terminal_resistance", ""),
+    ("L", "terminal inductance", "H", "motor.L", "motors/*.yaml", "rows.terminal_inductance", ""),
+    ("k_E", "back-EMF constant", "V*s/rad", "motor.kE", "motors/*.yaml", "rows.back_emf_constant", "K_e"),
+    ("k_M", "torque constant", "N*m/A", "motor.kM", "motors/*.yaml", "rows.torque_constant", "K_m"),
+    ("J", "rotor inertia", "kg*m^2", "motor.J", "motors/*.yaml", "rows.rotor_inertia", ""),
+    ("C_v", "dynamic (viscous) friction", "N*m*s/rad", "motor.Cv", "motors/*.yaml",
      "rows.friction_torque_dynamic", "frT"),
-    ("C_0", "static friction torque", "N*m", "motor.C0", "motor_4490H.yaml", "rows.friction_torque_static", ""),
-    ("I_0", "no-load current", "A", "motor.I0", "motor_4490H.yaml", "rows.no_load_current", ""),
-    ("n_0", "no-load speed", "rad/s", "motor.n0", "motor_4490H.yaml", "rows.no_load_speed", ""),
-    ("I_N", "rated current", "A", "motor.I_N", "motor_4490H.yaml", "rows.rated_current", ""),
-    ("M_H", "stall torque", "N*m", "motor.M_H", "motor_4490H.yaml", "rows.stall_torque", ""),
-    ("\\tau_m", "mechanical time constant", "s", "motor.tau_m", "motor_4490H.yaml",
+    ("C_0", "static friction torque", "N*m", "motor.C0", "motors/*.yaml", "rows.friction_torque_static", ""),
+    ("I_0", "no-load current", "A", "motor.I0", "motors/*.yaml", "rows.no_load_current", ""),
+    ("n_0", "no-load speed", "rad/s", "motor.n0", "motors/*.yaml", "rows.no_load_speed", ""),
+    ("I_N", "rated current", "A", "motor.I_N", "motors/*.yaml", "rows.rated_current", ""),
+    ("M_H", "stall torque", "N*m", "motor.M_H", "motors/*.yaml", "rows.stall_torque", ""),
+    ("\\tau_m", "mechanical time constant", "s", "motor.tau_m", "motors/*.yaml",
      "rows.mechanical_time_constant", ""),
-    ("J_1", "inertia, motor side", "kg*m^2", "drivetrain.J1", "drivetrain.yaml", "values.input_inertia", ""),
+    ("J_1", "inertia, motor side: the rotor's J + the gears' share", "kg*m^2", "drivetrain.J1", "derived,",
+     "from the motor's rotor_inertia and drivetrain.yaml (input_inertia - rotor_inertia_in_input_inertia)", ""),
     ("J_2", "inertia, output side", "kg*m^2", "drivetrain.J2", "drivetrain.yaml", "values.output_inertia", ""),
     ("k_t", "transmission stiffness (output side)", "N*m/rad", "drivetrain.k_t", "drivetrain.yaml",
      "values.transmission_stiffness", "K_t"),

@@ -23,9 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters
-from nutrunner_helpers.schema import QUANTITIES
+from nutrunner_helpers.schema import MOTOR_FILE, QUANTITIES
 
-FILES = sorted(p.name for p in DATA_DIR.glob("*.yaml"))
+# Every shipped data file, by its path under data/ (motors/4490H.yaml ...); the template is no data.
+FILES = sorted(p.relative_to(DATA_DIR).as_posix() for p in DATA_DIR.rglob("*.yaml") if p.stem != "TEMPLATE")
 SHIPPED = {name: (DATA_DIR / name).read_text(encoding="utf-8") for name in FILES}
 DOCS = {name: yaml.safe_load(text) for name, text in SHIPPED.items()}
 load_parameters()     # warm up pint and pydantic once, so the 2 s deadline times the loader only
@@ -118,7 +119,7 @@ def _in_range(q, x) -> bool:
 
 def assert_physical(params) -> None:
     """Every loaded value lies in the declared physical range (or is finite, for report claims)."""
-    objects = {"motor_4490H.yaml": params.motor, "drivetrain.yaml": params.drivetrain,
+    objects = {MOTOR_FILE: params.motor, "drivetrain.yaml": params.drivetrain,
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
         for section, keys in sections.items():
@@ -127,6 +128,8 @@ def assert_physical(params) -> None:
                     value = params.tasks[section][key]
                 else:
                     value = getattr(objects[fname], q.attr)
+                    if value is None and fname == MOTOR_FILE:
+                        continue                   # an optional row the sheet does not print
                 values = value if q.series else (value,)
                 assert all(_in_range(q, float(v)) for v in values), (fname, section, key, value)
     lim = params.tasks["limits"]
@@ -165,7 +168,8 @@ def test_mutated_data_loads_physically_or_is_refused(tmp_path, mutation):
         assert time.process_time() - t0 < CASE_CPU_S, what
         msg = str(exc)
         assert "\n" not in msg, (what, msg)
-        named = fname in msg or (fname in ("tool.yaml", "motor_4490H.yaml") and "tasks.yaml" in msg)
+        named = fname in msg or (fname in ("tool.yaml", "motors/4490H.yaml") and "tasks.yaml" in msg) or (
+            fname == "motors/4490H.yaml" and "drivetrain.yaml" in msg)      # J1 = rotor + gears' share
         assert named, (what, msg)
         return
     assert time.process_time() - t0 < CASE_CPU_S, what
@@ -196,7 +200,7 @@ def _numbers(node):
 
 @pytest.mark.parametrize("fname,old,new", [
     ("screw.yaml", "{value: 200,", "{value: .inf,"),
-    ("motor_4490H.yaml", '"024B": 0.22,', '"024B": 1e400,'),
+    ("motors/4490H.yaml", '"024B": 0.22,', '"024B": 1e400,'),
     ("tasks.yaml", "{value: 0.22,", "{value: .nan,"),
     ("drivetrain.yaml", "{value: 739,", "{value: 1e-320,"),
 ])

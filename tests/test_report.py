@@ -39,7 +39,7 @@ def json_024():
 
 def test_json_has_every_result_key(json_024, params):
     keys = [r["key"] for r in json_024["results"]]
-    assert json_024["motor"] == "024B"
+    assert json_024["motor"] == "4490H-024B"
     assert sorted(keys) == sorted(params.report)
     for r in json_024["results"]:
         assert set(r) == {"key", "task", "quantity", "unit", "workbook", "report", "rel_diff", "status", "note"}
@@ -60,7 +60,7 @@ def test_other_winding_rederives_the_gear_ratio(capsys):
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     row = {r["key"]: r for r in doc["results"]}
-    assert doc["motor"] == "036B"
+    assert doc["motor"] == "4490H-036B"
     assert row["gear_ratio"]["workbook"] == pytest.approx(55 / 2.760, rel=1e-9)
     assert row["clamping_torque_24V"]["workbook"] == pytest.approx(
         55 / 2.760 * 33.8e-3 * 36 / 0.44, rel=1e-6), "036B runs at its own 36 V"
@@ -103,10 +103,14 @@ def test_values_move_when_a_parameter_moves(data_copy, params):
     assert {"twist_load_side", "twist_motor_side", "clamp_pi_error", "prefilter_gain", "clamping_energy"} <= set(moved)
 
 
-@pytest.mark.parametrize("variant", ["024B", "036B", "048B"])
+@pytest.mark.parametrize("variant", ["024B", "036B", "048B", "3564K-036B"])
 def test_every_explanation_fills_in_for_every_winding(variant):
-    rows = report_rows(load_parameters(variant))
-    for r in rows:
+    """Compared with the report anyway (as_report_motor), every note of another motor fills in."""
+    from nutrunner_helpers.report import row_result
+
+    p = load_parameters(variant)
+    for key in p.report:
+        r = row_result(p, key, as_report_motor=True)
         if r["status"] == "differs":
             assert r["note"] and "{" not in r["note"] and "}" not in r["note"], (r["key"], r["note"])
 
@@ -127,13 +131,13 @@ def test_one_failed_row_does_not_sink_the_report(data_copy, capsys):
 
     from nutrunner_helpers.__main__ import main
 
-    path = data_copy / "motor_4490H.yaml"
+    path = data_copy / "motors/4490H.yaml"
     text = path.read_text().replace('variants: ["024B", "036B", "048B"]', 'variants: ["024B", "036B", "048B", "TUT1"]')
     for key, value in TUTORIAL_MOTOR.items():
         text, n = re.subn(rf'(  {key}:.*"048B": [^}}]*)}}', rf'\1, "TUT1": {value}}}', text)
         assert n == 1, key
     path.write_text(text)
-    rc = main(["report", "--motor", "TUT1", "--data", str(data_copy), "--format", "json"])
+    rc = main(["report", "--motor", "4490H-TUT1", "--data", str(data_copy), "--format", "json"])
     out, err = capsys.readouterr()
     assert rc == 1, "a row that cannot be computed must show in the exit status"
     rows = {r["key"]: r for r in json.loads(out)["results"]}

@@ -72,7 +72,7 @@ def test_variant_name_is_forgiving_about_spaces_and_case():
 
 
 def test_every_file_names_its_source(params):
-    assert set(params.sources) >= {"motor_4490H.yaml", "drivetrain.yaml", "screw.yaml",
+    assert set(params.sources) >= {"motors/4490H.yaml", "drivetrain.yaml", "screw.yaml",
                                    "battery.yaml", "tool.yaml"}
     assert all(len(s) > 10 for s in params.sources.values())
 
@@ -114,14 +114,14 @@ def test_non_numeric_or_nan_value(data_copy, bad):
 
 
 def test_unit_of_the_wrong_dimension(data_copy):
-    path = data_copy / "motor_4490H.yaml"
+    path = data_copy / "motors/4490H.yaml"
     text = path.read_text()
     line = next(l for l in text.splitlines() if l.strip().startswith("terminal_resistance:"))
     path.write_text(text.replace(line, line.replace('unit: "Ω"', 'unit: "mNm"')))
     with pytest.raises(ParameterError) as exc:
         load_parameters(data_dir=data_copy)
     msg = str(exc.value)
-    assert "motor_4490H.yaml: rows.terminal_resistance" in msg
+    assert "motors/4490H.yaml: rows.terminal_resistance" in msg
     assert "expected an electrical resistance" in msg and "got 'mNm'" in msg
 
 
@@ -133,7 +133,7 @@ def test_unknown_unit(data_copy):
 
 @pytest.mark.parametrize("value", [0, -0.22])
 def test_non_positive_value(data_copy, value):
-    _edit(data_copy / "motor_4490H.yaml",
+    _edit(data_copy / "motors/4490H.yaml",
           lambda d: d["rows"]["terminal_resistance"]["values"].update({"024B": value}))
     with pytest.raises(ParameterError, match=r"terminal_resistance.values.024B: must be positive"):
         load_parameters(data_dir=data_copy)

@@ -64,8 +64,8 @@ def replace_path(fname, how):
 def row(key, unit=None, value=None):
     """Edit a datasheet row: its ``unit`` or its 024B ``value``."""
     if unit is not None:
-        return sub("motor_4490H.yaml", rf'^(  {key}:.*unit: )"[^"]*"', rf'\g<1>"{unit}"')
-    return sub("motor_4490H.yaml", rf'^(  {key}:.*values: {{"024B": )[^,]*', rf"\g<1>{value}")
+        return sub("motors/4490H.yaml", rf'^(  {key}:.*unit: )"[^"]*"', rf'\g<1>"{unit}"')
+    return sub("motors/4490H.yaml", rf'^(  {key}:.*values: {{"024B": )[^,]*', rf"\g<1>{value}")
 
 
 def entry(fname, key, value=None, unit=None):
@@ -122,20 +122,20 @@ HANG = "hang or runaway memory"
 CASES = [
     # exit 0 with wrong numbers
     ("duplicate-row", WRONG,
-     sub("motor_4490H.yaml", r"^(  stall_torque: .*)$",
+     sub("motors/4490H.yaml", r"^(  stall_torque: .*)$",
          r'\1\n  stall_torque: {row: 6, symbol: M_H, unit: "mNm", values: {"024B": 1317, "036B": 2760, "048B": 2978}}'),
-     r"motor_4490H\.yaml: .*duplicate key 'stall_torque'"),
+     r"motors/4490H\.yaml: .*duplicate key 'stall_torque'"),
     ("duplicate-value-key", WRONG,
      sub("battery.yaml", r"^(  voltage: .*)$", r'\1\n  voltage: {value: 12, unit: "V"}'),
      r"battery\.yaml: .*duplicate key 'voltage'"),
     ("speed-in-Hz", WRONG, entry("tool.yaml", "max_speed", unit="Hz"),
      r"tool\.yaml: values\.max_speed: a bare frequency 'Hz' has no angle; write rpm, min⁻¹ or rad/s"),
     ("speed-per-minute", WRONG, row("no_load_speed", "1/minute"),
-     r"motor_4490H\.yaml: rows\.no_load_speed\.values\.024B: a bare frequency '1/minute'"),
+     r"motors/4490H\.yaml: rows\.no_load_speed\.values\.024B: a bare frequency '1/minute'"),
     ("speed-minute^-1", WRONG, entry("tasks.yaml", "reference", unit="minute^-1"),
      r"tasks\.yaml: speed_pi\.reference: a bare frequency 'minute\^-1'"),
     ("back-emf-per-Hz", WRONG, row("back_emf_constant", "mV/Hz"),
-     r"motor_4490H\.yaml: rows\.back_emf_constant\.values\.024B: 'mV/Hz' has no angle"),
+     r"motors/4490H\.yaml: rows\.back_emf_constant\.values\.024B: 'mV/Hz' has no angle"),
     ("infinite-by-unit", WRONG, entry("battery.yaml", "voltage", unit="1e400*V"),
      r"battery\.yaml: values\.voltage: .*not finite"),
     ("infinite-after-conversion", WRONG, entry("screw.yaml", "youngs_modulus", value="1.0e+300"),
@@ -145,7 +145,7 @@ CASES = [
     ("mu-50", WRONG, entry("screw.yaml", "friction_coefficient", value=50),
      r"screw\.yaml: values\.friction_coefficient: "),
     ("efficiency-870", WRONG, row("efficiency_max", value=870),
-     r"motor_4490H\.yaml: rows\.efficiency_max\.values\.024B: too large.*, 1\] \(pure number\)"),
+     r"motors/4490H\.yaml: rows\.efficiency_max\.values\.024B: too large.*, 1\] \(pure number\)"),
     ("target-80Nm", WRONG, entry("tasks.yaml", "target_torque", value=80),
      r"tasks\.yaml: clamping_control\.target_torque: 80 N·m is not below the stall torque at the"
      r" output, n·k_M·U_max/R = .*limits\.voltage_max"),
@@ -170,9 +170,9 @@ CASES = [
     ("list-for-scalar", TRACE, entry("battery.yaml", "capacity", value="[2.5, 3]"),
      r"battery\.yaml: values\.capacity: expected a number, got \[2\.5, 3"),
     ("empty-list-for-scalar", TRACE, row("nominal_voltage", value="[]"),
-     r"motor_4490H\.yaml: rows\.nominal_voltage\.values\.024B: expected a number, got \[\]"),
-    ("variants-null", TRACE, sub("motor_4490H.yaml", r"^variants: .*$", "variants: null"),
-     r"motor_4490H\.yaml: variants: expected a list, got None"),
+     r"motors/4490H\.yaml: rows\.nominal_voltage\.values\.024B: expected a number, got \[\]"),
+    ("variants-null", TRACE, sub("motors/4490H.yaml", r"^variants: .*$", "variants: null"),
+     r"motors/4490H\.yaml: variants: expected a list, got None"),
     ("scalar-for-times", TRACE, entry("tasks.yaml", "profile_time", value=1.2),
      r"tasks\.yaml: rundown_pi\.profile_time: expected a list, got 1\.2"),
     ("section-null", TRACE, sub("tasks.yaml", r"^(energy:.*)\n.*$", r"energy:"),
@@ -318,7 +318,7 @@ def test_shipped_data_loads_fast():
 # -- the CLI: exit 2, one line on stderr, nothing on stdout, before computing -------
 CLI_CASES = [
     ("empty-data", None, [""], r"^error: --data: empty path"),
-    ("duplicate-row", CASES[0][2], None, r"^error: .*motor_4490H\.yaml: .*duplicate key"),
+    ("duplicate-row", CASES[0][2], None, r"^error: .*motors/4490H\.yaml: .*duplicate key"),
     ("speed-per-minute", CASES[3][2], None, r"^error: .*rows\.no_load_speed\.values\.024B: a bare frequency"),
     ("alias-bomb", CASES[-2][2], None, r"^error: .*tool\.yaml: too many YAML nodes"),
 ]
