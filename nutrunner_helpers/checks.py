@@ -14,7 +14,8 @@ import math
 
 from .report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
 
-__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "Answer"]
+__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "said",
+           "report_note", "Answer"]
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
@@ -34,6 +35,22 @@ def assert_close(what: str, value: float, expected: float, rel: float | None = N
             f"allowed {tol}")
     print(f"ok  {what}: {value:.6g} {unit} (expected {expected:.6g}, "
           f"rel. diff {diff / abs(expected) if expected else diff:.1e})")
+
+
+def said(row: dict) -> str:
+    """What a discussion says of a :func:`report_check` row: reproduced, not reproduced, or not applicable."""
+    if row["status"] == NOT_APPLICABLE:
+        return NOT_APPLICABLE
+    return "reproduced" if row["status"] == "reproduced" else "not reproduced"
+
+
+def report_note(params) -> str:
+    """A line for a discussion when the loaded motor is not the report's (else ``""``)."""
+    if params.report_applies:
+        return ""
+    return (f"*The report's values quoted below were computed for the {params.report_motor}; this notebook"
+            f" runs the {params.motor.name}, so they are {NOT_APPLICABLE} and are quoted only for"
+            f" orientation.*\n\n")
 
 
 def report_check(params, key: str, value_si: float) -> dict:

@@ -137,7 +137,7 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
     -------
     list of dict
         Ranked by margin above ``n_min`` in 0.5 % steps, then by how equal
-        the two stages are; each has
+        the stages are (``stages`` of them, 1 to 4; two by default); each has
         ``ratio``, ``stages`` (a list of ``(Z_sun, Z_planet, Z_ring, ratio)``),
         and ``excess`` = ratio / n_min - 1.
     """
@@ -157,22 +157,36 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
             best[st[3]] = st
     singles = sorted(best.values(), key=lambda st: st[3])
     out = []
-    if stages != 2:
-        raise ValueError("planetary_candidates: only two stages are implemented")
+    if not 1 <= stages <= 4:
+        raise ValueError(f"planetary_candidates: stages must be 1 to 4, got {stages!r}")
     seen = set()
-    for a in singles:
-        for b in singles:
-            if b[3] < a[3]:
-                continue
-            total = a[3] * b[3]
-            if total < n_min or total > n_min * max_ratio_factor or total in seen:
-                continue
-            seen.add(total)
-            out.append({"ratio": float(total), "excess": float(total) / n_min - 1.0,
-                        "stages": [(a[0], a[1], a[2], float(a[3])), (b[0], b[1], b[2], float(b[3]))],
-                        "imbalance": abs(math.log(float(a[3]) / float(b[3])))})
+    for combo in _stage_combinations(singles, stages, n_min, n_min * max_ratio_factor):
+        total = math.prod(st[3] for st in combo)
+        if total < n_min or total > n_min * max_ratio_factor or total in seen:
+            continue
+        seen.add(total)
+        ratios = [float(st[3]) for st in combo]
+        out.append({"ratio": float(total), "excess": float(total) / n_min - 1.0,
+                    "stages": [(st[0], st[1], st[2], float(st[3])) for st in combo],
+                    "imbalance": abs(math.log(ratios[0] / ratios[-1]))})
     out.sort(key=lambda c: (math.floor(c["excess"] * 200), c["imbalance"], c["ratio"]))
     return out[:limit]
+
+
+def _stage_combinations(singles, stages: int, lo: float, hi: float, start: int = 0, prod: float = 1.0):
+    """Ascending tuples of ``stages`` stage sets whose ratio product may lie in [lo, hi] (pruned, floats)."""
+    if stages == 0:
+        yield ()
+        return
+    top = float(singles[-1][3]) if singles else 0.0
+    for i in range(start, len(singles)):
+        r = float(singles[i][3])
+        if prod * r ** stages > hi * (1 + 1e-12):
+            break                                     # the later stages are at least r
+        if prod * r * top ** (stages - 1) < lo * (1 - 1e-12):
+            continue                                  # even the largest later stages fall short
+        for rest in _stage_combinations(singles, stages - 1, lo, hi, i, prod * r):
+            yield (singles[i],) + rest
 
 
 def reflected_torque_speed(motor: MotorParams, n: float, voltage: float, omega_out):

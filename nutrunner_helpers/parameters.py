@@ -415,7 +415,10 @@ def resolve_motor(motor: str | None = None, data_dir: Path | str | None = None) 
     the datasheet is read (:func:`load_motor`).
     """
     root = _data_dir(data_dir)
-    course_file = _read(root, "course.yaml")
+    return _resolve(root, motor, _read(root, "course.yaml"))
+
+
+def _resolve(root: Path, motor: str | None, course_file: _File) -> tuple[str, str]:
     course = course_file.model
     origin = "motor name"
     if motor is None:
@@ -705,7 +708,7 @@ def load_parameters(variant: str | None = None, data_dir: Path | str | None = No
     """
     root = _data_dir(data_dir)
     files = {fname: _read(root, fname) for fname in _FILES}
-    series, winding = resolve_motor(variant, root)
+    series, winding = _resolve(root, variant, files["course.yaml"])
     motor_file = _read_motor(root, series)
     motor = _motor(motor_file, winding, series)
     blocks = {fname: _values(files[fname], "values", QUANTITIES[fname]["values"])
@@ -729,14 +732,18 @@ def load_parameters(variant: str | None = None, data_dir: Path | str | None = No
         data_dir=root,
         sources=MappingProxyType(sources),
         derived=derived,
-        report_motor=_report_motor(files["course.yaml"], root),
+        report_motor=_report_motor(files["course.yaml"], root, series, motor_file),
     )
 
 
-def _report_motor(f: _File, root: Path) -> str:
-    series, winding = resolve_motor(f.model.report_motor, root)
-    _motor(_read_motor(root, series), winding, series)       # the winding exists
-    return motor_name(series, winding)
+def _report_motor(f: _File, root: Path, series: str, motor_file: _File) -> str:
+    """``course.yaml``'s ``report_motor``, checked: its series and winding exist."""
+    rep_series, winding = _resolve(root, f.model.report_motor, f)
+    sheet = motor_file if rep_series == series else _read_motor(root, rep_series)
+    variants = _motor_variants(sheet)
+    _require(winding in variants, f"{f.name}: report_motor: {f.model.report_motor!r}: no winding {winding!r}"
+                                  f" in {sheet.name} ({', '.join(variants)})")
+    return motor_name(rep_series, winding)
 
 
 def _drivetrain(f: _File, values: dict, motor: MotorParams) -> DrivetrainParams:

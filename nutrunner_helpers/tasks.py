@@ -25,6 +25,7 @@ __all__ = [
     "reduced_motor_step", "gear_ratios", "rundown_step", "rundown_profile", "rundown_pi",
     "clamping_steady_state", "clamping_controller", "clamping_run", "aim_torque_for_stress",
     "final_tightening", "clamping_energy", "clamping_held_speed", "SearchError",
+    "rundown_speed_caps",
 ]
 
 _TAU_FRACTION = 1.0 - math.exp(-1.0)       # 63.2 %: the time-constant reading
@@ -170,13 +171,44 @@ def rundown_profile(params) -> Reference:
     return Reference(tuple(task["profile_time"]), tuple(task["profile_speed"]))
 
 
+def rundown_speed_caps(params) -> dict:
+    """Steady rundown speeds [rad/s] at the output that the current limit and the supply allow.
+
+    At a constant output speed the motor supplies the joint damping
+    ``d_j phi2'`` (no screw), so ``i = (Cv n + d_j/n) phi2'/kM`` and
+    ``V = R i + kE n phi2'``.  Returns ``current_per_speed`` [A s/rad],
+    ``voltage_per_speed`` [V s/rad], ``current_cap`` and ``voltage_cap``
+    [rad/s] (the speeds at the current limit and at ``limits.voltage_max``).
+    """
+    m, d = params.motor, params.drivetrain
+    n = gear_ratio(params)
+    i_per = (m.Cv * n + d.d_j / n) / m.kM
+    v_per = m.R * i_per + m.kE * n
+    return {"current_per_speed": i_per, "voltage_per_speed": v_per,
+            "current_cap": current_limit(params) / i_per, "voltage_cap": limits(params)[1] / v_per}
+
+
+def _rundown_infeasible(params, prof: Reference) -> str:
+    """Why the profile's top speed cannot be held by this motor (empty when it can)."""
+    caps, top = rundown_speed_caps(params), max(prof.values)
+    why = []
+    if top > caps["voltage_cap"]:
+        why.append(f"the {limits(params)[1]:g} V supply holds at most {caps['voltage_cap']:.3g} rad/s")
+    if top > caps["current_cap"]:
+        why.append(f"the current limit ({current_limit(params):.3g} A) at most {caps['current_cap']:.3g} rad/s")
+    return (f"the profile's {top:g} rad/s at the output is out of reach: {' and '.join(why)}."
+            if why else "")
+
+
 def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_samples: int = 3200):
     """PI on the motor-side speed following the rundown profile.
 
     Returns ``(result, metrics)``; metrics add ``pieces`` (error at the end of
     each ramp and flat piece, % of the flat speed) and ``ramp_error_closed_form``
     (the type-1 loop's lag behind a ramp, slope / K_v, as % of the flat speed,
-    with ``K_v = K_i G(0)``).
+    with ``K_v = K_i G(0)``), and ``infeasible``: why this motor cannot hold the
+    profile's top speed (:func:`rundown_speed_caps`), or ``""``.  The closed
+    form holds only when it can.
     """
     task = params.tasks["rundown_pi"]
     kp = task["kp"] if kp is None else kp
@@ -196,6 +228,7 @@ def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_sampl
     slope = max(abs(b) for b in np.diff(prof.values) / np.diff(prof.times))
     Kv = ki * G0
     met["velocity_constant"] = Kv
+    met["infeasible"] = _rundown_infeasible(params, prof)
     met["ramp_error_closed_form"] = (100.0 * slope * (1.0 / Kv + params.drivetrain.d_j / params.drivetrain.k_t)
                                      / max(prof.values)) if ki > 0 else float("inf")
     return res, met

@@ -75,6 +75,8 @@ def mutations(draw):
     doc = _copy(DOCS[fname])
     paths = [p for p, _ in _paths(doc) if p]
     kind = draw(st.sampled_from(["delete", "duplicate", "unit", "value", "value", "encoding"]))
+    if kind == "unit" and not any(p[-1] in ("unit", "si_unit", "display_unit") for p in paths):
+        kind = "value"                                 # course.yaml has no units
     if kind == "delete":
         path = draw(st.sampled_from(paths))
         _delete(doc, path)
@@ -100,7 +102,7 @@ def mutations(draw):
         return fname, yaml.safe_dump(doc, allow_unicode=True).encode(), f"value {path} = {value!r:.40}"
     codec = draw(st.sampled_from(["latin-1", "utf-16", "utf-16-le", "cp1252"]))
     text = SHIPPED[fname] + "# Größe, Elastizitätsmodul\n"
-    return fname, text.encode(codec), f"encoding {codec}"
+    return fname, text.encode(codec, errors="replace"), f"encoding {codec}"   # Ω has no latin-1 byte
 
 
 def _get(doc, path):

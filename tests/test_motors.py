@@ -219,3 +219,14 @@ def test_check_cell_says_not_applicable(capsys):
     out = checks.report_check(q, "gear_ratio", 145.0)
     assert out["status"] == NOT_APPLICABLE and NOT_APPLICABLE in capsys.readouterr().out
     assert checks.report_check(load_parameters(), "gear_ratio", 145.0)["status"] == "differs"
+
+
+def test_ci_reruns_the_notebooks_with_a_second_motor():
+    """.ci/run's second-motor step names a motor that exists and is not the report's."""
+    import re
+
+    text = (DATA_DIR.parent / ".ci" / "run").read_text()
+    second = re.search(r"^SECOND_MOTOR=(\S+)", text, flags=re.M).group(1)
+    assert 'NUTRUNNER_MOTOR="$SECOND_MOTOR" pytest notebooks' in text and "unset NUTRUNNER_MOTOR" in text
+    p = load_parameters(second)
+    assert p.motor.name == second and not p.report_applies
