@@ -596,6 +596,7 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     speed at 24 V).
     """
     from .drivetrain import gear_ratio
+    from .tasks import limits
 
     teeth = (z_sun1, z_ring1, z_sun2, z_ring2)
     names = ("Z_sun1", "Z_ring1", "Z_sun2", "Z_ring2")
@@ -624,8 +625,12 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     if ratio < n:
         problems.append(f"total ratio {ratio:.3f} < n = {n:.3f}: {params.tool.max_torque:g} N·m would "
                         "not be reached at stall")
+    elif n_max < n:
+        problems.append(f"no two-stage set can pass with this motor: the torque needs n >= {n:.4g}, but the"
+                        f" rundown's {w2:g} rad/s at {limits(params)[1]:g} V needs n <= {n_max:.4g}"
+                        " (the task is infeasible for it: see notebook 07)")
     elif ratio > n_max:
-        problems.append(f"total ratio {ratio:.4g} > n_max = {n_max:.1f}: at 24 V the output could not "
+        problems.append(f"total ratio {ratio:.4g} > n_max = {n_max:.1f}: at {limits(params)[1]:g} V the output could not "
                         f"reach the rundown's {w2:g} rad/s against d_j (the largest ratio that still "
                         "gives that speed)")
     if problems:
