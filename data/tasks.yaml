@@ -3,6 +3,10 @@
 # A value is either written as a number with its unit ({value: 12, unit: V}),
 # and then used as stated, or taken from the motor datasheet for the selected
 # winding ({from: motor.nominal_voltage}), so that the 036B runs at its 36 V.
+# MOTOR-DEPENDENT: every {from: motor.*} value, the current limit (a ratio of the
+# motor's rated current), and in the code the gear ratio n = tool max_torque / M_H
+# and the P of eq. (50), u_max/(r n).  The gains below are the report's, tuned for
+# its 4490 H 024 B: another motor keeps them as stated (retune them with the sliders).
 source: "Report, sections 1-11 (task statements and the gains the report chose)"
 limits:
   voltage_min:       {value: 0,   unit: "V",  note: "no reverse polarity (section 7)"}
@@ -28,7 +32,9 @@ rundown_pi:            # section 7: PI on the motor-side speed, reference scaled
   # d_j*omega2/(n*kM) = 30 A of motor current at 10 rad/s, so the 500 % current
   # limit (37 A) caps a steady rundown at about 12.5 rad/s, and the 24 V supply
   # at about 20 rad/s.  Angle run down: 10 rad/s * (0.2 s + 1.0 s) = 12 rad,
-  # about 1.9 turns of the nut.
+  # about 1.9 turns of the nut.  These caps are the 4490 H 024 B's; for another
+  # motor tasks.rundown_speed_caps derives them, and a profile out of its reach
+  # is flagged as infeasible (notebook 07).
   profile_time:  {value: [0, 0.2, 1.2, 1.4, 1.6], unit: "s"}
   profile_speed: {value: [0, 10,  10,  0,   0],   unit: "rad/s", note: "output-shaft speed"}
 clamping_open_loop:    # section 8: 24 V on the clamping model, steady state

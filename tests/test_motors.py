@@ -230,3 +230,18 @@ def test_ci_reruns_the_notebooks_with_a_second_motor():
     assert 'NUTRUNNER_MOTOR="$SECOND_MOTOR" pytest notebooks' in text and "unset NUTRUNNER_MOTOR" in text
     p = load_parameters(second)
     assert p.motor.name == second and not p.report_applies
+
+
+def test_an_out_of_reach_rundown_is_flagged_and_its_cap_is_the_simulated_speed():
+    """The supply's cap (closed form) equals the output speed of an open-loop run at the full supply."""
+    from nutrunner_helpers import tasks
+
+    for name, reachable in (("4490H-024B", True), (SECOND, False)):
+        p = load_parameters(name)
+        caps = tasks.rundown_speed_caps(p)
+        u_max = tasks.limits(p)[1]
+        _, rd = tasks.rundown_step(p, voltage=u_max, t_end=2.0)
+        assert caps["voltage_cap"] == pytest.approx(rd["speed_out"], rel=1e-6), name
+        _, met = tasks.rundown_pi(p)
+        assert (met["infeasible"] == "") == reachable, (name, met["infeasible"])
+    assert f"the {u_max:g} V supply holds at most" in met["infeasible"]
