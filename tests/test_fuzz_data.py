@@ -22,8 +22,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters
-from nutrunner_helpers.schema import MOTOR_FILE, QUANTITIES
+from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters, load_values
+from nutrunner_helpers.schema import MOTOR_FILE, QUANTITIES, VALUE_FILES
 
 # Every shipped data file, by its path under data/ (motors/4490H.yaml ...); the template is no data.
 FILES = sorted(p.relative_to(DATA_DIR).as_posix() for p in DATA_DIR.rglob("*.yaml") if p.stem != "TEMPLATE")
@@ -119,15 +119,22 @@ def _in_range(q, x) -> bool:
     return q.lower <= x and (x < q.upper if q.hi_open else x <= q.upper)
 
 
-def assert_physical(params) -> None:
-    """Every loaded value lies in the declared physical range (or is finite, for report claims)."""
+def assert_physical(params, value_files=None) -> None:
+    """Every loaded value lies in the declared physical range (or is finite, for report claims).
+
+    ``value_files`` are the files :func:`load_values` reads (by name), when they were loaded.
+    """
     objects = {MOTOR_FILE: params.motor, "drivetrain.yaml": params.drivetrain,
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
+        if fname in VALUE_FILES and value_files is None:
+            continue
         for section, keys in sections.items():
             for key, q in keys.items():
                 if fname == "tasks.yaml":
                     value = params.tasks[section][key]
+                elif fname in VALUE_FILES:
+                    value = value_files[fname].values[section][q.attr]
                 else:
                     value = getattr(objects[fname], q.attr)
                     if value is None and fname == MOTOR_FILE:
@@ -166,6 +173,7 @@ def test_mutated_data_loads_physically_or_is_refused(tmp_path, mutation):
     t0 = time.process_time()
     try:
         params = load_parameters(data_dir=d)
+        value_files = {f: load_values(f, d) for f in VALUE_FILES}
     except ParameterError as exc:
         assert time.process_time() - t0 < CASE_CPU_S, what
         msg = str(exc)
@@ -175,7 +183,7 @@ def test_mutated_data_loads_physically_or_is_refused(tmp_path, mutation):
         assert named, (what, msg)
         return
     assert time.process_time() - t0 < CASE_CPU_S, what
-    assert_physical(params)
+    assert_physical(params, value_files)
 
 
 def test_the_invariant_check_can_fail(params):
