@@ -65,6 +65,7 @@ class Step:
     until: str
     speed: float
     max_time: float
+    speed_ratio: Optional[float] = None
     snug_torque: Optional[float] = None
     snug_gradient: Optional[float] = None
     gradient_arm_angle: float = 0.0
@@ -136,7 +137,7 @@ def _entries(section: str, required: tuple = ()) -> dict:
 
 
 _StepModel = create_model("step", __config__=_STRICT, name=(_Name, ...),
-                          until=(Literal[UNTIL], ...), **_entries("step", ("speed", "max_time")))
+                          until=(Literal[UNTIL], ...), **_entries("step", ("max_time",)))
 _MeasModel = create_model("measurement", __config__=_STRICT,
                           **_entries("measurement", ("sample_rate", "filter_time", "delay")))
 _BrakeModel = create_model("brake", __config__=_STRICT, mode=(Literal["short_circuit", "active"], ...),
@@ -164,8 +165,9 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
     path : path, optional
         The program's YAML file.
     params : Parameters, optional
-        When given, every step speed is checked against the supply: the
-        output no-load speed ``(U - R I0)/(kE n)`` at the supply voltage.
+        The motor the program runs on (default: the course's, when a step
+        gives its speed as ``speed_ratio``).  Every step speed is checked
+        against the supply: the output no-load speed ``(U - R I0)/(kE n)``.
 
     Raises
     ------
@@ -180,10 +182,7 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
     except OSError:
         key = None
     if key is not None and key in _PROGRAMS:
-        prog = _PROGRAMS[key]
-        if params is not None:
-            check_speeds(prog, params)
-        return prog
+        return _for_motor(_PROGRAMS[key], params)
     raw = read_yaml(path)
     try:
         doc = _ProgramModel.model_validate(raw)
@@ -198,6 +197,11 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
             raise ParameterError(f"{name}: {where}.name: the step name {s.name!r} is used twice")
         seen.add(s.name)
         vals = {k: _si(getattr(s, k), "step", k, name, f"{where}.{k}") for k in PROGRAM_QUANTITIES["step"]}
+        if (vals["speed"] is None) == (vals["speed_ratio"] is None):
+            raise ParameterError(f"{name}: {where}.speed: give either speed (at the output) or speed_ratio "
+                                 "(of the supply's no-load speed at the output), not both or neither")
+        if vals["speed"] is None:
+            vals["speed"] = math.nan             # set for the motor by _for_motor
         if not any(vals[k] is not None for k in _NEEDS[s.until]):
             raise ParameterError(f"{name}: {where}.until: '{s.until}' needs "
                                  f"{' or '.join(_NEEDS[s.until])}: the step has no stop condition")
@@ -226,8 +230,25 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
                    source=" ".join(doc.source.split()), file=name)
     if key is not None:
         _PROGRAMS[key] = prog
-    if params is not None:
-        check_speeds(prog, params)
+    return _for_motor(prog, params)
+
+
+def _for_motor(prog: Program, params: Parameters | None) -> Program:
+    """The program for one motor: a ``speed_ratio`` step's speed is that share of the
+    supply's no-load speed at the output; every speed is checked against the supply."""
+    if params is None and not any(s.speed_ratio is not None for s in prog.steps):
+        return prog
+    if params is None:
+        from .parameters import load_parameters
+
+        params = load_parameters()
+    from .drivetrain import gear_ratio
+
+    top = no_load_speed_out(params, gear_ratio(params))
+    steps = tuple(replace(s, speed=s.speed_ratio * top) if s.speed_ratio is not None else s
+                  for s in prog.steps)
+    prog = replace(prog, steps=steps)
+    check_speeds(prog, params)
     return prog
 
 

@@ -490,6 +490,7 @@ PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
                     "delay": _zero_ok("delay", "s")},
     "brake": {"duration": _pos("duration", "s")},
     "step": {"speed": _pos("speed", "rad/s"),
+             "speed_ratio": _pos("speed_ratio", "", hi=1.0, hi_open=True),
              "max_time": _pos("max_time", "s"),
              "snug_torque": _pos("snug_torque", "N*m"),
              "snug_gradient": _pos("snug_gradient", "N*m/rad"),

@@ -630,7 +630,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     method : str
         ``"exact"`` or a ``solve_ivp`` method (``"Radau"``) for the reference.
     """
-    prog = program if isinstance(program, Program) else load_program(program)
+    prog = program if isinstance(program, Program) else load_program(program, params=params)
     changes = {}
     if final_speed is not None:
         changes["speed"] = float(final_speed)

@@ -12,10 +12,10 @@ measurement:
 steps:
   - name: rundown
     until: snug
-    speed:        {value: 300, unit: "rpm", note: "output speed; below the 24 V no-load speed (about 465 rpm at the output)"}
+    speed_ratio:  {value: 65,  unit: "%",   note: "of the supply's no-load speed at the output (about 300 rpm for the 4490 H 024 B): fast, with room to regulate; it follows the motor"}
     snug_torque:  {value: 2.5, unit: "Nm",  note: "snug: 10 % of the target (ISO 5393 measures from 10 %)"}
     torque_limit: {value: 5,   unit: "Nm",  note: "cross-thread check: NOK if the rundown torque exceeds it"}
-    max_time:     {value: 2,   unit: "s"}
+    max_time:     {value: 5,   unit: "s",   note: "room for a slow motor's rundown of the joints' two free turns"}
   - name: final
     until: target_torque
     speed:         {value: 60,  unit: "rpm", note: "output speed, the PF6000 default"}
