@@ -33,6 +33,25 @@ def _median_time(fn, repeat):
     return statistics.median(times), out
 
 
+def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
+    """Wall time of ``n`` Monte-Carlo tightenings of the capability test (hard joint, from snug).
+
+    ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
+    """
+    from .capability import iso_capability
+    from .parameters import load_bolt, load_capability, load_parameters
+
+    params, cap, bolt = load_parameters(), load_capability(), load_bolt()
+    workers = min(2, os.cpu_count() or 1) if workers is None else workers
+    iso_capability(params, cap, bolt, "hard", n=2, seed=0)              # warm caches once
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = iso_capability(params, cap, bolt, "hard", n=n, seed=1, workers=workers)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"name": f"capability: {n} tightenings, hard joint, from snug, {workers} worker(s)",
+            "tightenings": n, "workers": workers, "wall_s": wall, "parent_cpu_s": cpu,
+            "ms_per_tightening": 1e3 * wall / n, "cm": res["capability"].cm}
+
+
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     import control
 
@@ -106,6 +125,19 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
         totals.append(panel.timings[-1][1])
     plt.close(panel.fig)
 
+    # notebook 14's slider: a whole tightening program (rundown, final step, shut-off, brake), full redraw
+    from .tightening_views import program_view
+
+    panel14 = program_view(params)
+    sims14, totals14 = [], []
+    panel14.sliders["final_speed"].unobserve_all()
+    for v in np.linspace(40.0, 80.0, max(repeat, 10)):
+        panel14.sliders["final_speed"].value = float(v)
+        panel14.update(full_draw=True)
+        sims14.append(panel14.timings[-1][0])
+        totals14.append(panel14.timings[-1][1])
+    plt.close(panel14.fig)
+
     wb = cases[0]["median_ms"]
     ratios = {c["name"]: c["median_ms"] / wb for c in cases[1:]}
     case = (f"clamping PI: P={ctrl.kp:.4g} V·s/rad, I={ctrl.ki:.4g} V/rad, K_pf={ctrl.prefilter:.5g},"
@@ -115,6 +147,11 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             "stop_time_s": t_stop, "cases": cases,
             "slider_update_ms": 1e3 * statistics.median(totals),
             "slider_simulation_ms": 1e3 * statistics.median(sims),
+            "slider14_view": "notebook 14 program view (3 axes, steps shaded), final speed moved; "
+                             "simulation + set_data + full Agg redraw",
+            "slider14_update_ms": 1e3 * statistics.median(totals14),
+            "slider14_simulation_ms": 1e3 * statistics.median(sims14),
+            "slider14_vs_09": statistics.median(totals14) / statistics.median(totals),
             "ratios": ratios}
 
 
@@ -149,6 +186,7 @@ def main(argv=None) -> int:
         ap.error(f"--repeat must be at least 1 (a median needs one run), got {args.repeat}")
     out = run(args.repeat)
     out["tightening"] = tightening_cases(args.repeat)
+    out["capability"] = capability_timing()
     if args.format == "json":
         print(json.dumps(out, indent=1))
         return 0
@@ -161,6 +199,8 @@ def main(argv=None) -> int:
         print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
+    print(f"notebook 14 slider update, simulation + full redraw (median): {out['slider14_update_ms']:.1f} ms "
+          f"(simulation alone {out['slider14_simulation_ms']:.1f} ms), x{out['slider14_vs_09']:.2f} notebook 09's")
     tig = out["tightening"]
     print(tig["case"])
     print(f"{'joint':6s} {'exact ms':>9s} {'from snug ms':>13s} {'Radau ms':>10s} {'x exact':>8s} {'events':>7s}"
@@ -169,6 +209,9 @@ def main(argv=None) -> int:
         print(f"{r['joint']:6s} {r['exact_ms']:9.2f} {r['from_snug_ms']:13.2f} {r['radau_ms']:10.0f} "
               f"{r['radau_over_exact']:8.0f} {r['events']:7d}  {r['rel_error_peak_torque']:.1e} / "
               f"{r['rel_error_final_angle']:.1e}")
+    c = out["capability"]
+    print(f"{c['name']}: {c['wall_s']:.2f} s wall, {c['ms_per_tightening']:.2f} ms each"
+          f" ({c['ms_per_tightening'] / wb:.1f} x the workbook clamping run)")
     return 0
 
 

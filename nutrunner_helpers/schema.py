@@ -32,7 +32,8 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StringConstra
 from .units import MAX_UNIT_LENGTH
 
 __all__ = ["ParameterError", "Quantity", "QUANTITIES", "VALUE_FILES", "PROGRAM_QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
-           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short"]
+           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short",
+           "MOTOR_FILE", "MOTOR_REQUIRED_ROWS", "MOTOR_NAME_PATTERN"]
 
 #: Largest data file read, in bytes.
 MAX_FILE_BYTES = 256 * 1024
@@ -241,6 +242,8 @@ KINDS = {
     "N*s/m": ("a linear damping", 1e-6, 1e9),
     "A*s/rad": ("a speed-loop gain in A s/rad", 1e-9, 1e6),
     "V/A": ("a current-loop gain in V/A", 1e-6, 1e6),
+    "N": ("a force", 1e-3, 1e8),
+    "m^2": ("an area", 1e-12, 1e2),
     "": ("a pure number", 1e-6, 1e6),
     "K": ("a temperature", 1e-3, 1e4),
     "K/W": ("a thermal resistance", 1e-4, 1e4),
@@ -309,10 +312,38 @@ def _iso_joint() -> dict:
             "damping": _zero_ok("damping", "N*m*s/rad")}
 
 
+#: The key of QUANTITIES and MODELS that every datasheet of ``data/motors/`` uses.
+MOTOR_FILE = "motors/*.yaml"
+
+#: The datasheet rows a motor file must print, and what uses each (the
+#: message of a missing row names it).  Every other row of
+#: ``QUANTITIES[MOTOR_FILE]["rows"]`` is optional: shown when present, ``None``
+#: when the sheet does not print it.
+MOTOR_REQUIRED_ROWS = {
+    "nominal_voltage": "the supply of every task (tasks.yaml: limits.voltage_max and the steps)",
+    "terminal_resistance": "the motor model (notebook 01 onwards)",
+    "no_load_speed": "the datasheet check (notebook 02)",
+    "no_load_current": "the datasheet check (notebook 02)",
+    "stall_torque": "the gear ratio n = tool max torque / M_H (notebook 05)",
+    "friction_torque_static": "the datasheet check (notebook 02) and the stall torque (notebook 05)",
+    "friction_torque_dynamic": "the motor model's viscous friction (notebook 01 onwards)",
+    "speed_constant": "the exercise of notebook 02",
+    "back_emf_constant": "the motor model (notebook 01 onwards)",
+    "torque_constant": "the motor model (notebook 01 onwards)",
+    "terminal_inductance": "the motor model (notebook 01 onwards)",
+    "mechanical_time_constant": "the datasheet check (notebooks 02 and 04)",
+    "rotor_inertia": "the motor model and J_1 = rotor + gears (notebook 06)",
+    "angular_acceleration_max": "the datasheet check (notebook 02)",
+    "rated_current": "the current limit, tasks.yaml limits.current_max_ratio × I_N (notebook 03 onwards)",
+}
+
+#: A motor's name: ``SERIES-WINDING`` (``4490H-024B``) or a bare winding (``024B``).
+MOTOR_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9 ._]{0,30}(-[A-Za-z0-9 ._]{1,30})?$"
+
 #: file -> section -> key -> Quantity.  The single declaration of every value's
 #: unit and physical range; zero is allowed only where it is physical.
 QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
-    "motor_4490H.yaml": {"rows": {
+    MOTOR_FILE: {"rows": {
         "nominal_voltage": _pos("U_N", "V"),
         "terminal_resistance": _pos("R", "ohm"),
         "efficiency_max": _pos("eta_max", "", hi=1.0),
@@ -344,7 +375,8 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "transmission_stiffness": _pos("k_t", "N*m/rad"),
         "transmission_damping": _zero_ok("d_t", "N*m*s/rad"),
         "joint_damping": _zero_ok("d_j", "N*m*s/rad"),
-        "input_inertia": _pos("J1", "kg*m^2"),
+        "input_inertia": _pos("J1_report", "kg*m^2"),
+        "rotor_inertia_in_input_inertia": _pos("J_rotor_report", "kg*m^2"),
         "output_inertia": _pos("J2", "kg*m^2"),
         "pressure_angle": _pos("pressure_angle", "rad", hi=1.5),
     }},
@@ -433,11 +465,51 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "hard": _iso_joint(),
         "soft": _iso_joint(),
     },
+    "capability.yaml": {
+        "friction": {"thread_mean": _pos("thread_mean", "", hi=1.0), "thread_std": _pos("thread_std", "", hi=1.0),
+                     "thread_min": _pos("thread_min", "", hi=1.0), "thread_max": _pos("thread_max", "", hi=1.0),
+                     "head_mean": _pos("head_mean", "", hi=1.0), "head_std": _pos("head_std", "", hi=1.0),
+                     "head_min": _pos("head_min", "", hi=1.0), "head_max": _pos("head_max", "", hi=1.0)},
+        "tool": {"delay_min": _zero_ok("delay_min", "s", hi=1.0), "delay_max": _pos("delay_max", "s", hi=1.0),
+                 "transducer_std": _zero_ok("transducer_std", "", hi=0.5)},
+        "requirement": {"torque_tolerance": _pos("torque_tolerance", "", hi=1.0, hi_open=True),
+                        "min_preload": _pos("min_preload", "N"),
+                        "cm_min": _pos("cm_min", "", hi=10.0), "cmk_min": _pos("cmk_min", "", hi=10.0)},
+        "study": {"tightenings_per_joint": _pos("tightenings_per_joint", "", lo=2, lo_closed=True, hi=1e5),
+                  "notebook_joints": _pos("notebook_joints", "", lo=2, lo_closed=True, hi=1e5)},
+        "m8": {"snug_torque": _pos("snug_torque", "N*m"),
+               "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True)},
+    },
+    "thread_M8.yaml": {
+        "thread": {"nominal_diameter": _pos("d", "m"), "pitch": _pos("P", "m"),
+                   "pitch_diameter": _pos("d2", "m"), "minor_diameter": _pos("d3", "m"),
+                   "stress_area": _pos("A_s", "m^2"), "minor_area": _pos("A_d3", "m^2"),
+                   "flank_angle": _pos("flank_angle", "rad", hi=3.0)},
+        "head": {"bearing_diameter": _pos("d_W", "m"), "hole_diameter": _pos("d_h", "m")},
+        "grade": {"yield_strength": _pos("R_p02", "Pa"), "tensile_strength": _pos("R_m", "Pa"),
+                  "hardening_modulus": _zero_ok("E_t", "Pa")},
+        "resilience": {"head_length_ratio": _pos("head_ratio", "", hi=5.0),
+                       "engaged_thread_ratio": _pos("engaged_ratio", "", hi=5.0),
+                       "nut_ratio": _pos("nut_ratio", "", hi=5.0),
+                       "free_thread_length": _zero_ok("free_thread_length", "m")},
+        "assembly": {"utilisation": _pos("nu", "", hi=1.0)},
+        "published": {"t1986_mu_low": _pos("t1986_mu_low", "", hi=1.0, hi_open=True),
+                      "t1986_preload_low": _pos("t1986_preload_low", "N"),
+                      "t1986_torque_low": _pos("t1986_torque_low", "N*m"),
+                      "t1986_mu_high": _pos("t1986_mu_high", "", hi=1.0, hi_open=True),
+                      "t1986_preload_high": _pos("t1986_preload_high", "N"),
+                      "t1986_torque_high": _pos("t1986_torque_high", "N*m"),
+                      "t1986_preload_step": _pos("t1986_preload_step", "N"),
+                      "t1986_torque_step": _pos("t1986_torque_step", "N*m"),
+                      "strobl_mu": _pos("strobl_mu", "", hi=1.0, hi_open=True),
+                      "strobl_torque": _pos("strobl_torque", "N*m"),
+                      "strobl_torque_step": _pos("strobl_torque_step", "N*m")},
+    },
 }
 
 #: Files of ``data/`` that hold plain ``{section: {key: {value, unit}}}`` mappings
 #: and are read by :func:`parameters.load_values` (not part of ``Parameters``).
-VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml")
+VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml", "thread_M8.yaml")
 
 #: The quantities of a tightening program (``data/programs/*.yaml``): section -> key -> Quantity.
 PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
@@ -446,6 +518,7 @@ PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
                     "delay": _zero_ok("delay", "s")},
     "brake": {"duration": _pos("duration", "s")},
     "step": {"speed": _pos("speed", "rad/s"),
+             "speed_ratio": _pos("speed_ratio", "", hi=1.0, hi_open=True),
              "max_time": _pos("max_time", "s"),
              "snug_torque": _pos("snug_torque", "N*m"),
              "snug_gradient": _pos("snug_gradient", "N*m/rad"),
@@ -504,6 +577,7 @@ class MotorRow(BaseModel):
     symbol: Optional[Name] = None
     unit: UnitText
     values: Annotated[dict[Name, Number], Field(min_length=1, max_length=20)]
+    note: Optional[Text] = None
 
 
 class ResultEntry(BaseModel):
@@ -533,12 +607,17 @@ def _section_model(fname: str, section: str, keys: dict, entry) -> type:
 
 def _file_models() -> dict[str, type]:
     models = {}
-    motor = QUANTITIES["motor_4490H.yaml"]["rows"]
-    models["motor_4490H.yaml"] = create_model(
-        "motor_4490H.yaml", __config__=_STRICT, source=(Source, ...), series=(Optional[Text], None),
+    motor = QUANTITIES[MOTOR_FILE]["rows"]
+    rows = {k: (MotorRow, ...) if k in MOTOR_REQUIRED_ROWS else (Optional[MotorRow], None) for k in motor}
+    models[MOTOR_FILE] = create_model(
+        MOTOR_FILE, __config__=_STRICT, source=(Source, ...), series=(Optional[Text], None),
         variants=(Annotated[list[Name], Field(min_length=1, max_length=20)], ...),
         default_variant=(Optional[Name], None),
-        rows=(create_model("rows", __config__=_STRICT, **{k: (MotorRow, ...) for k in motor}), ...))
+        rows=(create_model("rows", __config__=_STRICT, **rows), ...))
+    motor_name = Annotated[str, StringConstraints(pattern=MOTOR_NAME_PATTERN)]
+    models["course.yaml"] = create_model(
+        "course.yaml", __config__=_STRICT, source=(Source, ...), default_motor=(motor_name, ...),
+        report_motor=(motor_name, ...))
     for fname in VALUE_FILES:
         sections = {sec: (_section_model(fname, sec, keys, ValueEntry), ...)
                     for sec, keys in QUANTITIES[fname].items()}
@@ -549,6 +628,9 @@ def _file_models() -> dict[str, type]:
     sections = {s: (_section_model("tasks.yaml", s, keys, TaskValue), ...)
                 for s, keys in QUANTITIES["tasks.yaml"].items()}
     models["tasks.yaml"] = create_model("tasks.yaml", __config__=_STRICT, source=(Source, ...), **sections)
+    cap = {s: (_section_model("capability.yaml", s, keys, ValueEntry), ...)
+           for s, keys in QUANTITIES["capability.yaml"].items()}
+    models["capability.yaml"] = create_model("capability.yaml", __config__=_STRICT, source=(Source, ...), **cap)
     key = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,60}$")]
     models["report_results.yaml"] = create_model(
         "report_results.yaml", __config__=_STRICT, source=(Source, ...),
@@ -617,7 +699,11 @@ def validate(fname: str, doc: dict, name: str) -> BaseModel:
         err = exc.errors(include_url=False)[0]
         where = _loc(err["loc"], entry_value=fname != "report_results.yaml")
         where = f"{where}: " if where else ""
-        raise ParameterError(f"{name}: {where}{_what(err)}") from None
+        what = _what(err)
+        loc = err["loc"]
+        if fname == MOTOR_FILE and err["type"] == "missing" and len(loc) == 2 and loc[0] == "rows":
+            what = f"missing row (the workbook needs it: {MOTOR_REQUIRED_ROWS.get(loc[1], 'see TEMPLATE.yaml')})"
+        raise ParameterError(f"{name}: {where}{what}") from None
 
 
 def is_finite(x: float) -> bool:

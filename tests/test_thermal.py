@@ -50,11 +50,11 @@ def test_a_temperature_in_a_wrong_unit_is_refused(tmp_path):
 
     d = tmp_path / "data"
     shutil.copytree(DATA_DIR, d)
-    path = d / "motor_4490H.yaml"
+    path = d / "motors" / "4490H.yaml"
     text = path.read_text(encoding="utf-8")
     path.write_text(text.replace('symbol: T_amb,           unit: "°C"', 'symbol: T_amb,           unit: "V"'),
                     encoding="utf-8")
-    with pytest.raises(ParameterError, match=r"motor_4490H\.yaml: rows\.ambient_temperature.*absolute temperature"):
+    with pytest.raises(ParameterError, match=r"4490H\.yaml: rows\.ambient_temperature.*absolute temperature"):
         load_parameters(data_dir=d)
     path.write_text(text.replace('"024B": 125,', '"024B": -400,'), encoding="utf-8")
     with pytest.raises(ParameterError, match=r"winding_temperature_max.*outside the physical range"):
