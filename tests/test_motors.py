@@ -15,7 +15,7 @@ from nutrunner_helpers.parameters import (DATA_DIR, MOTOR_ENV, ParameterError, a
                                           datasheet_table, load_motor, load_parameters, resolve_motor)
 from nutrunner_helpers.report import MOTOR_INDEPENDENT, NOT_APPLICABLE, report_rows, summary
 from nutrunner_helpers.schema import MOTOR_FILE, MOTOR_REQUIRED_ROWS, QUANTITIES
-from nutrunner_helpers.units import parse_unit
+from nutrunner_helpers.units import absolute_temperature_to_kelvin, parse_unit
 
 SECOND = "3564K-036B"
 
@@ -32,6 +32,9 @@ def test_template_lists_every_row_with_a_unit_of_the_right_kind():
     declared = QUANTITIES[MOTOR_FILE]["rows"]
     assert set(declared) <= set(rows), f"TEMPLATE.yaml lacks {sorted(set(declared) - set(rows))}"
     for key, q in declared.items():
+        if q.absolute:                   # an absolute temperature (degC or K): pint's offset units are read apart
+            absolute_temperature_to_kelvin(0.0, rows[key]["unit"])
+            continue
         got, want = parse_unit(rows[key]["unit"]), parse_unit(q.si_unit or "dimensionless")
         assert (got.dimensionality, got.angle) == (want.dimensionality, want.angle), key
     text = (DATA_DIR / "motors" / "TEMPLATE.yaml").read_text(encoding="utf-8")

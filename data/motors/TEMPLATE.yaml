@@ -51,3 +51,4 @@ rows:
   thermal_time_constant_winding:      {row: 19, symbol: tau_w1, unit: "s",   values: {"W1": 0}}  # "Thermal time constant" tau_w1 (winding)
   thermal_time_constant_motor:        {row: 19, symbol: tau_w2, unit: "s",   values: {"W1": 0}}  # "Thermal time constant" tau_w2 (motor)
   winding_temperature_max:            {row: 20, symbol: T_max,  unit: "degC", values: {"W1": 0}} # "Operating temperature range ... winding, max. permissible"
+  ambient_temperature:                {symbol: T_amb,           unit: "degC", values: {"W1": 0}} # the ambient of the rated values ("values at 22°C"), an absolute temperature like the row above
