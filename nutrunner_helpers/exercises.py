@@ -43,15 +43,22 @@ _CLOSE = 10              # "close" = within 10 tolerances: the message asks for 
 
 
 class Answer:
-    """Result of an exercise check: truthy when passed, with a message."""
+    """Result of an exercise check: truthy when passed, with a message.
 
-    def __init__(self, passed: bool, message: str):
+    ``answered`` is False while an answer is still ``None`` (the exercise as a
+    student receives it): the check then shows "NOT ANSWERED YET" and fails nothing.
+    """
+
+    def __init__(self, passed: bool, message: str, answered: bool = True):
         self.passed, self.message = bool(passed), message
+        self.answered = bool(answered) or self.passed
 
     def __bool__(self):
         return self.passed
 
     def __repr__(self):
+        if not self.answered:
+            return "NOT ANSWERED YET: " + self.message
         return ("PASS: " if self.passed else "NOT YET: ") + self.message
 
 
@@ -81,7 +88,7 @@ class _Mistake:
 def _missing(answer, what: str = "your answer") -> Answer | None:
     """The message for an answer that is not one finite real number, else None."""
     if answer is None:
-        return Answer(False, f"no answer yet: replace None in {what} with your value.")
+        return Answer(False, f"no answer in {what} yet: replace None with your value.", answered=False)
     if isinstance(answer, (bool, np.bool_)):
         return Answer(False, f"{what} is {answer!r}, a truth value: put a number.")
     if isinstance(answer, (str, bytes)):
@@ -600,7 +607,8 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     teeth = (z_sun1, z_ring1, z_sun2, z_ring2)
     names = ("Z_sun1", "Z_ring1", "Z_sun2", "Z_ring2")
     if any(v is None for v in teeth):
-        return Answer(False, "no answer yet: give four tooth counts (Z_sun1, Z_ring1, Z_sun2, Z_ring2).")
+        return Answer(False, "no answer in the tooth counts yet: replace None with four whole numbers "
+                             "(Z_sun1, Z_ring1, Z_sun2, Z_ring2).", answered=False)
     whole = [_whole(v) for v in teeth]
     bad = [f"{name} = {v!r}" for name, v, w in zip(names, teeth, whole) if w is None]
     if bad:

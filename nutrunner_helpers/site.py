@@ -1,0 +1,174 @@
+"""The executed workbook as a static site: ``python -m nutrunner_helpers site DIR``.
+
+Every notebook ``NN_name.ipynb`` is executed from a fresh kernel (nbclient, in
+the notebooks' folder, as a student runs it) and written as ``NN_name.html``
+with its figures embedded as PNG; ``index.html`` is the index notebook's page
+(the series map).  Links between notebooks point at the pages.
+
+What a page holds
+-----------------
+* Inline figures, as executed.
+* ipympl figures (``%matplotlib widget``): the canvas widget also carries a PNG
+  of the figure as drawn at the end of its cell; the page shows that PNG.
+* Slider panels: the live panel is a widget, which a static page cannot run;
+  the page shows the static figure that :meth:`widgets.SliderPanel.show`
+  emits beside it, at the sliders' default values.
+* No widget state and no JavaScript from a CDN, except MathJax, which renders
+  the LaTeX (without a network the formulas show as their TeX source).
+
+The notebooks' committed text is not changed: the build only post-processes
+the executed outputs.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from .edition import NOTEBOOK_DIR, notebook_paths
+
+__all__ = ["MATHJAX_HOST", "SiteError", "build_site", "execute_notebook", "static_outputs"]
+
+WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
+#: The one host a page loads from (MathJax, for the formulas).
+MATHJAX_HOST = "cdnjs.cloudflare.com"
+_LINK = re.compile(r'href="(?![a-z][a-z0-9+.-]*:|//|#)([^"#?]+)\.ipynb(#[^"]*)?"', re.I)
+_TIMEOUT_S = 600          # per cell; a cell that hangs fails the build instead
+
+
+class SiteError(RuntimeError):
+    """A notebook that could not be executed or written; the message is one line."""
+
+
+def static_outputs(nb):
+    """Turn the executed ``nb``'s widget outputs into what a static page can show (in place).
+
+    An output that is only a widget view (a slider panel) is dropped: the static
+    figure emitted after it stays.  An ipympl canvas keeps only its PNG.  The
+    notebook's widget state is removed, so the page loads no widget manager.
+    """
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        kept = []
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if WIDGET_MIME in data:
+                if "image/png" not in data:
+                    continue
+                out["data"] = {k: v for k, v in data.items() if k in ("image/png", "text/plain")}
+            kept.append(out)
+        cell.outputs = kept
+    nb.metadata.pop("widgets", None)
+    return nb
+
+
+def _kernel_env() -> dict:
+    env = dict(os.environ)
+    env.pop("MPLBACKEND", None)          # the notebooks choose their own backend
+    return env
+
+
+def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
+    """Execute one notebook in a fresh kernel, in its own folder; the executed notebook.
+
+    Raises
+    ------
+    SiteError
+        Naming the notebook, the cell and the error, if a cell raises.
+    """
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
+
+    path = Path(path)
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", allow_errors=False,
+                            resources={"metadata": {"path": str(path.parent)}})
+    try:
+        client.execute(env=_kernel_env())
+    except (CellExecutionError, CellTimeoutError) as exc:
+        cell = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code"
+                     and any(o.get("output_type") == "error" for o in c.get("outputs", []))), "?")
+        last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise SiteError(f"{path.name}: cell {cell}: {last}") from None
+    return nb
+
+
+def _page(path: Path) -> tuple[str, str]:
+    """Execute ``path`` and render its HTML page; ``(page name, html)``."""
+    from nbconvert import HTMLExporter
+
+    nb = static_outputs(execute_notebook(path))
+    exporter = HTMLExporter(template_name="lab")
+    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": _title(nb, path)}})
+    return path.stem + ".html", _offline(body, exporter)
+
+
+def _title(nb, path: Path) -> str:
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            for line in cell.source.splitlines():
+                if line.startswith("# "):
+                    return line[2:].strip()
+    return path.stem
+
+
+def _offline(body: str, exporter) -> str:
+    """Local links to the pages; require.js left out (no output of the workbook needs it)."""
+    body = body.replace(f'<script src="{exporter.require_js_url}"></script>', "")
+    return _LINK.sub(lambda m: f'href="{m.group(1)}.html{m.group(2) or ""}"', body)
+
+
+def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int | None = None,
+               log=print) -> list[Path]:
+    """Execute every notebook of ``source`` and write the site into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Created if needed; pages of notebooks no longer in ``source`` are removed.
+    source : path
+        The folder of ``NN_name.ipynb`` notebooks (default: the workbook's).
+    jobs : int, optional
+        Notebooks executed at once (default: the number of cores, at most 4).
+    log : callable
+        Called with one line per page written.
+
+    Returns
+    -------
+    list of Path
+        The pages written, ``index.html`` first.
+    """
+    paths = notebook_paths(source)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise SiteError(f"{out}: exists and is not a directory")
+    jobs = max(1, min(jobs or os.cpu_count() or 1, 4, len(paths)))
+    pages = {}
+    if jobs == 1:
+        results = map(_page, paths)
+    else:
+        pool = ProcessPoolExecutor(jobs)
+        results = pool.map(_page, paths)
+    try:
+        for name, html in results:
+            pages[name] = html
+            log(f"executed and wrote {name}")
+    finally:
+        if jobs > 1:
+            pool.shutdown(cancel_futures=True)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob("[0-9][0-9]_*.html"):
+        if stale.name not in pages:
+            stale.unlink()
+    written = []
+    for name, html in pages.items():
+        (out / name).write_text(html, encoding="utf-8")
+        written.append(out / name)
+    first = out / (paths[0].stem + ".html")
+    shutil.copyfile(first, out / "index.html")
+    (out / ".nojekyll").write_text("")          # GitHub Pages: serve the files as they are
+    return [out / "index.html", *written]
