@@ -27,7 +27,7 @@ import shutil
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .edition import NOTEBOOK_DIR, notebook_paths
+from .edition import NOTEBOOK_DIR, ReleaseError, notebook_paths
 
 __all__ = ["MATHJAX_HOST", "SiteError", "build_site", "execute_notebook", "static_outputs"]
 
@@ -141,11 +141,18 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     -------
     list of Path
         The pages written, ``index.html`` first.
+
+    Raises
+    ------
+    ReleaseError
+        For a ``source`` or ``out_dir`` that cannot be used (bad input).
+    SiteError
+        If a notebook fails to execute; then no page is written.
     """
     paths = notebook_paths(source)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
-        raise SiteError(f"{out}: exists and is not a directory")
+        raise ReleaseError(f"{out}: exists and is not a directory")
     jobs = max(1, min(jobs or os.cpu_count() or 1, 4, len(paths)))
     pages = {}
     if jobs == 1:

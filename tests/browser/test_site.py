@@ -20,6 +20,7 @@ from nutrunner_helpers.edition import notebook_paths
 from nutrunner_helpers.site import MATHJAX_HOST
 
 NOTEBOOKS = [p.stem for p in notebook_paths()]
+EXERCISES = {p.stem for p in notebook_paths() if "checks.exercise_" in p.read_text()}
 INDEX = NOTEBOOKS[0]                 # 00_index: the series map, and the site's index.html
 PAGES = ["index", *NOTEBOOKS]
 WIDGET_TEXT = ("HBox(children", "Canvas(toolbar", "VBox(children")
@@ -96,6 +97,8 @@ def test_page_loads_without_errors(site_page, site_url, name):
     text = page.locator("body").inner_text()
     assert not [w for w in WIDGET_TEXT if w in text], f"{name}: a widget shows as its text"
     assert "Traceback" not in text, f"{name}: a traceback is shown"
+    if name in EXERCISES:        # the committed notebooks, as students get them, leave the answers None
+        assert "NOT ANSWERED YET" in text, f"{name}: the exercise's check does not say 'not answered yet'"
     assert not page.errors, f"{name}: JavaScript errors {page.errors}"
     assert set(page.outside) <= {MATHJAX_HOST}, f"{name}: asked other hosts: {sorted(set(page.outside))}"
 
