@@ -71,6 +71,21 @@ def _kernel_env() -> dict:
     return env
 
 
+def _kernel_manager():
+    """A kernel of this Python (as nbval's ``--nbval-current-env``), whatever kernels are installed."""
+    import sys
+
+    from jupyter_client.kernelspec import KernelSpec, KernelSpecManager
+    from jupyter_client.manager import AsyncKernelManager
+
+    class ThisPython(KernelSpecManager):
+        def get_kernel_spec(self, kernel_name):
+            return KernelSpec(argv=[sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+                              display_name="Python (this environment)", language="python")
+
+    return AsyncKernelManager(kernel_name="python3", kernel_spec_manager=ThisPython())
+
+
 def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
     """Execute one notebook in a fresh kernel, in its own folder; the executed notebook.
 
@@ -81,15 +96,15 @@ def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
     """
     import nbformat
     from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError, CellTimeoutError
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
 
     path = Path(path)
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", allow_errors=False,
+    client = NotebookClient(nb, km=_kernel_manager(), timeout=timeout, allow_errors=False,
                             resources={"metadata": {"path": str(path.parent)}})
     try:
         client.execute(env=_kernel_env())
-    except (CellExecutionError, CellTimeoutError) as exc:
+    except (CellExecutionError, CellTimeoutError, DeadKernelError) as exc:
         cell = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code"
                      and any(o.get("output_type") == "error" for o in c.get("outputs", []))), "?")
         last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
