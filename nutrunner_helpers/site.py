@@ -3,7 +3,8 @@
 Every notebook ``NN_name.ipynb`` is executed from a fresh kernel (nbclient, in
 the notebooks' folder, as a student runs it) and written as ``NN_name.html``
 with its figures embedded as PNG; ``index.html`` is the index notebook's page
-(the series map).  Links between notebooks point at the pages.
+(the series map).  Links between notebooks point at the pages; JupyterLab's
+style sheets, the same on every page, are shared files ``style-<hash>.css``.
 
 What a page holds
 -----------------
@@ -35,6 +36,8 @@ WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
 #: The one host a page loads from (MathJax, for the formulas).
 MATHJAX_HOST = "cdnjs.cloudflare.com"
 _LINK = re.compile(r'href="(?![a-z][a-z0-9+.-]*:|//|#)([^"#?]+)\.ipynb(#[^"]*)?"', re.I)
+_STYLE = re.compile(r'<style type="text/css">(.*?)</style>', re.S)
+_SHARED_CSS = 10_000      # characters: a style block this large goes into a shared file
 _TIMEOUT_S = 600          # per cell; a cell that hangs fails the build instead
 
 
@@ -137,6 +140,30 @@ def _offline(body: str, exporter) -> str:
     return _LINK.sub(lambda m: f'href="{m.group(1)}.html{m.group(2) or ""}"', body)
 
 
+def _share_styles(pages: dict) -> dict:
+    """Move the large style sheets every page inlines (JupyterLab's) into shared files, in place.
+
+    Each ``<style>`` block of at least ``_SHARED_CSS`` characters becomes a
+    ``<link>`` to ``style-<hash>.css`` at the same place (the cascade keeps its
+    order).  Returns ``{file name: css}``.
+    """
+    import hashlib
+
+    shared = {}
+
+    def link(m):
+        css = m.group(1)
+        if len(css) < _SHARED_CSS:
+            return m.group(0)
+        name = f"style-{hashlib.sha256(css.encode()).hexdigest()[:12]}.css"
+        shared[name] = css
+        return f'<link rel="stylesheet" href="{name}">'
+
+    for name, html in pages.items():
+        pages[name] = _STYLE.sub(link, html)
+    return shared
+
+
 def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int | None = None,
                log=print) -> list[Path]:
     """Execute every notebook of ``source`` and write the site into ``out_dir``.
@@ -182,10 +209,13 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     finally:
         if jobs > 1:
             pool.shutdown(cancel_futures=True)
+    styles = _share_styles(pages)
     out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob("[0-9][0-9]_*.html"):
-        if stale.name not in pages:
+    for stale in [*out.glob("[0-9][0-9]_*.html"), *out.glob("style-*.css")]:
+        if stale.name not in pages and stale.name not in styles:
             stale.unlink()
+    for name, css in styles.items():
+        (out / name).write_text(css, encoding="utf-8")
     written = []
     for name, html in pages.items():
         (out / name).write_text(html, encoding="utf-8")

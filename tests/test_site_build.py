@@ -5,7 +5,7 @@ import nbformat
 import pytest
 
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.site import SiteError, WIDGET_MIME, _offline, build_site, static_outputs
+from nutrunner_helpers.site import SiteError, WIDGET_MIME, _offline, _share_styles, build_site, static_outputs
 
 
 def _display(data):
@@ -43,6 +43,17 @@ def test_links_point_at_pages_and_require_js_goes():
     out = _offline(body, _Exporter())
     assert out == ('<a href="01_motor_model.html">a</a> <a href="00_index.html#the-series">b</a> '
                    '<a href="https://example.org/x.ipynb">c</a> <a href="#sec">d</a>')
+
+
+def test_large_style_sheets_are_shared_in_place():
+    big, small = "a{color:red}" * 1000, "b{}"
+    page = f'<style type="text/css">{small}</style><style type="text/css">{big}</style><p>x</p>'
+    pages = {"01_a.html": page, "02_b.html": page}
+    shared = _share_styles(pages)
+    assert list(shared.values()) == [big]
+    (name,) = shared
+    assert pages["01_a.html"] == pages["02_b.html"] == (
+        f'<style type="text/css">{small}</style><link rel="stylesheet" href="{name}"><p>x</p>')
 
 
 def _write(path, *sources):

@@ -56,7 +56,7 @@ def site_page(browser, site_url):
     """A page that refuses (and records) every request to another host."""
     ctx = browser.new_context(viewport={"width": 1200, "height": 900})
     page = ctx.new_page()
-    page.outside, page.errors = [], []
+    page.outside, page.errors, page.failed = [], [], []
 
     def route(r):
         host = urlparse(r.request.url).hostname
@@ -68,6 +68,7 @@ def site_page(browser, site_url):
 
     page.route("**/*", route)
     page.on("pageerror", lambda exc: page.errors.append(str(exc)))
+    page.on("response", lambda r: r.status >= 400 and page.failed.append(f"{r.url}: HTTP {r.status}"))
     try:
         yield page
     finally:
@@ -83,6 +84,7 @@ def _open(page, url):
 def test_the_site_has_one_page_per_notebook(site):
     assert sorted(p.stem for p in site.glob("*.html")) == sorted(PAGES)
     assert (site / "index.html").read_bytes() == (site / f"{INDEX}.html").read_bytes()
+    assert list(site.glob("style-*.css")), "no shared style sheet"
 
 
 @pytest.mark.parametrize("name", PAGES)
@@ -100,6 +102,10 @@ def test_page_loads_without_errors(site_page, site_url, name):
     if name in EXERCISES:        # the committed notebooks, as students get them, leave the answers None
         assert "NOT ANSWERED YET" in text, f"{name}: the exercise's check does not say 'not answered yet'"
     assert not page.errors, f"{name}: JavaScript errors {page.errors}"
+    assert not page.failed, f"{name}: {page.failed}"
+    rules = page.evaluate("() => Array.from(document.styleSheets).filter(s => s.href)"
+                          ".map(s => s.cssRules.length)")
+    assert rules and all(rules) and sum(rules) > 100, f"{name}: the shared style sheets did not load: {rules}"
     assert set(page.outside) <= {MATHJAX_HOST}, f"{name}: asked other hosts: {sorted(set(page.outside))}"
 
 
