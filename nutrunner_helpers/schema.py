@@ -31,7 +31,7 @@ from pydantic import (BaseModel, ConfigDict, Discriminator, Field, StringConstra
 
 from .units import MAX_UNIT_LENGTH
 
-__all__ = ["ParameterError", "Quantity", "QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
+__all__ = ["ParameterError", "Quantity", "QUANTITIES", "VALUE_FILES", "PROGRAM_QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
            "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short"]
 
 #: Largest data file read, in bytes.
@@ -236,6 +236,13 @@ KINDS = {
     "rad": ("an angle", 1e-6, 1e4),
     "A*s": ("an electric charge", 1e-3, 1e9),
     "V/rad": ("an integral gain in V/rad", 1e-6, 1e8),
+    "1/s": ("a frequency (per second)", 1e-3, 1e9),
+    "N/m": ("a linear stiffness", 1e-3, 1e12),
+    "N*s/m": ("a linear damping", 1e-6, 1e9),
+    "A*s/rad": ("a speed-loop gain in A s/rad", 1e-9, 1e6),
+    "V/A": ("a current-loop gain in V/A", 1e-6, 1e6),
+    "N": ("a force", 1e-3, 1e8),
+    "m^2": ("an area", 1e-12, 1e2),
     "": ("a pure number", 1e-6, 1e6),
 }
 
@@ -289,6 +296,15 @@ def _pos(attr, si, **kw):
 
 def _zero_ok(attr, si, **kw):
     return Quantity(attr, si, lo_closed=True, **kw)
+
+
+def _iso_joint() -> dict:
+    """An ISO 5393 test joint of ``joints.yaml``: defined by its angle from snug to the target."""
+    return {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+            "snug_angle": _zero_ok("snug_angle", "rad"),
+            "angle_to_target": _pos("angle_to_target", "rad"),
+            "friction_share": _zero_ok("friction_share", "", hi=1.0, hi_open=True),
+            "damping": _zero_ok("damping", "N*m*s/rad")}
 
 
 #: file -> section -> key -> Quantity.  The single declaration of every value's
@@ -368,6 +384,92 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
                             "target_torque_final": _pos("target_torque_final", "N*m")},
         "energy": {"phases_per_clamping": _pos("phases_per_clamping", "", hi=1000.0)},
     },
+    # -- beyond the report: files read by load_values() (one 'values' mapping per section)
+    "drive.yaml": {"values": {
+        "switching_frequency": _pos("f_switch", "1/s"),
+        "small_delay_periods": _pos("small_delay_periods", "", hi=100.0),
+        "symmetrical_optimum_a": _pos("a", "", lo=1.0, hi=10.0),
+        "peak_current_ratio": _pos("peak_current_ratio", "", hi=100.0),
+    }},
+    "operator.yaml": {"values": {
+        "battery_mass": _pos("battery_mass", "kg"),
+        "battery_radius": _zero_ok("battery_radius", "m"),
+        "rest_radius": _zero_ok("rest_radius", "m"),
+        "grip_radius": _pos("grip_radius", "m"),
+        "hand_mass": _zero_ok("hand_mass", "kg"),
+        "hand_stiffness": _pos("hand_stiffness", "N/m"),
+        "hand_damping": _zero_ok("hand_damping", "N*s/m"),
+    }},
+    "joints.yaml": {
+        "m8": {"prevailing_torque": _zero_ok("prevailing_torque", "N*m"),
+               "snug_angle": _zero_ok("snug_angle", "rad"),
+               "damping": _zero_ok("damping", "N*m*s/rad")},
+        "hard": _iso_joint(),
+        "soft": _iso_joint(),
+    },
+    "capability.yaml": {
+        "friction": {"thread_mean": _pos("thread_mean", "", hi=1.0), "thread_std": _pos("thread_std", "", hi=1.0),
+                     "thread_min": _pos("thread_min", "", hi=1.0), "thread_max": _pos("thread_max", "", hi=1.0),
+                     "head_mean": _pos("head_mean", "", hi=1.0), "head_std": _pos("head_std", "", hi=1.0),
+                     "head_min": _pos("head_min", "", hi=1.0), "head_max": _pos("head_max", "", hi=1.0)},
+        "tool": {"delay_min": _zero_ok("delay_min", "s", hi=1.0), "delay_max": _pos("delay_max", "s", hi=1.0),
+                 "transducer_std": _zero_ok("transducer_std", "", hi=0.5)},
+        "requirement": {"torque_tolerance": _pos("torque_tolerance", "", hi=1.0, hi_open=True),
+                        "min_preload": _pos("min_preload", "N"),
+                        "cm_min": _pos("cm_min", "", hi=10.0), "cmk_min": _pos("cmk_min", "", hi=10.0)},
+        "study": {"tightenings_per_joint": _pos("tightenings_per_joint", "", lo=2, lo_closed=True, hi=1e5),
+                  "notebook_joints": _pos("notebook_joints", "", lo=2, lo_closed=True, hi=1e5)},
+        "m8": {"snug_torque": _pos("snug_torque", "N*m"),
+               "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True)},
+    },
+    "thread_M8.yaml": {
+        "thread": {"nominal_diameter": _pos("d", "m"), "pitch": _pos("P", "m"),
+                   "pitch_diameter": _pos("d2", "m"), "minor_diameter": _pos("d3", "m"),
+                   "stress_area": _pos("A_s", "m^2"), "minor_area": _pos("A_d3", "m^2"),
+                   "flank_angle": _pos("flank_angle", "rad", hi=3.0)},
+        "head": {"bearing_diameter": _pos("d_W", "m"), "hole_diameter": _pos("d_h", "m")},
+        "grade": {"yield_strength": _pos("R_p02", "Pa"), "tensile_strength": _pos("R_m", "Pa"),
+                  "hardening_modulus": _zero_ok("E_t", "Pa")},
+        "resilience": {"head_length_ratio": _pos("head_ratio", "", hi=5.0),
+                       "engaged_thread_ratio": _pos("engaged_ratio", "", hi=5.0),
+                       "nut_ratio": _pos("nut_ratio", "", hi=5.0),
+                       "free_thread_length": _zero_ok("free_thread_length", "m")},
+        "assembly": {"utilisation": _pos("nu", "", hi=1.0)},
+        "published": {"t1986_mu_low": _pos("t1986_mu_low", "", hi=1.0, hi_open=True),
+                      "t1986_preload_low": _pos("t1986_preload_low", "N"),
+                      "t1986_torque_low": _pos("t1986_torque_low", "N*m"),
+                      "t1986_mu_high": _pos("t1986_mu_high", "", hi=1.0, hi_open=True),
+                      "t1986_preload_high": _pos("t1986_preload_high", "N"),
+                      "t1986_torque_high": _pos("t1986_torque_high", "N*m"),
+                      "t1986_preload_step": _pos("t1986_preload_step", "N"),
+                      "t1986_torque_step": _pos("t1986_torque_step", "N*m"),
+                      "strobl_mu": _pos("strobl_mu", "", hi=1.0, hi_open=True),
+                      "strobl_torque": _pos("strobl_torque", "N*m"),
+                      "strobl_torque_step": _pos("strobl_torque_step", "N*m")},
+    },
+}
+
+#: Files of ``data/`` that hold plain ``{section: {key: {value, unit}}}`` mappings
+#: and are read by :func:`parameters.load_values` (not part of ``Parameters``).
+VALUE_FILES = ("drive.yaml", "operator.yaml", "joints.yaml", "thread_M8.yaml")
+
+#: The quantities of a tightening program (``data/programs/*.yaml``): section -> key -> Quantity.
+PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
+    "measurement": {"sample_rate": _pos("sample_rate", "1/s"),
+                    "filter_time": _zero_ok("filter_time", "s"),
+                    "delay": _zero_ok("delay", "s")},
+    "brake": {"duration": _pos("duration", "s")},
+    "step": {"speed": _pos("speed", "rad/s"),
+             "max_time": _pos("max_time", "s"),
+             "snug_torque": _pos("snug_torque", "N*m"),
+             "snug_gradient": _pos("snug_gradient", "N*m/rad"),
+             "gradient_arm_angle": _zero_ok("gradient_arm_angle", "rad"),
+             "target_torque": _pos("target_torque", "N*m"),
+             "angle": _pos("angle", "rad"),
+             "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True),
+             "torque_limit": _pos("torque_limit", "N*m"),
+             "angle_min": _zero_ok("angle_min", "rad"),
+             "angle_max": _pos("angle_max", "rad")},
 }
 
 
@@ -451,12 +553,19 @@ def _file_models() -> dict[str, type]:
         variants=(Annotated[list[Name], Field(min_length=1, max_length=20)], ...),
         default_variant=(Optional[Name], None),
         rows=(create_model("rows", __config__=_STRICT, **{k: (MotorRow, ...) for k in motor}), ...))
+    for fname in VALUE_FILES:
+        sections = {sec: (_section_model(fname, sec, keys, ValueEntry), ...)
+                    for sec, keys in QUANTITIES[fname].items()}
+        models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), **sections)
     for fname in ("drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml"):
         values = _section_model(fname, "values", QUANTITIES[fname]["values"], ValueEntry)
         models[fname] = create_model(fname, __config__=_STRICT, source=(Source, ...), values=(values, ...))
     sections = {s: (_section_model("tasks.yaml", s, keys, TaskValue), ...)
                 for s, keys in QUANTITIES["tasks.yaml"].items()}
     models["tasks.yaml"] = create_model("tasks.yaml", __config__=_STRICT, source=(Source, ...), **sections)
+    cap = {s: (_section_model("capability.yaml", s, keys, ValueEntry), ...)
+           for s, keys in QUANTITIES["capability.yaml"].items()}
+    models["capability.yaml"] = create_model("capability.yaml", __config__=_STRICT, source=(Source, ...), **cap)
     key = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,60}$")]
     models["report_results.yaml"] = create_model(
         "report_results.yaml", __config__=_STRICT, source=(Source, ...),

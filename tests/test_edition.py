@@ -153,7 +153,7 @@ def _exercise_calls(nb):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_student_exercises_are_unanswered(editions, path):
-    """Every name the check is given and the cell assigns is None there: the student fills it in."""
+    """Every answer (a ``my_*`` name) the check is given is None in its cell: the student fills it in."""
     base, _ = editions
     student = nbformat.read(base / "student" / path.name, 4)
     for tree, call in _exercise_calls(student):
@@ -167,8 +167,8 @@ def test_student_exercises_are_unanswered(editions, path):
                         if isinstance(t, ast.Name):
                             assigned[t.id] = v
         answers = [a.value if isinstance(a, ast.Starred) else a for a in call.args]
-        mine = [assigned[a.id] for a in answers if isinstance(a, ast.Name) and a.id in assigned]
-        assert mine, f"{path.name}: {call.func.attr} is given no answer variable of its cell"
+        mine = [assigned[a.id] for a in answers if isinstance(a, ast.Name) and a.id.startswith("my_")]
+        assert mine, f"{path.name}: {call.func.attr} is given no answer my_... assigned in its cell"
         for v in mine:
             elts = v.elts if isinstance(v, ast.Tuple) else [v]
             assert all(isinstance(e, ast.Constant) and e.value is None for e in elts), ast.unparse(v)
