@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import math
 
-from .report import compare, row_result, tolerance_text  # noqa: F401  (compare: re-exported)
+from .report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
 
-__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "Answer"]
+__all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "said",
+           "report_note", "Answer"]
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
@@ -36,19 +37,41 @@ def assert_close(what: str, value: float, expected: float, rel: float | None = N
           f"rel. diff {diff / abs(expected) if expected else diff:.1e})")
 
 
+def said(row: dict) -> str:
+    """What a discussion says of a :func:`report_check` row: reproduced, not reproduced, or not applicable."""
+    if row["status"] == NOT_APPLICABLE:
+        return NOT_APPLICABLE
+    return "reproduced" if row["status"] == "reproduced" else "not reproduced"
+
+
+def report_note(params) -> str:
+    """A line for a discussion when the loaded motor is not the report's (else ``""``)."""
+    if params.report_applies:
+        return ""
+    return (f"*The report's values quoted below were computed for the {params.report_motor}; this notebook"
+            f" runs the {params.motor.name}, so they are {NOT_APPLICABLE} and are quoted only for"
+            f" orientation.*\n\n")
+
+
 def report_check(params, key: str, value_si: float) -> dict:
     """Print the workbook's value beside the report's, in the report's display unit.
 
     Returns a dict with ``workbook``, ``report``, ``rel_diff`` and ``status``
     (``reproduced`` within the report's printed precision, or the wider
     tolerance ``report_results.yaml`` states with its reason; else
-    ``differs``, with the physical explanation printed).  Only the row's own
-    computation is run for the explanation (see :func:`report.row_result`).
+    ``differs``, with the physical explanation printed; or ``not applicable
+    to this motor`` when the loaded motor is not the report's, the workbook's
+    value printed alone).  Only the row's own computation is run for the
+    explanation (see :func:`report.row_result`).
     """
     row = row_result(params, key, value_si)
     rr = params.report[key]
     unit = rr.display_unit or "dimensionless"
     shown = "" if unit == "dimensionless" else unit
+    if row["status"] == NOT_APPLICABLE:
+        print(f"{key}: workbook {row['workbook']:.5g} {shown} | report: {NOT_APPLICABLE}"
+              f" ({row['note']})")
+        return {k: row[k] for k in ("key", "workbook", "report", "rel_diff", "status")}
     reltxt = "" if row["rel_diff"] is None else f", rel. diff {100 * row['rel_diff']:+.2f} %"
     print(f"{key}: workbook {row['workbook']:.5g} {shown} | report {row['report']:.5g} {shown}"
           f" ({rr.figure or rr.section}){reltxt} -> {row['status']} (tolerance {tolerance_text(rr)})")
@@ -58,5 +81,6 @@ def report_check(params, key: str, value_si: float) -> dict:
 
 
 from .exercises import *  # noqa: E402,F401,F403
+from .exercises_cascade import *  # noqa: E402,F401,F403
 from .exercises_capability import *  # noqa: E402,F401,F403
 from .exercises_bolt import *  # noqa: E402,F401,F403

@@ -22,10 +22,11 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters
-from nutrunner_helpers.schema import QUANTITIES
+from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters, load_values
+from nutrunner_helpers.schema import MOTOR_FILE, QUANTITIES, VALUE_FILES
 
-FILES = sorted(p.name for p in DATA_DIR.glob("*.yaml"))
+# Every shipped data file, by its path under data/ (motors/4490H.yaml ...); the template is no data.
+FILES = sorted(p.relative_to(DATA_DIR).as_posix() for p in DATA_DIR.rglob("*.yaml") if p.stem != "TEMPLATE")
 SHIPPED = {name: (DATA_DIR / name).read_text(encoding="utf-8") for name in FILES}
 DOCS = {name: yaml.safe_load(text) for name, text in SHIPPED.items()}
 load_parameters()     # warm up pint and pydantic once, so the 2 s deadline times the loader only
@@ -74,6 +75,8 @@ def mutations(draw):
     doc = _copy(DOCS[fname])
     paths = [p for p, _ in _paths(doc) if p]
     kind = draw(st.sampled_from(["delete", "duplicate", "unit", "value", "value", "encoding"]))
+    if kind == "unit" and not any(p[-1] in ("unit", "si_unit", "display_unit") for p in paths):
+        kind = "value"                                 # course.yaml has no units
     if kind == "delete":
         path = draw(st.sampled_from(paths))
         _delete(doc, path)
@@ -116,19 +119,28 @@ def _in_range(q, x) -> bool:
     return q.lower <= x and (x < q.upper if q.hi_open else x <= q.upper)
 
 
-def assert_physical(params) -> None:
-    """Every loaded value lies in the declared physical range (or is finite, for report claims)."""
-    objects = {"motor_4490H.yaml": params.motor, "drivetrain.yaml": params.drivetrain,
+def assert_physical(params, value_files=None) -> None:
+    """Every loaded value lies in the declared physical range (or is finite, for report claims).
+
+    ``value_files`` are the files :func:`load_values` reads (by name), when they were loaded.
+    """
+    objects = {MOTOR_FILE: params.motor, "drivetrain.yaml": params.drivetrain,
                "screw.yaml": params.screw, "battery.yaml": params.battery, "tool.yaml": params.tool}
     for fname, sections in QUANTITIES.items():
-        if fname not in objects and fname != "tasks.yaml":
-            continue            # not read by load_parameters (thread_M8.yaml: load_bolt, tests/test_vdi2230.py)
+        if fname in VALUE_FILES and value_files is None:
+            continue
+        if fname not in objects and fname != "tasks.yaml" and fname not in VALUE_FILES:
+            continue            # read by their own loaders (thread_M8.yaml: load_bolt; capability.yaml)
         for section, keys in sections.items():
             for key, q in keys.items():
                 if fname == "tasks.yaml":
                     value = params.tasks[section][key]
+                elif fname in VALUE_FILES:
+                    value = value_files[fname].values[section][q.attr]
                 else:
                     value = getattr(objects[fname], q.attr)
+                    if value is None and fname == MOTOR_FILE:
+                        continue                   # an optional row the sheet does not print
                 values = value if q.series else (value,)
                 assert all(_in_range(q, float(v)) for v in values), (fname, section, key, value)
     lim = params.tasks["limits"]
@@ -163,15 +175,17 @@ def test_mutated_data_loads_physically_or_is_refused(tmp_path, mutation):
     t0 = time.process_time()
     try:
         params = load_parameters(data_dir=d)
+        value_files = {f: load_values(f, d) for f in VALUE_FILES}
     except ParameterError as exc:
         assert time.process_time() - t0 < CASE_CPU_S, what
         msg = str(exc)
         assert "\n" not in msg, (what, msg)
-        named = fname in msg or (fname in ("tool.yaml", "motor_4490H.yaml") and "tasks.yaml" in msg)
+        named = fname in msg or (fname in ("tool.yaml", "motors/4490H.yaml") and "tasks.yaml" in msg) or (
+            fname == "motors/4490H.yaml" and "drivetrain.yaml" in msg)      # J1 = rotor + gears' share
         assert named, (what, msg)
         return
     assert time.process_time() - t0 < CASE_CPU_S, what
-    assert_physical(params)
+    assert_physical(params, value_files)
 
 
 def test_the_invariant_check_can_fail(params):
@@ -198,7 +212,7 @@ def _numbers(node):
 
 @pytest.mark.parametrize("fname,old,new", [
     ("screw.yaml", "{value: 200,", "{value: .inf,"),
-    ("motor_4490H.yaml", '"024B": 0.22,', '"024B": 1e400,'),
+    ("motors/4490H.yaml", '"024B": 0.22,', '"024B": 1e400,'),
     ("tasks.yaml", "{value: 0.22,", "{value: .nan,"),
     ("drivetrain.yaml", "{value: 739,", "{value: 1e-320,"),
 ])

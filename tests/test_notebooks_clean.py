@@ -11,7 +11,7 @@ NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
 
 def test_series_is_numbered_and_complete():
     names = [p.stem for p in NOTEBOOKS]
-    assert names[0] == "00_index" and names[-1] == "12_reproduction_report"
+    assert names[0] == "00_index" and "12_reproduction_report" in names
     assert [int(n[:2]) for n in names] == list(range(len(names)))
     index = (NB_DIR / "00_index.ipynb").read_text()
     for n in names[1:]:
