@@ -2,6 +2,8 @@
 ``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--format table|json]``,
 ``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--format table|json]``.
 
+Also ``release --student|--teacher DIR`` (:mod:`.edition`) and ``site DIR`` (:mod:`.site`).
+
 Exit status: 0 when every row was computed, 1 when a row could not be computed
 for the given data (it prints as "not computed", with the reason), 2 for bad
 input (one line on stderr, nothing computed).
@@ -35,11 +37,23 @@ def main(argv=None) -> int:
     cpb.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
                      help="progress bar on stderr (auto: in a terminal, after about a second)")
     cpb.add_argument("--format", choices=["table", "json"], default="table")
+    rel = sub.add_parser("release", help="the notebooks as a student (no solutions) or teacher edition")
+    which = rel.add_mutually_exclusive_group(required=True)
+    which.add_argument("--student", dest="edition", action="store_const", const="student",
+                       help="remove every worked solution")
+    which.add_argument("--teacher", dest="edition", action="store_const", const="teacher",
+                       help="keep the solutions")
+    rel.add_argument("dir", help="folder to write the notebooks into")
+    site = sub.add_parser("site", help="execute every notebook and write the HTML pages")
+    site.add_argument("dir", help="folder to write the site into (index.html and one page per notebook)")
+    site.add_argument("--jobs", type=int, default=None, help="notebooks executed at once (default: cores, at most 4)")
     args = parser.parse_args(argv)
     if args.command == "tighten":
         return _tighten(args)
     if args.command == "capability":
         return _capability(args)
+    if args.command in ("release", "site"):
+        return _edition_command(args)
 
     from .parameters import ParameterError, load_parameters
     from .report import format_rows, report_rows
@@ -183,6 +197,32 @@ def _capability_table(d: dict) -> str:
         f"Cm               {d['cm']:.3f} (required >= {d['cm_min']:g})",
         f"Cmk              {d['cmk']:.3f} (required >= {d['cmk_min']:g})",
         f"verdict          {d['verdict']}"])
+
+
+def _edition_command(args) -> int:
+    """``release`` and ``site``: 0 when written, 1 when a notebook failed to execute, 2 for bad input."""
+    from .edition import ReleaseError, release
+
+    try:
+        if args.command == "release":
+            counts = release(args.dir, args.edition)
+            print(f"{args.edition} edition: {len(counts)} notebooks in {args.dir}, "
+                  f"{sum(counts.values())} solution(s) removed")
+            return 0
+        from .site import SiteError, build_site
+
+        pages = build_site(args.dir, jobs=args.jobs)
+        print(f"site: {len(pages)} pages in {args.dir} (open {args.dir}/index.html)")
+        return 0
+    except ReleaseError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SiteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"error: {args.dir}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
