@@ -53,7 +53,7 @@ stress_friction:       # section 10
 energy:                # section 11
   phases_per_clamping: {value: 2, unit: "", note: "rundown + alignment assumed to cost as much as clamping (eq. 55)"}
 heat:                  # notebook 17: the motor's heat over a shift (beyond the report)
-  rated_r_th2_reduction: {value: 25, unit: "%", note: "the datasheet's note: 'Rated values are calculated ... at a 22°C ambient temperature. The R_th2 value has been reduced by 25%' (a partly heat-sunk housing)"}
+  rated_r_th2_reduction: {from: motor.thermal_resistance_reduction_rated, note: "the datasheet's note on its rated values (4490 H: 'Rated values are calculated ... at a 22°C ambient temperature. The R_th2 value has been reduced by 25%'): a partly heat-sunk housing; it follows the motor"}
   tool_r_th2_reduction:  {value: 0, unit: "%", note: "assumption: the motor inside a hand tool's housing sheds no more heat than hanging in still air (the sheet's R_th2 as printed); plausible 0-25 %, a fan or a metal gear case would reduce it"}
   rates:          {value: [1, 2, 3, 4], unit: "1/minute", note: "tightening rates shown over one hour"}
   horizon:        {value: 1, unit: "h", note: "the hour the figure shows"}

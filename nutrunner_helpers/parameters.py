@@ -61,7 +61,8 @@ EXPLANATION_FIELDS = frozenset({
 #: rows, which only the heat model (notebook 17) needs.
 OPTIONAL_MOTOR_ROWS = frozenset({"thermal_resistance_winding_housing", "thermal_resistance_housing_ambient",
                                  "thermal_time_constant_winding", "thermal_time_constant_motor",
-                                 "winding_temperature_max", "ambient_temperature"})
+                                 "winding_temperature_max", "ambient_temperature",
+                                 "thermal_resistance_reduction_rated"})
 
 # Attribute and SI unit of each datasheet row (from the one table in schema.py).
 _MOTOR_ROWS = {key: (q.attr, q.si_unit) for key, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
@@ -113,6 +114,7 @@ class MotorParams:
     tau_w2: float | None = None
     T_w_max: float | None = None
     T_amb: float | None = None
+    R_th2_rated_reduction: float | None = None
     series: str = "4490H"
 
     @property
@@ -581,6 +583,9 @@ def _task_value(f: _File, section: str, key: str, q: Quantity, motor: MotorParam
         raise ParameterError(f"{f.name}: {where}.from: {ref!r} is {source.kind}, but {where} is"
                              f" {q.kind}")
     si = getattr(motor, source.attr)
+    if si is None:
+        raise ParameterError(f"{f.name}: {where}.from: the datasheet of {motor.name} does not print"
+                             f" {ref.split('.', 1)[1]}, which {where} takes")
     if not q.contains(si):
         raise ParameterError(f"{f.name}: {where}.from: {ref} = {si:.4g} {q.si_unit} is outside the"
                              f" range of {where}, {q.range_text()}")

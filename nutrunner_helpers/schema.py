@@ -370,6 +370,7 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "thermal_time_constant_motor": _pos("tau_w2", "s"),
         "winding_temperature_max": _pos("T_w_max", "K", lo=200.0, hi=700.0, absolute=True),
         "ambient_temperature": _pos("T_amb", "K", lo=200.0, hi=400.0, absolute=True),
+        "thermal_resistance_reduction_rated": _zero_ok("R_th2_rated_reduction", "", hi=1.0, hi_open=True),
     }},
     "drivetrain.yaml": {"values": {
         "transmission_stiffness": _pos("k_t", "N*m/rad"),

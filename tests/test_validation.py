@@ -290,7 +290,8 @@ def test_supply_is_derived_from_the_selected_winding():
         assert p.tasks["motor_step"]["voltage"] == p.tasks["clamping_open_loop"]["voltage"] == volts
         assert dict(p.derived) == {"limits.voltage_max": "motor.nominal_voltage",
                                    "motor_step.voltage": "motor.nominal_voltage",
-                                   "clamping_open_loop.voltage": "motor.nominal_voltage"}
+                                   "clamping_open_loop.voltage": "motor.nominal_voltage",
+                                   "heat.rated_r_th2_reduction": "motor.thermal_resistance_reduction_rated"}
 
 
 def test_a_stated_voltage_is_not_derived(data_copy):

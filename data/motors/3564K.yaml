@@ -20,16 +20,11 @@
 # load, play, housing (aluminium, black anodized), weight 310 g (rows 22-27);
 # speed up to n_e max. 27 000 rpm for every winding (row 28).
 #
-# Thermal rows (row 19, R_th1 / R_th2 = 2.5 / 6.3 K/W; row 20, tau_w1 /
-# tau_w2 = 23 / 1 175 s), the same for every winding.  They are written below
-# as comments because their keys are declared by the thermal notebook's
-# branch; uncomment them once schema.py declares them:
-#  thermal_resistance_winding_housing: {row: 19, symbol: R_th1, unit: "K/W", values: {"012B": 2.5,  "024B": 2.5,  "036B": 2.5,  "048B": 2.5}}
-#  thermal_resistance_housing_ambient: {row: 19, symbol: R_th2, unit: "K/W", values: {"012B": 6.3,  "024B": 6.3,  "036B": 6.3,  "048B": 6.3}}
-#  thermal_time_constant_winding:      {row: 20, symbol: tau_w1, unit: "s",  values: {"012B": 23,   "024B": 23,   "036B": 23,   "048B": 23}}
-#  thermal_time_constant_motor:        {row: 20, symbol: tau_w2, unit: "s",  values: {"012B": 1175, "024B": 1175, "036B": 1175, "048B": 1175}}
-# The sheet prints no separate maximum winding temperature: only the
-# operating temperature range, -30 ... +125 °C (row 21).
+# Thermal rows: row 19, R_th1 / R_th2 = 2.5 / 6.3 K/W; row 20, tau_w1 /
+# tau_w2 = 23 / 1 175 s, the same for every winding (in `rows` below).  The
+# sheet prints no separate maximum winding temperature, only the operating
+# temperature range -30 ... +125 °C (row 21): winding_temperature_max takes
+# its upper end.
 source: >-
   FAULHABER datasheet "Brushless DC-Servomotors 47,1 mNm, Series 3564 ... B"
   (3564 K 012 B, 024 B, 036 B, 048 B; older layout with rpm units and
@@ -59,3 +54,10 @@ rows:
   angular_acceleration_max: {row: 18, symbol: alpha_max, unit: "·10³rad/s²", values: {"012B": 86,      "024B": 109,     "036B": 111,     "048B": 118}}
   rated_torque:             {row: 29, symbol: M_e max,   unit: "mNm",        values: {"012B": 47.1,    "024B": 44.0,    "036B": 43.9,    "048B": 44.0}, note: "printed as 'Torque up to M_e max.', a recommended continuous value (footnotes: at 22 000 rpm; R_th2 reduced by 55 %), not a 'Rated torque' row"}
   rated_current:            {row: 30, symbol: I_e max,   unit: "A",          values: {"012B": 3.68,    "024B": 2.50,    "036B": 1.71,    "048B": 1.36}, note: "printed as 'Current up to I_e max.', a recommended continuous value (the same footnotes), not a 'Rated current (thermal limit)' row; the workbook's current limit (tasks.yaml limits.current_max_ratio) is a multiple of it"}
+  thermal_resistance_winding_housing: {row: 19, symbol: R_th1, unit: "K/W", values: {"012B": 2.5,  "024B": 2.5,  "036B": 2.5,  "048B": 2.5}}
+  thermal_resistance_housing_ambient: {row: 19, symbol: R_th2, unit: "K/W", values: {"012B": 6.3,  "024B": 6.3,  "036B": 6.3,  "048B": 6.3}}
+  thermal_time_constant_winding:      {row: 20, symbol: tau_w1, unit: "s",  values: {"012B": 23,   "024B": 23,   "036B": 23,   "048B": 23}}
+  thermal_time_constant_motor:        {row: 20, symbol: tau_w2, unit: "s",  values: {"012B": 1175, "024B": 1175, "036B": 1175, "048B": 1175}}
+  winding_temperature_max:            {row: 21, symbol: T_max, unit: "°C",  values: {"012B": 125,  "024B": 125,  "036B": 125,  "048B": 125}, note: "the upper end of the printed operating temperature range (-30 ... +125 °C): the sheet prints no separate winding maximum"}
+  ambient_temperature:                {symbol: T_amb, unit: "°C",           values: {"012B": 22,   "024B": 22,   "036B": 22,   "048B": 22}, note: "ASSUMPTION: FAULHABER gives its sheet values at 22 °C (the 4490 H sheet says so); this copy does not print it"}
+  thermal_resistance_reduction_rated: {symbol: R_th2 reduction, unit: "%", values: {"012B": 55, "024B": 55, "036B": 55, "048B": 55}, note: "the footnote of the recommended values (rows 28-30): 'thermal resistance Rth 2 by 55% redu[ced]'"}

@@ -37,3 +37,4 @@ rows:
   thermal_time_constant_motor:        {row: 19, symbol: tau_w2, unit: "s",   values: {"024B": 1222, "036B": 1222, "048B": 1222}}
   winding_temperature_max:            {row: 20, symbol: T_w_max, unit: "°C", values: {"024B": 125,  "036B": 125,  "048B": 125}}
   ambient_temperature:                {symbol: T_amb,           unit: "°C",  values: {"024B": 22,   "036B": 22,   "048B": 22}}
+  thermal_resistance_reduction_rated: {symbol: R_th2 reduction, unit: "%", values: {"024B": 25, "036B": 25, "048B": 25}, note: "the sheet's note on its rated values: 'The R_th2 value has been reduced by 25%'"}

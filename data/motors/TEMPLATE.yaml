@@ -52,3 +52,4 @@ rows:
   thermal_time_constant_motor:        {row: 19, symbol: tau_w2, unit: "s",   values: {"W1": 0}}  # "Thermal time constant" tau_w2 (motor)
   winding_temperature_max:            {row: 20, symbol: T_max,  unit: "degC", values: {"W1": 0}} # "Operating temperature range ... winding, max. permissible"
   ambient_temperature:                {symbol: T_amb,           unit: "degC", values: {"W1": 0}} # the ambient of the rated values ("values at 22°C"), an absolute temperature like the row above
+  thermal_resistance_reduction_rated: {symbol: R_th2 reduction, unit: "%", values: {"W1": 0}}  # optional, used by notebook 17: the footnote of the rated values, e.g. "R_th2 reduced by 25 %" (the housing partly heat-sunk)
