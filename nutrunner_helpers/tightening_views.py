@@ -28,7 +28,7 @@ import numpy as np
 from .plots import Panel, Trace, display, fit_pane, label
 from .widgets import Slider, SliderPanel, metrics_html
 
-__all__ = ["STEP_COLORS", "cascade_run", "cascade_view", "program_run", "program_view",
+__all__ = ["STEP_COLORS", "cascade_run", "cascade_view", "current_slider", "target_slider_max", "program_run", "program_view",
            "TighteningPanel", "shade_steps", "signature_figure", "overshoot_figure",
            "voltage_vs_cascade_figure", "operator_figure", "RPM"]
 
@@ -235,11 +235,28 @@ class TighteningPanel(SliderPanel):
                     "</table>", "".join(rows) + "</table>", 1)
 
 
+def current_slider(rated_current: float, value: float) -> Slider:
+    """The ``I_max`` slider [A] for a motor: 100 % to 1100 % of its rated current.
+
+    The step is the power of two nearest ``I_N/30`` (0.25 A for the 4490 H's
+    7.45 A), so every grid value is exact in binary and the browser, which
+    snaps a value onto the grid, sends back the value it was given.  The
+    range's ends and ``value`` are put on that grid.
+    """
+    if not (math.isfinite(rated_current) and rated_current > 0):
+        raise ValueError(f"rated current must be a positive number of amperes, got {rated_current!r}")
+    step = 2.0 ** round(math.log2(rated_current / 30.0))
+    on_grid = lambda x: step * max(1, round(x / step))            # noqa: E731
+    lo, hi = on_grid(rated_current), on_grid(11.0 * rated_current)
+    return Slider("i_max", "I_max", "A", lo, hi, step, min(max(on_grid(value), lo), hi), ".2f")
+
+
 def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
     """Notebook 13: the report's clamping task with the cascade; sliders I_max, a, T_sigma.
 
-    ``I_max`` starts at the report's limit (500 % of the rated current), ``a``
-    and ``T_sigma`` at ``data/drive.yaml``.
+    ``I_max`` starts at the report's limit (500 % of the rated current, on the
+    slider's grid: see :func:`current_slider`), ``a`` and ``T_sigma`` at
+    ``data/drive.yaml``.
     """
     from . import cascade
     from . import tasks as T
@@ -265,7 +282,7 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
         Panel([Trace("voltage")], "Voltage", "V", upper=[(u_max, f"{u_max:g} V supply")]),
         Panel([Trace("speed_out", "output speed")], "Output speed", "rad/s"),
     ]
-    sliders = [Slider("i_max", "I_max", "A", 10.0, 80.0, 0.25, T.current_limit(params), ".2f"),
+    sliders = [current_slider(params.motor.I_N, T.current_limit(params)),
                Slider("a", "a", "-", 1.5, 4.0, 0.05, tun.a, ".2f"),
                Slider("t_sigma_us", "T_σ", "µs", 20.0, 1000.0, 5.0, 1e6 * tun.t_sigma, ".0f")]
     title = f"The report's clamping task with the cascade\n{_key([s['name'] for s in base.steps])}"
@@ -274,6 +291,20 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
 
 
 # -- notebook 14 -------------------------------------------------------------------
+def target_slider_max(params) -> float:
+    """Upper end of the program view's target slider [N m]: beyond what the drive can give.
+
+    50 N m, or 10 % above the output torque at the drive's current limit
+    (``n k_M I_max``, :func:`cascade.torque_at_current`) rounded up to 5 N m
+    when that is more, so that a student can always try a target the current
+    limit cannot give.
+    """
+    from . import cascade
+
+    t_max = cascade.torque_at_current(params, cascade.tuning(params).i_max)
+    return max(50.0, 5.0 * math.ceil(1.1 * t_max / 5.0))
+
+
 def program_run(params, final_speed_rpm: float, snug_torque: float, target_torque: float, joint="hard",
                 prog=None, dt: float = 2e-3):
     """A tightening program with the final speed [rpm], snug and target torque [N m] set.
@@ -335,7 +366,7 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
     ]
     sliders = [Slider("final_speed", "final", RPM, 10.0, 250.0, 5.0, final.speed * 30 / math.pi, ".0f"),
                Slider("snug_torque", "snug", "N·m", 0.5, 10.0, 0.25, first.snug_torque, ".2f"),
-               Slider("target_torque", "target", "N·m", 10.0, 50.0, 0.5, final.target_torque, ".1f")]
+               Slider("target_torque", "target", "N·m", 10.0, target_slider_max(params), 0.5, final.target_torque, ".1f")]
     title = f"Tightening program: {prog.name}\n{_key([s.name for s in prog.steps] + ['brake'])}"
     return TighteningPanel(run, sliders, panels, "s", title,
                            rows=_ROWS_14, choice=("joint", "joint", P.JOINTS[::-1], "hard"),

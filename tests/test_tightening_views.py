@@ -69,13 +69,14 @@ def test_the_readout_gives_the_results_and_names_a_nok(program_panel):
     p = program_panel
     assert "peak torque after shut-off" in p.readout.value and "angle from snug" in p.readout.value
     assert "status: ok" in p.readout.value
-    p.set(target_torque=50.0)                 # beyond the current limit: the final step times out
+    top = p.sliders["target_torque"].max      # beyond the current limit (n k_M I_max): the final step times out
+    p.set(target_torque=top)
     assert p.last_result.status.startswith("NOK") and p.last_metrics["flags"]
     assert "status: NOK" in p.readout.value and p.last_metrics["flags"][0] in p.readout.value
     p.set(target_torque=p.defaults["target_torque"])
 
 
-def test_the_cascade_view_starts_at_the_reports_limit_and_stalls(params):
+def test_the_cascade_view_starts_at_the_reports_limit_and_stalls_below_i_T(params):
     import matplotlib.pyplot as plt
 
     from nutrunner_helpers import cascade
@@ -83,15 +84,39 @@ def test_the_cascade_view_starts_at_the_reports_limit_and_stalls(params):
 
     p = V.cascade_view(params)
     try:
-        assert p.values["i_max"] == pytest.approx(T.current_limit(params))
-        assert p.last_result.status.startswith("NOK"), "500 % cannot reach 25 N m"
+        step = p.sliders["i_max"].step
+        assert p.values["i_max"] == pytest.approx(T.current_limit(params), abs=step / 2)
         i_needed = cascade.current_for_torque(params, params.tasks["clamping_control"]["target_torque"])
-        p.set(i_max=math.ceil(1.02 * i_needed))
+        reach = p.values["i_max"] >= i_needed                    # the closed form at the start value
+        assert p.last_result.status.startswith("NOK") != reach, "the start value's verdict follows T_max = n k_M I_max"
+        p.set(i_max=step * math.floor(0.9 * i_needed / step))
+        assert p.last_result.status.startswith("NOK"), "below i_T the target is out of reach"
+        p.set(i_max=step * math.ceil(1.02 * i_needed / step))
         assert p.last_result.status == "ok"
         i = p.line_data(panel=1, trace=0)[1]
-        assert np.max(i) <= p.values["i_max"] * (1 + 1e-4), "the current exceeds I_max"
+        assert np.max(i) <= p.values["i_max"] * (1 + math.exp(-math.pi)), "the current exceeds I_max (1 + e^-pi)"
     finally:
         plt.close(p.fig)
+
+
+@pytest.mark.parametrize("rated", [7.45, 1.71, 0.2, 40.0])
+def test_the_current_slider_follows_the_motor_on_a_binary_grid(rated):
+    s = V.current_slider(rated, 5 * rated)
+    k = [x / s.step for x in (s.min, s.max, s.value)]
+    assert all(x == round(x) for x in k), "range and start value on the slider's grid"
+    assert math.log2(s.step) == round(math.log2(s.step)), "the step is a power of two (exact in binary)"
+    assert s.min <= 1.5 * rated and s.max >= 10 * rated, "the range spans the rated current to ~11 times it"
+    assert abs(s.value - 5 * rated) <= s.step / 2
+    with pytest.raises(ValueError, match="rated current"):
+        V.current_slider(0.0, 1.0)
+
+
+def test_the_target_slider_reaches_beyond_the_current_limit(params):
+    from nutrunner_helpers import cascade
+
+    t_max = cascade.torque_at_current(params, cascade.tuning(params).i_max)
+    assert V.target_slider_max(params) >= max(50.0, 1.1 * t_max)
+    assert V.target_slider_max(params) % 5.0 == 0.0
 
 
 def test_static_figures_fit_the_pane(params):
