@@ -46,7 +46,7 @@ from .tightening import tighten
 __all__ = ["Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
            "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
-           "iso_capability", "strategy_study"]
+           "iso_capability", "strategy_study", "yield_torque", "drive_torque_limit"]
 
 #: Most tightenings one study may run (a guard against a typo such as 10**9).
 N_MAX = 100_000
@@ -383,6 +383,29 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
                     description=f"M8 by VDI 2230: mu_G = {mu_G:.3f}, mu_K = {mu_K:.3f}")
     return BoltJoint(joint=joint, mu_G=float(mu_G), mu_K=float(mu_K), lead=lead, k_axial=k_axial,
                      F_yield=F_y, hardening=hardening)
+
+
+def yield_torque(bj: BoltJoint) -> float:
+    """Output torque [N m] at which a joint of :func:`m8_joint` yields, turning forward.
+
+    The prevailing torque plus the torque factor times ``F_yield``: the
+    joint's spring and friction rates times its yield angle.
+    """
+    j = bj.joint
+    return j.prevailing_torque + (j.spring_rate + j.friction_rate) * j.yield_angle
+
+
+def drive_torque_limit(params) -> float:
+    """The largest output torque [N m] the drive holds at rest: ``n k_M min(I_max, U_max/R)``.
+
+    The current limit of :func:`cascade.tuning`, or the current the supply
+    drives through the standing winding if that is less
+    (:func:`cascade.torque_at_current`; no C_0, as in the model).
+    """
+    from . import cascade
+
+    tun = cascade.tuning(params)
+    return cascade.torque_at_current(params, min(tun.i_max, tun.u_max / params.motor.R))
 
 
 def strategy_programs(params, cap, bolt, program=None) -> dict:

@@ -13,6 +13,7 @@ from scipy import integrate, stats
 
 from nutrunner_helpers import capability as C
 from nutrunner_helpers import checks
+from nutrunner_helpers import vdi2230 as V
 from nutrunner_helpers.exercises import Answer
 from nutrunner_helpers.exercises_capability import exercise_16_capability
 from nutrunner_helpers.parameters import ParameterError, load_capability
@@ -371,3 +372,34 @@ def test_output_grid_does_not_change_the_results(params, cap, bolt):
         fine = C.run(C.TighteningRun(params, prog, joint_of, dt=2e-4), d)
         for key in ("peak_torque", "final_torque", "final_angle"):
             assert np.allclose(coarse[key], fine[key], rtol=1e-6, atol=0), key
+
+
+def test_yield_torque_is_vdi2230s_torque_at_the_yield_preload(params):
+    from nutrunner_helpers.parameters import load_bolt
+
+    bolt = load_bolt()
+    for mu_G, mu_K in ((0.08, 0.10), (0.14, 0.16)):
+        bj = C.m8_joint(params, bolt, mu_G, mu_K)
+        vdi = float(V.tightening_torque(bolt.thread, bolt.grade, mu_G, mu_K, 1.0))    # M_A at F_M0.2 (nu = 1)
+        assert C.yield_torque(bj) == pytest.approx(bj.joint.prevailing_torque + vdi, rel=1e-9)
+
+
+def test_drive_torque_limit_is_where_the_cascade_stalls(params):
+    """Aimed above the limit, the cascade settles at n k_M min(I_max, U/R): the current or the voltage limit.
+
+    The 3564 K is voltage-limited (U/R < I_max), and its back-EMF brake against the
+    report's joint settles slowly: 30 s of one step (cheap for the exact solver).
+    """
+    from nutrunner_helpers import tightening
+    from nutrunner_helpers.program import Brake, Measurement, Program, Step
+
+    t_drive = C.drive_torque_limit(params)
+    cc = params.tasks["clamping_control"]
+    step = Step(name="clamping", until="target_torque", speed=cc["reference"], max_time=30.0,
+                target_torque=1.2 * t_drive)
+    prog = Program(name="stall", steps=(step,), measurement=Measurement(sample_rate=1e9, filter_time=0.0, delay=0.0),
+                   brake=Brake(mode="short_circuit", duration=0.02))
+    r = tightening.tighten(params, prog, tightening.report_joint(params, 0.0), dt=1e-2)
+    assert not r.ok
+    held = r.sim.at("torque_transmission", r.steps[0]["t_end"])
+    assert held == pytest.approx(t_drive, rel=1e-4)
