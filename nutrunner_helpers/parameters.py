@@ -584,8 +584,12 @@ def _task_value(f: _File, section: str, key: str, q: Quantity, motor: MotorParam
                              f" {q.kind}")
     si = getattr(motor, source.attr)
     if si is None:
+        row = ref.split(".", 1)[1]
+        if row in OPTIONAL_MOTOR_ROWS:       # the sheet does not print it: so neither is this setting
+            derived[where] = ref
+            return None
         raise ParameterError(f"{f.name}: {where}.from: the datasheet of {motor.name} does not print"
-                             f" {ref.split('.', 1)[1]}, which {where} takes")
+                             f" {row}, which {where} takes")
     if not q.contains(si):
         raise ParameterError(f"{f.name}: {where}.from: {ref} = {si:.4g} {q.si_unit} is outside the"
                              f" range of {where}, {q.range_text()}")
