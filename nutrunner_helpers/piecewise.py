@@ -33,6 +33,25 @@ _NOISE = 1e-9          # of the largest |derivative| on a piece: below it, a sig
 _ROUNDOFF = 1e-14      # of a piece's largest |value|: a root finder stops there
 
 
+_PROPAGATORS: dict = {}
+_PROPAGATORS_MAX = 256
+
+
+def propagator(M, tau: float):
+    """``expm(M tau)``, remembered for the matrices and steps that recur (a grid
+    step and its fixed sub-steps, per mode).  The entry keeps ``M`` itself, so
+    a new matrix that happens to reuse an old one's ``id`` is never confused."""
+    key = (id(M), float(tau))
+    hit = _PROPAGATORS.get(key)
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    P = expm(M * tau)
+    if len(_PROPAGATORS) >= _PROPAGATORS_MAX:
+        _PROPAGATORS.clear()
+    _PROPAGATORS[key] = (M, P)
+    return P
+
+
 def powers(Phi, z0, K):
     """Columns ``Phi^k z0`` for k = 0..K, by repeated squaring."""
     Z = z0[:, None]
@@ -89,7 +108,7 @@ def piece(M, z0, t0, t1, h):
     if inner.size == 0:
         return times, np.column_stack([z0, expm(M * (t1 - t0)) @ z0])
     z_first = expm(M * (inner[0] - t0)) @ z0
-    Z_in = powers(expm(M * h), z_first, inner.size - 1)
+    Z_in = powers(propagator(M, h), z_first, inner.size - 1)
     z_last = expm(M * (t1 - inner[-1])) @ Z_in[:, -1]
     return times, np.column_stack([z0, Z_in, z_last])
 
@@ -144,7 +163,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None):
     Mr = row @ M
     for _ in range(levels):
         sub = (b - a) / n_sub
-        Zs = powers(expm(M * sub), za, n_sub)
+        Zs = powers(propagator(M, sub), za, n_sub)
         Gs = sg * (row @ Zs)
         hit = np.flatnonzero(Gs[1:] > 0)
         if not hit.size:               # only the end point is beyond (round-off)
@@ -229,7 +248,7 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
             return k, _crossing(M, row, sg, expm(M * a) @ zp if a else zp, a, dt)
         # A possible dip and return inside this step: look closer, at 8 sub-steps.
         sub = dt / 8.0
-        Zs = powers(expm(M * sub), zp, 8)
+        Zs = powers(propagator(M, sub), zp, 8)
         Gs, Ds = sg * (row @ Zs), sg * (Mr @ Zs)
         if on_surface and k == 1:
             Gs[0] = min(Gs[0], 0.0)
@@ -304,7 +323,7 @@ def refine(M, times, Z, h_max):
         idx = todo[(keys[todo] == key_m[0]) & (m[todo] == key_m[1])]
         mm = key_m[1]
         sub = float(dts[idx[0]]) / mm
-        Phi = expm(M * sub)
+        Phi = propagator(M, sub)
         P = [Phi]
         for _ in range(mm - 2):
             P.append(Phi @ P[-1])
