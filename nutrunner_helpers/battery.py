@@ -16,6 +16,14 @@ Between the motor and the pack sits the PWM stage, taken as ideal (no loss):
 at full duty the battery current is the motor current; below full duty it is
 set by the power balance ``U i_b = u i`` (``u`` the motor voltage), i.e.
 ``i_b = (OCV - sqrt(OCV^2 - 4 R_i u i)) / (2 R_i)`` (:func:`battery_current`).
+
+**The pack follows the motor.** ``data/battery.yaml`` describes the report's
+24 V pack for its 24 V winding (``cells_in_series`` cells).  The supply is the
+selected winding's nominal voltage (``tasks.yaml`` ``limits.voltage_max``), so
+another winding gets the same cells, as many in series as keep the report's
+cells per volt: ``N_s = round(N_s,24V * U_supply / 24 V)`` (:func:`cells_in_series`),
+with the same capacity (:func:`supply_battery` gives eq. (55) that pack's
+nominal voltage and charge).  For the report's motor nothing changes.
 """
 from __future__ import annotations
 
@@ -23,7 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["Pack", "pack", "ocv", "ocv_energy", "state_of_charge_at", "battery_current",
+__all__ = ["Pack", "cells_in_series", "supply_battery", "pack", "ocv", "ocv_energy", "state_of_charge_at", "battery_current",
            "terminal_voltage", "discharge"]
 
 
@@ -63,14 +71,38 @@ class Pack:
         return state_of_charge_at(self, self.cutoff)
 
 
-def pack(params, resistance: float | None = None) -> Pack:
-    """The pack of ``data/battery.yaml``: cells in series, their table and resistances.
+def cells_in_series(params) -> int:
+    """Cells in series [-] of the pack for the selected motor's supply.
 
+    ``data/battery.yaml``'s ``cells_in_series`` belongs to its nominal
+    ``voltage``; the supply is ``tasks.yaml`` ``limits.voltage_max`` (the
+    winding's nominal voltage), and the count scales with it, rounded to whole
+    cells (at least one).
+    """
+    b = params.battery
+    u_supply = params.tasks["limits"]["voltage_max"]
+    return max(1, int(round(b.cells_in_series * u_supply / b.voltage)))
+
+
+def supply_battery(params):
+    """``params.battery`` with the voltage of the supply that follows the motor [V].
+
+    The report's eq. (55) counts ``U C`` of a pack of the motor's own voltage:
+    ``U`` is ``tasks.yaml`` ``limits.voltage_max``, the capacity stays the
+    pack's (the same cells, one string).
+    """
+    return replace(params.battery, voltage=float(params.tasks["limits"]["voltage_max"]))
+
+
+def pack(params, resistance: float | None = None) -> Pack:
+    """The pack for the selected motor: the cells of ``data/battery.yaml``, their table and resistances.
+
+    ``N_s`` = :func:`cells_in_series` (the pack follows the motor's supply).
     ``resistance`` [ohm] overrides the internal resistance (default:
     ``N_s R_cell + R_connections``).
     """
     b = params.battery
-    ns = b.cells_in_series
+    ns = cells_in_series(params)
     r = ns * b.cell_resistance + b.pack_resistance if resistance is None else float(resistance)
     return Pack(soc=np.asarray(b.ocv_soc, float), ocv=ns * np.asarray(b.ocv_cell_voltage, float),
                 resistance=r, capacity=b.capacity, cutoff=ns * b.cell_cutoff_voltage)

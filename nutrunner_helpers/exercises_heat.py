@@ -12,6 +12,12 @@ from .exercises import Answer, _guard, _Mistake, _numeric
 __all__ = ["exercise_17_derated_current", "derated_current"]
 
 
+def _celsius(T: float) -> float:
+    from .units import kelvin_to
+
+    return float(kelvin_to(T, "°C"))
+
+
 def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction: bool = True,
                     friction: bool = True) -> float:
     """Continuous current [A] that holds the winding at its maximum at ambient ``T_amb`` [K].
@@ -19,15 +25,16 @@ def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction
     In steady state the whole loss crosses ``R_th2`` and the copper loss
     also ``R_th1``; with ``R(T)`` the balance at ``T_w = T_max`` reads
     ``I^2 R(T_max) (R_th1 + R_th2) + P_f R_th2 = T_max - T_amb``, with the
-    friction loss ``P_f`` at the rated speed.  The flags switch off one
-    ingredient each (the common mistakes).
+    friction loss ``P_f`` at the rated speed (0 when the sheet prints no
+    rated speed: the loss is then unknown and left out, as the notebook says).
+    The flags switch off one ingredient each (the common mistakes).
     """
     from . import thermal as th
 
     heat = params.tasks["heat"]
     net = th.network(params, heat["rated_r_th2_reduction"] if reduction else 0.0, T_amb)
     m = params.motor
-    p_f = (m.C0 + m.Cv * m.n_N) * m.n_N if friction else 0.0
+    p_f = (th.rated_friction_loss(m) or 0.0) if friction else 0.0
     r = float(net.resistance(net.T_max)) if hot_resistance else net.R0
     head = net.T_max - net.T_amb - p_f * net.R2
     return math.sqrt(head / (r * (net.R1 + net.R2))) if head > 0 else 0.0
@@ -37,23 +44,30 @@ def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction
 def exercise_17_derated_current(params, answer) -> Answer:
     """17: the continuous current [A] that keeps the winding at its maximum in a hot workshop.
 
-    Named mistakes: the resistance at 22 °C instead of the hot winding's, R_th2
-    as printed (without the sheet's 25 % reduction), the friction loss left out,
-    and the ambient left at the datasheet's 22 °C.
+    Named mistakes: the resistance at the sheet's 22 °C instead of the hot
+    winding's, R_th2 as printed (without the sheet's reduction), the friction
+    loss left out (only for a sheet that prints a rated speed), and the ambient
+    left at the datasheet's 22 °C.
     """
-    T_hot = params.tasks["heat"]["exercise_ambient_temperature"]
+    from . import thermal as th
+
+    m, heat = params.motor, params.tasks["heat"]
+    T_hot = heat["exercise_ambient_temperature"]
+    t_amb, t_max = _celsius(m.T_amb), _celsius(m.T_w_max)
     expected = derated_current(params, T_hot)
     mistakes = [
         _Mistake(derated_current(params, T_hot, hot_resistance=False), "the cold resistance",
-                 "you used the winding's resistance at 22 °C: at the limit the winding is at 125 °C, "
+                 f"you used the winding's resistance at {t_amb:g} °C: at the limit the winding is at {t_max:g} °C, "
                  "and copper's resistance grows by alpha per kelvin"),
         _Mistake(derated_current(params, T_hot, reduction=False), "R_th2 as printed",
-                 "you used R_th2 as printed: the rated values, and this exercise, reduce it by 25 %"),
-        _Mistake(derated_current(params, T_hot, friction=False), "no friction loss",
-                 "you left out the friction loss at the rated speed, which heats the housing"),
-        _Mistake(derated_current(params, params.motor.T_amb), "the 22 °C ambient",
-                 "that is the current at the datasheet's 22 °C: the workshop is hotter"),
+                 f"you used R_th2 as printed: the rated values, and this exercise, reduce it by "
+                 f"{100 * heat['rated_r_th2_reduction']:g} %"),
     ]
+    if th.rated_friction_loss(m) is not None:
+        mistakes.append(_Mistake(derated_current(params, T_hot, friction=False), "no friction loss",
+                                 "you left out the friction loss at the rated speed, which heats the housing"))
+    mistakes.append(_Mistake(derated_current(params, m.T_amb), f"the {t_amb:g} °C ambient",
+                             f"that is the current at the datasheet's {t_amb:g} °C: the workshop is hotter"))
     return _numeric(answer, expected, "continuous current", "A",
                     "set T_w = T_max in the steady state of the two resistances in series: "
                     "I² R(T_max) (R_th1 + R_th2) + P_f R_th2 = T_max − T_amb.", mistakes,

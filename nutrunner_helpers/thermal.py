@@ -26,9 +26,10 @@ given current: with a piecewise-constant ``i^2`` every piece is
 exponential; the periodic steady state of a repeated profile is the fixed
 point of an affine map, solved in one linear solve.  No iteration anywhere.
 
-The datasheet's note "R_th2 reduced by 25 %" belongs to its rated values: the
-rated current is the thermal limit with the housing partly heat-sunk, i.e.
-with ``0.75 R_th2``.  :func:`network` takes the reduction as an argument
+The datasheet's note "R_th2 reduced by 25 %" (the 4490 H's; 55 % for the
+3564 K's recommended values) belongs to its rated values: the rated current is
+the thermal limit with the housing partly heat-sunk, i.e. with ``0.75 R_th2``
+for the 4490 H.  :func:`network` takes the reduction as an argument
 (0 for a tool housing hanging in still air).  The housing's capacity is a
 property of the body, not of its mounting: ``C_h`` uses the printed ``R_th2``.
 
@@ -43,7 +44,7 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 __all__ = ["ThermalNetwork", "Pulse", "network", "matrices", "time_constants", "step_response",
-           "propagate", "steady_state", "rated_point", "pulse_from_runs", "periodic_steady_state",
+           "propagate", "steady_state", "rated_friction_loss", "rated_point_premise", "printed_half_units", "rated_point", "pulse_from_runs", "periodic_steady_state",
            "history", "max_rate", "time_to_limit"]
 
 
@@ -203,7 +204,63 @@ def steady_state(net: ThermalNetwork, i_sq: float, p_housing: float = 0.0) -> np
     return np.linalg.solve(A, -b)
 
 
-def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: float = 0.25,
+def rated_friction_loss(motor) -> float | None:
+    """The motor's friction loss at its rated speed [W], ``(C_0 + C_v n_N) n_N``.
+
+    ``None`` when the sheet prints no rated speed ``n_N`` (the loss is then
+    unknown, not zero).
+    """
+    if motor.n_N is None:
+        return None
+    return (motor.C0 + motor.Cv * motor.n_N) * motor.n_N
+
+
+def rated_point_premise(params) -> str | None:
+    """Why the rated-current check does not apply to this motor, or ``None`` when it does.
+
+    The check needs the sheet's rated speed (the friction loss at the rated
+    point heats the housing) besides the rated current and the thermal rows.
+    """
+    if params.motor.n_N is None:
+        return ("not applicable to this motor: the sheet prints no rated speed, so the friction loss "
+                "at its rated point is unknown (its continuous current is a recommended value)")
+    return None
+
+
+RATED_POINT_INPUTS = ("R", "R_th1", "R_th2", "I_N", "C0", "Cv", "n_N")
+
+
+def printed_half_units(motor, attrs=RATED_POINT_INPUTS, data_dir=None) -> dict:
+    """Half a unit of the last printed digit of each datasheet row ``attrs`` [SI], by attribute.
+
+    The printed precision is read from the motor's file as text (``0.22`` Ω
+    gives 0.005 Ω, ``1175`` s gives 0.5 s, ``2.4e-4`` gives 0.05e-4), so a
+    trailing zero the sheet prints counts; the value is converted to SI with
+    the row's unit.  This is the tolerance a check against the sheet may take
+    from its own digits.
+    """
+    import yaml
+
+    from .parameters import DATA_DIR
+    from .schema import MOTOR_FILE, QUANTITIES
+    from .units import to_si
+
+    root = DATA_DIR if data_dir is None else data_dir
+    with open(f"{root}/motors/{motor.series}.yaml", encoding="utf-8") as f:
+        rows = yaml.load(f, Loader=yaml.BaseLoader)["rows"]      # every scalar as its printed text
+    by_attr = {q.attr: (key, q.si_unit) for key, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
+    out = {}
+    for attr in attrs:
+        key, si_unit = by_attr[attr]
+        text = rows[key]["values"][motor.variant].strip().lower()
+        mantissa, _, exponent = text.partition("e")
+        decimals = len(mantissa.partition(".")[2])
+        half = 0.5 * 10.0 ** (int(exponent or 0) - decimals)
+        out[attr] = float(to_si(half, rows[key]["unit"], si_unit))
+    return out
+
+
+def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: float | None = None,
                 with_friction: bool = True) -> dict:
     """The datasheet's rated operating point in steady state.
 
@@ -211,12 +268,20 @@ def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: floa
     sheet.  The copper loss heats the winding; the motor's no-load loss at the
     rated speed, ``(C_0 + C_v n_N) n_N`` (bearing friction and iron loss, the
     sheet's friction rows), heats the housing when ``with_friction``.
+    ``r_th2_reduction`` [-] defaults to the sheet's own note on its rated
+    values (``tasks.yaml`` heat ``rated_r_th2_reduction``).
 
     Returns ``T_w``, ``T_h`` [K], ``p_copper`` [W] (hot) and ``p_friction`` [W].
+    Raises ``ValueError`` when the friction loss is asked for and the sheet
+    prints no rated speed (:func:`rated_point_premise`).
     """
     m = params.motor
+    if r_th2_reduction is None:
+        r_th2_reduction = params.tasks["heat"]["rated_r_th2_reduction"]
     net = network(params, r_th2_reduction) if net is None else net
-    p_f = (m.C0 + m.Cv * m.n_N) * m.n_N if with_friction else 0.0
+    p_f = rated_friction_loss(m) if with_friction else 0.0
+    if p_f is None:
+        raise ValueError(f"rated_point: {rated_point_premise(params)}")
     th = steady_state(net, m.I_N ** 2, p_f)
     return {"T_w": net.T_amb + th[0], "T_h": net.T_amb + th[1],
             "p_copper": m.I_N ** 2 * float(net.resistance(net.T_amb + th[0])), "p_friction": p_f}

@@ -164,7 +164,8 @@ def _runner(controller: str):
 def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dict:
     """Tightenings per charge three ways.
 
-    ``eq55``: the report's eq. (55), ``U C / (2 E_clamping)``; ``ideal``: the
+    ``eq55``: the report's eq. (55), ``U C / (2 E_clamping)`` (``U`` the motor's supply,
+    :func:`battery.supply_battery`); ``ideal``: the
     whole cycle (rundown + clamping) from an ideal source, ``U C / E_cycle``;
     ``pack``: the sagging pack, counted as ``int Q ds / q(s)`` from full down
     to the state of charge where the tool stops (the cut-off of the open-circuit
@@ -180,9 +181,10 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
     """
     run = _runner(controller)
     ideal = run(params)
-    stored = params.battery.voltage * params.battery.capacity
+    supply = _bat.supply_battery(params)           # the pack follows the motor's voltage
+    stored = supply.voltage * supply.capacity
     if controller == "report":
-        cyc = cycle_energy(ideal.rundown, ideal.clamping, params.battery,
+        cyc = cycle_energy(ideal.rundown, ideal.clamping, supply,
                            params.tasks["energy"]["phases_per_clamping"])
         n55, n_ideal = cyc["nuts_eq55"], cyc["nuts_cycle"]
     else:                                         # one run: eq. (55) has no clamping phase of its own
