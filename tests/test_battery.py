@@ -127,3 +127,30 @@ def test_exercise_17_rejects_the_common_mistakes(params):
                         (math.nan, "finite"), (-right, "positive")):
         ans = checks.exercise_17_derated_current(params, wrong)
         assert not ans and word.lower() in ans.message.lower(), (wrong, ans)
+
+
+@pytest.mark.parametrize("name, cells", [("4490H-024B", 6), ("4490H-048B", 12), ("3564K-036B", 9), ("3564K-012B", 3)])
+def test_pack_follows_the_motor(name, cells):
+    """The same cells per volt as the report's 6S pack on its 24 V winding."""
+    p = load_parameters(name)
+    u = p.tasks["limits"]["voltage_max"]
+    assert bat.cells_in_series(p) == cells
+    pk = bat.pack(p)
+    assert bat.ocv(pk, 1.0) == pytest.approx(cells * p.battery.ocv_cell_voltage[-1], rel=1e-12)
+    assert pk.resistance == pytest.approx(cells * p.battery.cell_resistance + p.battery.pack_resistance, rel=1e-12)
+    # full charge stays within the report's pack's ratio of charged to nominal voltage
+    assert bat.ocv(pk, 1.0) / u == pytest.approx(6 * p.battery.ocv_cell_voltage[-1] / p.battery.voltage, rel=0.05)
+    sb = bat.supply_battery(p)
+    assert sb.voltage == u and sb.capacity == p.battery.capacity
+
+
+def test_exercise_17_on_a_sheet_without_rated_speed():
+    p = load_parameters("3564K-036B")
+    T = p.tasks["heat"]["exercise_ambient_temperature"]
+    right = derated_current(p, T)
+    assert checks.exercise_17_derated_current(p, float(f"{right:.3g}"))
+    for wrong, word in ((derated_current(p, T, hot_resistance=False), "22 °C"),
+                        (derated_current(p, T, reduction=False), "55 %"),
+                        (derated_current(p, p.motor.T_amb), "hotter")):
+        ans = checks.exercise_17_derated_current(p, wrong)
+        assert not ans and word.lower() in ans.message.lower(), (wrong, ans)

@@ -113,8 +113,7 @@ def _rated_tolerance(params):
     import dataclasses
 
     m = params.motor
-    half = {"R": 0.005, "R_th1": 0.005, "R_th2": 0.05, "I_N": 0.005, "C0": 0.005e-3,
-            "Cv": 0.005e-4 * 1e-3 * 60 / (2 * math.pi), "n_N": 0.5 * 2 * math.pi / 60}
+    half = th.printed_half_units(m)
     base = th.rated_point(params)["T_w"]
     total = 0.0
     for attr, h in half.items():
@@ -134,6 +133,40 @@ def test_rated_current_reproduces_the_maximum_winding_temperature(params):
     assert abs(th.rated_point(params, r_th2_reduction=0.0)["T_w"] - params.motor.T_w_max) > 3 * tol
     # second route: the current that holds 125 °C at 22 °C, solved in closed form
     assert derated_current(params, params.motor.T_amb) == pytest.approx(params.motor.I_N, rel=0.02)
+
+
+def test_printed_half_units_read_the_digits_as_printed():
+    """Against the digits read by hand off each sheet (a trailing zero counts)."""
+    rpm = 2 * math.pi / 60
+    m = load_parameters("4490H-024B").motor                 # R 0.22 Ω, R_th2 3.9 K/W, C_v 7.72e-4 mNm/min⁻¹, n_N 9650
+    half = th.printed_half_units(m)
+    assert half["R"] == pytest.approx(0.005, rel=1e-12)
+    assert half["R_th2"] == pytest.approx(0.05, rel=1e-12)
+    assert half["Cv"] == pytest.approx(0.005e-4 * 1e-3 / rpm, rel=1e-12)
+    assert half["n_N"] == pytest.approx(0.5 * rpm, rel=1e-12)
+    assert th.printed_half_units(load_parameters("4490H-048B").motor, ("R",))["R"] == pytest.approx(0.05, rel=1e-12)  # 0.7 Ω
+    k = load_parameters("3564K-036B").motor                 # C_0 printed 1.10 mNm, tau_w2 1 175 s
+    half = th.printed_half_units(k, ("C0", "tau_w2", "R"))
+    assert half == pytest.approx({"C0": 0.005e-3, "tau_w2": 0.5, "R": 0.05}, rel=1e-12)
+
+
+def test_rated_point_needs_a_rated_speed():
+    """The 3564 K sheet prints no rated speed: the check says why, and nothing silently uses 0."""
+    second = load_parameters("3564K-036B")
+    assert second.motor.n_N is None
+    assert th.rated_friction_loss(second.motor) is None
+    why = th.rated_point_premise(second)
+    assert why.startswith("not applicable to this motor") and "rated speed" in why
+    with pytest.raises(ValueError, match="rated speed"):
+        th.rated_point(second)
+    # copper loss alone needs no speed, and uses the sheet's own 55 % reduction
+    net = th.network(second, 0.55)
+    assert th.rated_point(second, with_friction=False)["T_w"] == pytest.approx(
+        th.rated_point(second, net, with_friction=False)["T_w"], rel=1e-12)
+    assert th.rated_point_premise(load_parameters("4490H-024B")) is None
+    # the exercise's balance has no friction loss to leave out
+    T = second.tasks["heat"]["exercise_ambient_temperature"]
+    assert derated_current(second, T, friction=False) == derated_current(second, T)
 
 
 def test_periodic_steady_state_is_a_fixed_point_of_radau(params, net):
