@@ -115,7 +115,8 @@ class HeatPanel:
             back = " (back to back)" if period > 60.0 / rate else ""
             end = (f"{Tc[-1]:.0f} °C" if Tc[-1] < _SHOWN_MAX_C else
                    f"above {_SHOWN_MAX_C:.0f} °C (the winding is destroyed long before)")
-            text.append(f"{k}: {end} after the hour{back}; highest rate {rmax:.3g} /min")
+            limit = f"highest rate {rmax:.3g} /min" if np.isfinite(rmax) else "no rate limit (even back to back)"
+            text.append(f"{k}: {end} after the hour{back}; {limit}")
         top = min(max(float(np.max(kelvin_to(h[1], "°C"))) for h in heat.values()), _SHOWN_MAX_C)
         self.ax_t.set_ylim(0.0, max(1.1 * top, 140.0))
         runs, pk = self.supply(self.sliders["resistance"].value)

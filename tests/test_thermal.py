@@ -230,3 +230,16 @@ def test_heat_view_moves_its_lines(params):
     assert hot["report"][2] < heat["report"][2]
     _, runs = panel.update(resistance=0.0)
     assert runs["report"].loss == 0.0
+
+
+def test_heat_view_says_when_no_rate_is_too_high():
+    """The 3564K-036B's cascade stays below the maximum even back to back: the readout says so, not 'inf'."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from nutrunner_helpers.heat_view import HeatPanel
+
+    second = load_parameters("3564K-036B")
+    panel = HeatPanel(second)
+    heat, _ = panel.update(rate=2.0)
+    assert np.isinf(heat["cascade"][2]) and np.isfinite(heat["report"][2])
+    assert "no rate limit" in panel.readout.value and "inf" not in panel.readout.value
