@@ -11,7 +11,7 @@ source: >-
 values:
   voltage:  {value: 24,  unit: "V"}
   capacity: {value: 2.5, unit: "A*h"}
-  cells_in_series: {value: 6, unit: "", note: "assumption: a 6S1P pack, 6 x 3.6 V = 21.6 V nominal, 25.2 V charged: the common reading of a '24 V' tool pack (7S would put 29 V on a 24 V motor)"}
+  cells_in_series: {value: 6, unit: "", note: "assumption: a 6S1P pack, 6 x 3.6 V = 21.6 V nominal, 25.2 V charged: the common reading of a '24 V' tool pack (7S would put 29 V on a 24 V motor). This is the pack of the report's 24 V winding; battery.cells_in_series scales the cell count with another motor's supply voltage"}
   ocv_state_of_charge: {value: [0.2, 1.0, 2.9, 5.3, 10.0, 15.1, 20.2, 25.3, 30.3, 40.1, 50.3, 60.1, 70.3, 80.0, 85.1, 90.2, 95.3, 98.0, 100.0], unit: "%", note: "state of charge of the table points (a 3.0 Ah cell's curve used for the 2.5 Ah pack: an assumption, the shape of one NMC power cell)"}
   ocv_cell_voltage: {value: [2.535, 2.760, 3.013, 3.146, 3.268, 3.351, 3.416, 3.505, 3.562, 3.662, 3.756, 3.840, 3.926, 4.037, 4.075, 4.091, 4.114, 4.138, 4.175], unit: "V", note: "open-circuit voltage of one cell at those states of charge"}
   cell_internal_resistance: {value: 18.6, unit: "mΩ", note: "DC resistance of one cell, mean over the discharge (the test gives 27.7 mΩ full, 17.2 mΩ at 40-60 % depth, 26.9 mΩ near empty); plausible range for power-tool 18650 cells 15-30 mΩ"}
