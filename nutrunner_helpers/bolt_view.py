@@ -16,6 +16,7 @@ import numpy as np
 
 from . import vdi2230 as V
 from .plots import label
+from .widgets import _in_kernel
 
 __all__ = ["BoltPanel", "bolt_view"]
 
@@ -23,13 +24,6 @@ _PARTS = (("pitch", "pitch (stretches the bolt)", "C0"), ("thread", "thread fric
           ("head", "head friction", "C2"))
 
 
-def _in_kernel() -> bool:
-    try:
-        from IPython import get_ipython
-    except ImportError:
-        return False
-    ip = get_ipython()
-    return ip is not None and getattr(ip, "kernel", None) is not None
 
 
 class BoltPanel:
