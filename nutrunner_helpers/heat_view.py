@@ -9,6 +9,7 @@ during one tightening at half charge, with the chosen internal resistance.
 from __future__ import annotations
 
 import html
+import time
 
 import numpy as np
 
@@ -61,6 +62,8 @@ class HeatPanel:
             self.sliders[name] = s
             rows.append(W.HBox([s, W.HTML(html.escape(unit))]))
         self.readout = W.HTML()
+        self.readout.add_class("nutrunner-readout")      # handles for the browser tests
+        self.timings = []                                  # (simulation, whole update) [s] per update
         with plt.ioff():
             self.fig, (self.ax_t, self.ax_u) = plt.subplots(1, 2, figsize=(8.6, 3.4), dpi=96)
         self.lines = {k: self.ax_t.plot([], [], lw=1.2, label=k)[0] for k in self.pulses}
@@ -100,6 +103,7 @@ class HeatPanel:
 
     def update(self, **values):
         """Set some sliders (by name) and redraw once; returns the heat and supply runs."""
+        t_start = time.perf_counter()      # for the benchmark's timings only; no result reads it
         self._quiet = True
         try:
             for k, v in values.items():
@@ -120,6 +124,7 @@ class HeatPanel:
         top = min(max(float(np.max(kelvin_to(h[1], "°C"))) for h in heat.values()), _SHOWN_MAX_C)
         self.ax_t.set_ylim(0.0, max(1.1 * top, 140.0))
         runs, pk = self.supply(self.sliders["resistance"].value)
+        t_sim = time.perf_counter() - t_start
         for k, tg in runs.items():
             t_all, u_all, t0 = [], [], 0.0
             for res in tg.runs:
@@ -134,6 +139,7 @@ class HeatPanel:
         self.ax_u.set_xlim(0.0, max(float(r.time) for r in runs.values()))
         self.readout.value = "<br>".join(html.escape(s) for s in text)
         self.fig.canvas.draw_idle()
+        self.timings.append((t_sim, time.perf_counter() - t_start))
         return heat, runs
 
     def _on_change(self, change):
@@ -147,7 +153,9 @@ class HeatPanel:
 
         canvas = self.fig.canvas if hasattr(self.fig.canvas, "layout") else None
         if canvas is not None:
-            display(W.HBox([self.controls, canvas]))
+            box = W.HBox([self.controls, canvas])
+            box.add_class("nutrunner-panel")
+            display(box)
         else:
             display(self.controls)
             display(self.fig)

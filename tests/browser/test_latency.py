@@ -66,9 +66,13 @@ def _panel_notebook(name: str) -> str:
     """Write the set-up cell and the panel cell of ``name`` to artifacts/; return the path from ROOT."""
     nb = json.loads((ROOT / "notebooks" / f"{name}.ipynb").read_text())
     code = [c for c in nb["cells"] if c["cell_type"] == "code"]
-    panel = [c for c in code if "_view(" in "".join(c["source"]) and ".show()" in "".join(c["source"])]
-    assert panel, f"{name}: no cell shows a slider panel"
-    cells = [code[0], panel[0]]
+    shows = [k for k, c in enumerate(code) if "panel" in "".join(c["source"]) and ".show()" in "".join(c["source"])]
+    assert shows, f"{name}: no cell shows a slider panel"
+    k = shows[0]
+    src = "".join(code[k]["source"])
+    # a panel built from the parameters alone needs only the set-up cell; one built from
+    # results of earlier cells (notebook 17's) needs every cell before it
+    cells = [code[0], code[k]] if "_view(params" in src else code[: k + 1]
     for c in cells:
         c["outputs"], c["execution_count"] = [], None
     nb["cells"] = cells
