@@ -1,47 +1,78 @@
-"""The exact solver's event loop for any piecewise-linear hybrid system.
+"""The one exact engine of the workbook: any piecewise-linear hybrid system, event by event.
 
-:mod:`simulation` solves one saturated PI loop.  A tightening (the cascade of
-:mod:`cascade`, the joint and the program of :mod:`program`) has many more
-modes: two saturations, head contact, stick and slip of the nut, the yield of
-the bolt, the program's steps, a sampled shut-off, a brake.  This module runs
-any such system with the same machinery (:mod:`piecewise`): in each mode the
-system is ``z' = M z`` over the augmented state ``z = [x, t, 1]``, solved
-exactly; the mode ends at the first event ``row @ z`` beyond zero, located by
-:func:`piecewise.locate` (with the log-spaced scan after every switch).
+Every simulated system of the package (the PI loops of :mod:`simulation`, the
+tightening of :mod:`tightening`) is *piecewise linear*: in each of its modes
+the augmented state ``z = [x, t, 1]`` obeys ``z' = M z``, solved exactly by
+:mod:`piecewise`; a mode ends at the first event ``row @ z`` beyond zero.
 
-A *system* supplies three methods:
+A *system* implements a small protocol:
 
 ``matrix(mode) -> M``
     the mode's matrix (the system caches it);
-``events(mode) -> [(name, row, direction, on_surface[, clock]), ...]``
-    the event functions that can end the mode; ``on_surface`` marks the
-    surface the mode has just been entered through (only the slope decides);
-    ``clock`` (optional, True) marks a rising clock event ``row = t - t_p``,
-    whose instant needs no root finding;
+``events(mode) -> [Event, ...]``
+    the event functions that can end the mode (:class:`Event`); a *clock*
+    event ``row = t - t_p`` (a reference's breakpoint, a program's timer)
+    needs no root finding;
 ``apply(name, t, z, mode) -> (mode, stop)``
-    the mode after the event (and whether the run ends there); it may set a
-    state in ``z`` in place (a reset, e.g. a nut that sticks is at rest).
+    the mode after the event, and whether the run ends there; it may set a
+    state in ``z`` in place (a nut that sticks is at rest);
+``signal_rows(mode) -> {name: row}``
+    every named signal as a row over ``z`` in that mode;
+``reference_matrix() -> M``
+    a representative matrix, for the sub-step of the exact read-outs.
+
+**The mode after an event is chosen by the dynamics, never by round-off.**
+At an event, and at the start, every event function ``g = d row @ z`` of
+the candidate mode is classified by the sign of its first term that does not
+vanish against the round-off of its own terms: ``g`` itself, then the
+derivatives ``d row M^k z``, k = 1, 2, ... (exact, since ``z' = M z``).  A
+function that leaves (beyond, or on its surface and moving beyond) fires at
+once; one that is on its surface and moving inward is searched for only
+after it has really left the surface.  So a nut that reaches its breakaway
+torque with zero acceleration slips only if the jerk says so, and a
+controller on a limit stays on it.
+
+A *sliding mode* (Filippov): when two modes send the state back and forth
+across one surface at one instant (each side's dynamics points into the
+other), and the two matrices differ by a rank-one term ``b c``, the state
+slides on the surface with the linear dynamics ``(I - b r / (r b)) M_A``
+(the equivalent control); it leaves when one side stops attracting.  It is
+its own mode (:class:`Sliding`), not a chatter.
+
+The chattering guards (*Zeno*, *rate*, *cap*, :data:`GUARDS`) stay as a
+safety net, judged from the simulated events alone; no physical case of the
+workbook trips them.  The only clock is ``WALL_LIMIT``: it raises
+:class:`SimulationError` and never changes a result.
 
 ``method="Radau"`` (or another implicit ``solve_ivp`` method) replaces the
 exact piece and the event location by the ODE solver's own integration and
 event root finding, with the same mode logic: the tight-tolerance reference
-the tests compare the exact solver with.
-
-The chattering guards of :mod:`simulation` apply (Zeno, rate, cap); nothing
-here reads the clock to decide a result.
+the tests compare the exact engine with.
 """
 from __future__ import annotations
 
 import math
 import time as _time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.linalg import expm
 
 from . import piecewise as _pw
-from .simulation import Piece, SimulationError, _guard, _WALL_LIMIT
 
-__all__ = ["run", "WINDOW"]
+__all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "GUARDS", "run", "rows_of",
+           "WINDOW"]
+
+_MAX_EVENTS = 500       # cap: switching events in one run (a clean run has fewer than 100)
+_ZENO_COUNT = 12        # Zeno: this many events ...
+_ZENO_SPAN = 1e-9       # ... within this fraction of the horizon
+_RATE_WINDOW = 60       # rate: this many events ...
+_MAX_RATE = 2e4         # ... at more than this many events per simulated second
+WALL_LIMIT = 60.0       # s of wall time: a safety net that raises, never a result
+_SIDE_TOL = 1e-9        # a term below this share of its own terms' magnitude is round-off
+_SIDE_ORDERS = 4        # derivatives looked at before a function counts as staying on its surface
 
 #: Grid steps solved per chunk: a mode that lasts long is solved in chunks, so
 #: that an early event does not cost the solution of the whole horizon.  After
@@ -51,38 +82,275 @@ WINDOW = 1024
 FIRST_WINDOW = 16
 
 
-def _candidates(M, Z, evs, early) -> np.ndarray:
-    """Which events :func:`piecewise.locate` could find in this chunk, all rows at once.
+def _guard_texts() -> dict:
+    """The status text of each chattering guard, from the current limits."""
+    return {
+        "zeno": f"chattering (Zeno): {_ZENO_COUNT} switching events within {_ZENO_SPAN:g} of the horizon",
+        "rate": f"chattering: more than {_MAX_RATE:g} switching events per simulated second",
+        "cap": f"chattering: more than {_MAX_EVENTS} switching events in one run",
+    }
 
-    The same screening ``locate`` does for one row (a sample beyond, a turn
-    toward the surface that may reach it, an excursion right after the switch,
-    a start on or beyond the surface), vectorised: the others are skipped.
+
+GUARDS = _guard_texts()
+
+
+class SimulationError(RuntimeError):
+    """The solver could not finish a run; the message names the run and the limit."""
+
+
+class Event(NamedTuple):
+    """An event function of a mode: the mode ends where ``direction * row @ z`` gets beyond 0.
+
+    ``clock``: a rising clock event ``row = t - t_p``, whose instant needs no
+    root finding.  ``smooth``: the function is smooth across the first steps
+    after a switch, so the search may prune them by their tangents.
     """
-    R = np.array([d * r for _, r, d, _ in evs])
-    on = np.array([o for *_, o in evs])
-    G = R @ Z
-    D = (R @ M) @ Z
-    need = np.where(on, D[:, 0] > 0, G[:, 0] > 0) | (G[:, 1:] > 0).any(axis=1)
-    if Z.shape[1] > 2:
-        dts = np.diff(Z[-2])
-        toward = D > 0
-        turn = toward[:, :-1] & ~toward[:, 1:]
-        reach = np.minimum(G[:, :-1] + D[:, :-1] * dts, G[:, 1:] - D[:, 1:] * dts)
-        first_two = np.arange(turn.shape[1]) < 2
-        need |= (turn & (first_two | (reach > 0))).any(axis=1)
-    else:
-        need |= True
-    if early is not None and early[0].size:
-        need |= (~on) & ((R @ early[1]) > 0).any(axis=1)
-    return need
+
+    name: str
+    row: np.ndarray
+    direction: int
+    clock: bool = False
+    smooth: bool = False
 
 
+@dataclass(frozen=True)
+class Piece:
+    """One linear piece of an exact run: ``z' = M z`` sampled at ``t``, in ``mode``."""
+
+    M: np.ndarray
+    t: np.ndarray
+    Z: np.ndarray
+    mode: Any
+
+
+class Sliding(NamedTuple):
+    """The sliding mode on the surface ``row @ z = 0`` between the modes ``a`` and ``b``."""
+
+    a: Any
+    b: Any
+    event_a: str
+    event_b: str
+
+
+def guard(events, t_end) -> str | None:
+    """The chattering guard a run trips, judged from its events ``(t, ...)`` alone."""
+    k = len(events)
+    if k > _MAX_EVENTS:
+        return _guard_texts()["cap"]
+    if k >= _ZENO_COUNT and events[-1][0] - events[-_ZENO_COUNT][0] <= _ZENO_SPAN * t_end:
+        return _guard_texts()["zeno"]
+    if k >= _RATE_WINDOW:
+        span = events[-1][0] - events[-_RATE_WINDOW][0]
+        if span * _MAX_RATE < _RATE_WINDOW - 1:
+            return _guard_texts()["rate"]
+    return None
+
+
+# -- which way the state goes off a surface ---------------------------------------------------
+def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
+    """``(sign, on_surface, floor)`` of the event function ``g = row @ z`` under ``z' = M z``.
+
+    ``sign`` is +1 if ``g`` is beyond 0 or leaves now, -1 if it is inside or
+    moves inward, 0 if it stays on the surface to the order looked at.  The
+    terms of ``g``'s Taylor series over the time ``tau = 1e-3/||M||``,
+    ``c_k = row M^k z tau^k/k!``, are compared with the magnitudes they are
+    computed from, ``a_k = |row| |M|^k |z| tau^k/k!``: a term counts only
+    where it exceeds ``_SIDE_TOL`` of the largest ``a_k`` (the round-off of the
+    state and of the sums, on the mode's own time scale).  ``floor`` is that
+    round-off level: below it, a function that starts on its surface is
+    still on it.
+    """
+    aM = np.abs(M)
+    norm = float(np.max(aM.sum(axis=1)))
+    tau = 1e-3 / norm if norm > 0 else 1.0
+    r, a, az = row, np.abs(row), np.abs(z)
+    terms, scale, w = [], 0.0, 1.0
+    for k in range(orders + 1):
+        if k:
+            r, a = r @ M, a @ aM
+            w *= tau / k
+        terms.append(w * float(r @ z))
+        scale = max(scale, w * float(a @ az))
+    floor = _SIDE_TOL * scale
+    for k, c in enumerate(terms):
+        if c > floor:
+            return 1, k > 0, floor
+        if c < -floor:
+            return -1, k > 0, floor
+    return 0, True, floor
+
+
+def _floor(row, Z) -> float:
+    """``_SIDE_TOL`` of the magnitudes an event function is summed from, over the samples ``Z``."""
+    return _SIDE_TOL * float(np.max(np.abs(row) @ np.abs(Z)))
+
+
+# -- sliding modes ------------------------------------------------------------------------------
+class _View:
+    """The system seen by the engine: its own modes, and the sliding modes the engine adds."""
+
+    def __init__(self, system):
+        self.system = system
+        self._cache = {}
+
+    def _sliding(self, s: Sliding):
+        hit = self._cache.get(s)
+        if hit is None:
+            hit = self._cache[s] = _build_sliding(self.system, s)
+        return hit
+
+    def matrix(self, mode):
+        if isinstance(mode, Sliding):
+            return self._sliding(mode)["M"]
+        return self.system.matrix(mode)
+
+    def events(self, mode):
+        if isinstance(mode, Sliding):
+            return _sliding_events(self.system, mode, self._sliding(mode))
+        return self.system.events(mode)
+
+    def apply(self, name, t, z, mode):
+        if isinstance(mode, Sliding):
+            if name == "slide_a":
+                return mode.a, False
+            if name == "slide_b":
+                return mode.b, False
+            return self.system.apply(name, t, z, mode.a)
+        return self.system.apply(name, t, z, mode)
+
+
+def _view(system) -> _View:
+    """The engine's view of ``system``, kept on it (its sliding modes are built once)."""
+    view = system.__dict__.get("_hybrid_view")
+    if view is None:
+        view = _View(system)
+        system.__dict__["_hybrid_view"] = view
+    return view
+
+
+def _rank_one(D):
+    """``(b, c)`` with ``D = outer(b, c)``, or None when ``D`` is not of rank one."""
+    j = int(np.argmax(np.max(np.abs(D), axis=0)))
+    b = D[:, j].copy()
+    if not np.any(b):
+        return None
+    i = int(np.argmax(np.abs(b)))
+    c = D[i] / b[i]
+    if np.max(np.abs(D - np.outer(b, c))) > 1e-12 * np.max(np.abs(D)):
+        return None
+    return b, c
+
+
+def _surface(system, mode, name):
+    for ev in system.events(mode):
+        if ev.name == name:
+            return ev
+    raise KeyError(name)
+
+
+def _build_sliding(system, s: Sliding) -> dict:
+    """Matrix, events and signal rows of a sliding mode (see the module docstring)."""
+    Ma, Mb = system.matrix(s.a), system.matrix(s.b)
+    ea = _surface(system, s.a, s.event_a)
+    r = ea.direction * ea.row                 # > 0 on b's side
+    rk = _rank_one(Mb - Ma)
+    if rk is None or abs(float(r @ rk[0])) <= 1e-12 * float(np.abs(r) @ np.abs(rk[0])):
+        return {}
+    b, c = rk
+    rb = float(r @ b)
+    gain = -(r @ Ma) / rb                     # v = gain @ z: the equivalent input, b v keeps r z' = 0
+    M = Ma + np.outer(b, gain)
+    M.setflags(write=False)
+    eb = _surface(system, s.b, s.event_b)
+    # v = lambda (c z): lambda = 0 is mode a, lambda = 1 mode b; a signal whose rows differ
+    # by a multiple of c blends linearly, row_a + k v
+    rows_a, rows_b = system.signal_rows(s.a), system.signal_rows(s.b)
+    cc = float(c @ c)
+    rows = {}
+    for name, ra in rows_a.items():
+        d = rows_b[name] - ra
+        k = float(d @ c) / cc
+        if np.max(np.abs(d - k * c), initial=0.0) > 1e-12 * max(1.0, np.max(np.abs(d))):
+            rows[name] = np.full_like(ra, np.nan)        # not linear on the surface: no exact value
+        else:
+            rows[name] = ra + k * gain
+    return {"M": M, "rows": rows,
+            "exits": [Event("slide_a", -(r @ Ma), +1),                        # a's side stops pushing into b
+                      Event("slide_b", -((eb.direction * eb.row) @ Mb), +1)]}  # b's side stops pushing into a
+
+
+def _sliding_events(system, s: Sliding, built: dict) -> list:
+    """The events of a sliding mode: mode a's others (asked afresh: they may hold a program's
+    memory), and the two exits off the surface."""
+    evs = system.events(s.a)
+    return ([e for e in evs if e.name != s.event_a and not e.clock] + built["exits"]
+            + [e for e in evs if e.clock])
+
+
+def rows_of(system, mode) -> dict:
+    """The signal rows of ``system`` in ``mode``, sliding modes included."""
+    if isinstance(mode, Sliding):
+        return _view(system)._sliding(mode)["rows"]
+    return system.signal_rows(mode)
+
+
+# -- choosing the mode at an event ---------------------------------------------------------------
+def _settle(view, mode, t, z, events, t_end, came_from=None):
+    """Fire every event that the dynamics of the entered mode fires at once.
+
+    ``came_from``: ``(mode, event)`` the run was in before the event that
+    entered ``mode``.  When the entered mode sends the state straight back
+    across the same surface, and the mode it came from pushes into the
+    surface or along it, the state slides on the surface (:class:`Sliding`).
+
+    Returns ``(mode, floors, stop, status)``: the mode the state really
+    moves in, the event functions that start on their surface moving inward
+    (name -> their round-off floor), whether the run stops, and a guard's status.
+    """
+    trail, through = [mode], [None]
+    if came_from is not None:
+        trail, through = [came_from[0], mode], [None, came_from[1]]
+    while True:
+        M = view.matrix(mode)
+        fire, floors = None, {}
+        for ev in view.events(mode):
+            if ev.clock:
+                continue
+            sign, on, floor = side(M, ev.direction * ev.row, z)
+            if sign > 0:
+                fire = ev.name
+                break
+            if on:
+                floors[ev.name] = floor
+        if fire is None:
+            return mode, floors, False, None
+        new, stop = view.apply(fire, t, z, mode)
+        events.append((float(t), fire, new))
+        if stop:
+            return new, {}, True, None
+        if (len(trail) >= 2 and new == trail[-2] and through[-1] is not None
+                and not isinstance(mode, Sliding) and not isinstance(new, Sliding)):
+            back = _surface(view.system, new, through[-1])
+            if side(view.matrix(new), back.direction * back.row, z)[0] >= 0:
+                s = Sliding(new, mode, through[-1], fire)
+                if not view._sliding(s):
+                    return new, {}, False, (f"chattering: the modes {new} and {mode} send the state back and "
+                                            f"forth across one surface at t = {t:.9g} s, and cannot slide on it")
+                events.append((float(t), "slide", s))
+                new = s
+        trail.append(new)
+        through.append(fire)
+        mode = new
+        status = guard(events, t_end)
+        if status is not None:
+            return mode, {}, False, status
+
+
+# -- the exact piece and its events ---------------------------------------------------------------
 def _piece(M, z0, t0, t1, h, phis: dict):
     """:func:`piecewise.piece` with ``expm(M h)`` computed once per mode matrix."""
-    import math
-
     key = id(M)
-    if key not in phis:
+    if key not in phis or phis[key][0] is not M:
         phis[key] = (M, expm(M * h))
     Phi = phis[key][1]
 
@@ -94,11 +362,12 @@ def _piece(M, z0, t0, t1, h, phis: dict):
     inner = h * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
     times = np.concatenate([[t0], inner, [t1]])
     if inner.size == 0:
-        return times, np.column_stack([z0, step(t1 - t0) @ z0])
-    z_first = step(inner[0] - t0) @ z0
-    Z_in = _pw.powers(Phi, z_first, inner.size - 1)
-    z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
-    Z = np.column_stack([z0, Z_in, z_last])
+        Z = np.column_stack([z0, step(t1 - t0) @ z0])
+    else:
+        z_first = step(inner[0] - t0) @ z0
+        Z_in = _pw.powers(Phi, z_first, inner.size - 1)
+        z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
+        Z = np.column_stack([z0, Z_in, z_last])
     Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift)
     return times, Z
 
@@ -109,61 +378,112 @@ def _levels(M, dt: float) -> int:
     return int(min(30, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
 
 
-def _is_clock(ev) -> bool:
-    """A pure clock event ``t - t_p`` (marked by the system with a fifth field True):
-    its instant is known, nothing to locate."""
-    return len(ev) > 4 and ev[4]
+def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
+    """Which events :func:`piecewise.locate` could find in this chunk, all rows at once.
+
+    The same screening ``locate`` does for one row (a sample beyond, a turn
+    toward the surface that may reach it, an excursion right after the switch,
+    a start beyond the surface), vectorised: the others are skipped.
+    """
+    R = np.array([e.direction * e.row for e in evs])
+    G = R @ Z
+    D = (R @ M) @ Z
+    need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, None]).any(axis=1)
+    if Z.shape[1] > 2:
+        dts = np.diff(Z[-2])
+        toward = D > 0
+        turn = toward[:, :-1] & ~toward[:, 1:]
+        reach = np.minimum(G[:, :-1] + D[:, :-1] * dts, G[:, 1:] - D[:, 1:] * dts)
+        first_two = np.arange(turn.shape[1]) < 2
+        need |= (turn & (first_two | (reach > floors[:, None]))).any(axis=1)
+    else:
+        need |= True
+    if early is not None and early[0].size:
+        need |= (~on) & ((R @ early[1]) > 0).any(axis=1)
+    return need
 
 
-def _first_event(M, tgrid, Z, evs, early):
+def _first_event(M, tgrid, Z, evs, floors, entered, early):
     """The earliest event of a chunk: ``(t, k, tau, name)`` or None."""
     clock = None
     for ev in evs:
-        if _is_clock(ev):
-            row = ev[1]
-            name = ev[0]
-            t_p = -row[-1] / row[-2]
+        if ev.clock:
+            t_p = -ev.row[-1] / ev.row[-2]
             if t_p <= tgrid[-1] and (clock is None or t_p < clock[0]):
                 k = min(max(int(np.searchsorted(tgrid, t_p, side="left")), 1), len(tgrid) - 1)
-                clock = (t_p, k, max(0.0, t_p - tgrid[k - 1]), name)
-    evs = [e[:4] for e in evs if not _is_clock(e)]
-    need = _candidates(M, Z, evs, early) if evs else np.zeros(0, bool)
-    evs = [e for e, keep in zip(evs, need) if keep]
+                clock = (t_p, k, max(0.0, t_p - tgrid[k - 1]), ev.name)
+    evs = [e for e in evs if not e.clock]
     if not evs:
         return clock
-    first, t_first = _pw.first_beyond(tgrid, Z, evs)
+    on = np.array([entered and e.name in floors for e in evs])
+    fl = np.array([max(floors[e.name], _floor(e.row, Z)) if e.name in floors else 0.0 for e in evs])
+    need = _candidates(M, Z, evs, on, fl, early)
+    keep = [i for i in range(len(evs)) if need[i]]
+    if not keep:
+        return clock
+    evs = [evs[i] for i in keep]
+    on, fl = on[keep], fl[keep]
+    first, t_first = _pw.first_beyond(tgrid, Z, [(e.name, e.row, e.direction) for e in evs])
     best = clock
     for idx in np.argsort(first, kind="stable"):
-        name, row, direction, on_surface = evs[idx]
+        ev = evs[idx]
         limit = t_first if best is None else min(best[0], t_first)
-        hit = _pw.locate(M, tgrid, Z, row, direction, on_surface, t_limit=limit, early=early)
+        hit = _pw.locate(M, tgrid, Z, ev.row, ev.direction, bool(on[idx]), concave_filter=ev.smooth,
+                         t_limit=limit, early=early, floor=float(fl[idx]))
         if hit is not None and (best is None or tgrid[hit[0] - 1] + hit[1] < best[0]):
-            best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], name)
+            best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], ev.name)
     return best
 
 
 def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
         rtol: float = 1e-10, atol: float = 1e-12, describe: str = "hybrid run"):
-    """Run ``system`` from ``(0, z0)`` in ``mode`` until it stops or ``t_end``.
+    """Run ``system`` from ``(z0[-2], z0)`` in ``mode`` until it stops or ``t_end``.
 
-    Returns ``(pieces, events, status)``: the exact pieces (a list of
-    :class:`simulation.Piece` whose ``sat`` field holds the mode), the events
-    ``(t, name, mode_after)``, and ``"stopped"``, ``"horizon"``,
-    ``"unstable"`` or a chattering guard's text.
+    Parameters
+    ----------
+    system : object
+        A piecewise-linear hybrid system (the protocol of the module docstring).
+    z0 : (N,) ndarray
+        Initial augmented state ``[x, t, 1]``.
+    mode : hashable
+        Initial mode; the engine settles it by the dynamics first.
+    t_end : float
+        Horizon [s].
+    h : float
+        Output grid step [s]; events, extrema and crossings do not depend on it.
+    method : str
+        ``"exact"`` or a ``solve_ivp`` method for the reference.
+    rtol, atol : float
+        Tolerances of a ``solve_ivp`` method.
+    describe : str
+        The run's name in messages.
+
+    Returns
+    -------
+    (pieces, events, status)
+        The exact pieces (:class:`Piece`), the events ``(t, name,
+        mode_after)``, and ``"stopped"``, ``"horizon"``, ``"unstable"`` or a
+        chattering guard's text.
     """
-    z = np.asarray(z0, dtype=float)
+    view = _view(system)
+    z = np.asarray(z0, dtype=float).copy()
     t0 = float(z[-2])
     pieces, events = [], []
     status = "horizon"
     wall0 = _time.perf_counter()
-    entered = True
     phis = {}
+    mode, floors, stop, status_g = _settle(view, mode, t0, z, events, t_end)
+    if stop:
+        return pieces, events, "stopped"
+    if status_g is not None:
+        return pieces, events, status_g
+    entered = True
     window = FIRST_WINDOW
     while t0 < t_end * (1 - 1e-12):
-        M = system.matrix(mode)
-        evs = system.events(mode)
+        M = view.matrix(mode)
+        evs = view.events(mode)
         if method == "exact":
-            t1 = min(t0 + window * h, t_end)
+            t1 = min(h * (math.floor(t0 / h * (1 + 1e-12)) + window), t_end)    # on the output grid
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
@@ -177,10 +497,10 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 early = _pw.log_points(M, Z[:, 0], dt0, levels=_levels(M, dt0))
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
-            best = _first_event(M, tgrid, Z, evs, early) if evs else None
+            best = _first_event(M, tgrid, Z, evs, floors, entered, early) if evs else None
             entered = False
             if best is None:
-                pieces.append(Piece(M, tgrid, Z, mode, 0.0, 0.0, 0.0))
+                pieces.append(Piece(M, tgrid, Z, mode))
                 z, t0 = Z[:, -1], float(t1)
                 if blown:
                     status = "unstable"
@@ -189,72 +509,56 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             te, k, tau, name = best
             ze = expm(M * tau) @ Z[:, k - 1]
             ze[-2] = te
-            pieces.append(Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]),
-                                mode, 0.0, 0.0, 0.0))
+            pieces.append(Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode))
         else:
-            te, ze, name, piece = _ivp_piece(M, z, t0, t_end, h, evs, method, rtol, atol)
-            pieces.append(Piece(M, piece[0], piece[1], mode, 0.0, 0.0, 0.0))
+            te, ze, name, piece = _ivp_piece(M, z, t0, t_end, h, evs, floors, method, rtol, atol)
+            pieces.append(Piece(M, piece[0], piece[1], mode))
             if name is None:
                 z, t0 = ze, te
                 continue
-        mode, stop = system.apply(name, float(te), ze, mode)
+        before = mode
+        mode, stop = view.apply(name, float(te), ze, mode)
         events.append((float(te), name, mode))
         z, t0 = ze, float(te)
-        entered = True
-        window = FIRST_WINDOW
         if stop:
             status = "stopped"
             break
-        guard = _guard([(e[0],) for e in events], t_end)
-        if guard is not None:
-            status = guard
+        g = guard(events, t_end)
+        if g is not None:
+            status = g
             break
-        if _time.perf_counter() - wall0 > _WALL_LIMIT:
+        mode, floors, stop, g = _settle(view, mode, t0, z, events, t_end, came_from=(before, name))
+        if stop:
+            status = "stopped"
+            break
+        if g is not None:
+            status = g
+            break
+        entered = True
+        window = FIRST_WINDOW
+        if _time.perf_counter() - wall0 > WALL_LIMIT:
             raise SimulationError(
-                f"{describe}: the exact solver ran for more than {_WALL_LIMIT:g} s of wall time at "
+                f"{describe}: the exact solver ran for more than {WALL_LIMIT:g} s of wall time at "
                 f"t = {t0:.6g} s without tripping a chattering guard; this is a bug, please report it")
     return pieces, events, status
 
 
-def _leaving(M, row, d, z, tau: float = 1e-9) -> float:
-    """Sign of the motion off a surface ``row @ z = 0`` the state starts on.
-
-    The first derivative decides unless it is negligible against the next
-    ones over ``tau`` (a breakaway starts with zero speed: then the
-    acceleration decides)."""
-    r, terms = row, []
-    for k in range(1, 4):
-        r = r @ M
-        terms.append(d * float(r @ z) * tau ** k / math.factorial(k))
-    scale = max(abs(x) for x in terms)
-    for x in terms:
-        if abs(x) > 1e-9 * scale:
-            return x
-    return 0.0
-
-
-def _ivp_piece(M, z, t0, t_end, h, evs, method, rtol, atol):
+def _ivp_piece(M, z, t0, t_end, h, evs, floors, method, rtol, atol):
     """One mode by ``solve_ivp``: ``(t_event, z_event, name, (times, Z))``.
 
-    An event already beyond its surface at the start (or, on the surface the
-    mode was entered through, moving beyond it) ends the mode at once.  The
-    surface just crossed is left out for the first nanosecond, so that the
-    solver's own event finder does not find the crossing it started on.
+    The mode is the one the engine settled (no event leaves at its start).
+    An event function that starts on its surface moving inward is left out
+    for the first nanosecond, so that the solver's own event finder does not
+    find the surface it starts on.
     """
     from scipy.integrate import solve_ivp
 
-    evs = [e[:4] for e in evs]
-    for name, row, d, on_surface in evs:
-        if (_leaving(M, row, d, z) > 0) if on_surface else (d * float(row @ z) > 0):
-            return t0, z.copy(), name, (np.array([t0, t0]), np.column_stack([z, z]))
-
     def solve(ta, tb, za, active):
         fns = []
-        for i in active:
-            _, row, d, _ = evs[i]
-            fn = (lambda t, y, row=row: float(row @ y))
+        for ev in active:
+            fn = (lambda t, y, row=ev.row: float(row @ y))
             fn.terminal = True
-            fn.direction = float(d)
+            fn.direction = float(ev.direction)
             fns.append(fn)
         sol = solve_ivp(lambda t, y: M @ y, (ta, tb), za, method=method, rtol=rtol, atol=atol,
                         jac=M, events=fns or None, dense_output=True)
@@ -268,19 +572,18 @@ def _ivp_piece(M, z, t0, t_end, h, evs, method, rtol, atol):
 
     segments = []
     ta, za = t0, z
-    all_events = list(range(len(evs)))
-    off_surface = [i for i in all_events if not evs[i][3]]
+    off_surface = [e for e in evs if e.name not in floors]
     if len(off_surface) < len(evs):
         tb = min(t_end, t0 + 1e-9)
-        sol, t_hit, i_hit, z_hit = solve(ta, tb, za, off_surface)
+        sol, t_hit, hit, z_hit = solve(ta, tb, za, off_surface)
         segments.append((ta, t_hit, sol))
         ta, za = t_hit, z_hit
-        if i_hit is not None:
-            return _ivp_samples(t0, t_hit, z, z_hit, h, segments, evs[i_hit][0])
+        if hit is not None:
+            return _ivp_samples(t0, t_hit, z, z_hit, h, segments, hit.name)
     if ta < t_end:
-        sol, t_hit, i_hit, z_hit = solve(ta, t_end, za, all_events)
+        sol, t_hit, hit, z_hit = solve(ta, t_end, za, list(evs))
         segments.append((ta, t_hit, sol))
-        return _ivp_samples(t0, t_hit, z, z_hit, h, segments, None if i_hit is None else evs[i_hit][0])
+        return _ivp_samples(t0, t_hit, z, z_hit, h, segments, None if hit is None else hit.name)
     return _ivp_samples(t0, ta, z, za, h, segments, None)
 
 
@@ -297,3 +600,177 @@ def _ivp_samples(t0, t_stop, z0, z_stop, h, segments, name):
     times = np.concatenate([[t0], inner[:len(cols)], [t_stop]])
     Z = np.column_stack([z0] + cols + [z_stop])
     return t_stop, z_stop, name, (times, Z)
+
+
+# -- the one result type ----------------------------------------------------------------------
+class _Signals(Mapping):
+    """The named signals of an exact run, each computed from the pieces when first asked for."""
+
+    def __init__(self, system, parts):
+        self._system, self._parts, self._done = system, parts, {}
+        self._names = tuple(rows_of(system, parts[0][0])) if parts else ()
+
+    def __getitem__(self, name):
+        if name not in self._done:
+            if name not in self._names:
+                raise KeyError(name)
+            self._done[name] = np.concatenate([rows_of(self._system, mode)[name] @ Zk
+                                               for mode, Zk in self._parts])
+        return self._done[name]
+
+    def __setitem__(self, name, values):
+        """Add a derived signal (e.g. the stress of a stress view), sampled like the others."""
+        self._done[name] = values
+        if name not in self._names:
+            self._names += (name,)
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self):
+        return len(self._names)
+
+
+def assemble(system, pieces):
+    """``(t, Z, signals)`` of the pieces (each piece's first sample repeats the one before and is dropped)."""
+    t_all, parts = [], []
+    last_t = -np.inf
+    for p in pieces:
+        keep = p.t > last_t
+        if not keep.any():
+            continue
+        t_all.append(p.t[keep])
+        parts.append((p.mode, p.Z[:, keep]))
+        last_t = max(last_t, p.t[-1])
+    Z = np.concatenate([Zk for _, Zk in parts], axis=1)
+    return np.concatenate(t_all), Z, _Signals(system, parts)
+
+
+@dataclass
+class SimResult:
+    """A simulated time series with named signals, one type for every system.
+
+    Index it by name: ``res["current"]``, ``res["speed_out"]``, ... All in SI.
+    ``status`` is ``"ok"``, ``"target reached"``,
+    ``"did not reach the target torque within t_max"``, ``"unstable"``, one
+    of the chattering guards of :data:`GUARDS`, or ``"controller idle ..."``;
+    ``flags`` lists everything worth a warning (empty for a clean run).
+    ``events`` are ``(t, name, mode_after)``.
+
+    For the exact engine, :meth:`extremum`, :meth:`crossings` and :meth:`at`
+    work on the closed form of every piece.  For a ``solve_ivp`` reference
+    they fall back to the samples (use a fine output grid there).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    signals_: Mapping
+    status: str
+    flags: list
+    events: list
+    method: str
+    stop_time: float | None = None
+    loop: Any = None
+    pieces: list = field(default_factory=list, repr=False)
+
+    def __getitem__(self, name):
+        return self.signals_[name]
+
+    def __contains__(self, name):
+        return name in self.signals_
+
+    @property
+    def ok(self) -> bool:
+        """The run ended normally and nothing is flagged."""
+        return self.status in ("ok", "target reached") and not self.flags
+
+    @property
+    def final(self) -> dict:
+        """Value of each signal at the last instant."""
+        return {k: float(self.signals_[k][-1]) for k in self.signals_}
+
+    # -- exact read-outs ----------------------------------------------------
+    def _row(self, signal, piece: Piece):
+        rows = rows_of(self.loop, piece.mode)
+        return signal(rows) if callable(signal) else rows[signal]
+
+    def _h_max(self) -> float:
+        if not hasattr(self, "_hmax"):
+            M = self.loop.reference_matrix()
+            n = M.shape[0] - 2
+            self._hmax = _pw.fine_step(M[:n, :n])
+        return self._hmax
+
+    def _pieces_in(self, t_from, t_to):
+        for p in self.pieces:
+            if p.t[-1] < t_from or p.t[0] > t_to:
+                continue
+            yield p
+
+    def _refined(self, piece: Piece):
+        """The piece's samples refined for exact read-outs, computed once per piece."""
+        cache = self.__dict__.setdefault("_refined_cache", {})
+        key = id(piece)
+        if key not in cache:
+            cache[key] = _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
+        return cache[key]
+
+    def extremum(self, signal, kind: str = "max", t_from: float = -np.inf, t_to: float = np.inf):
+        """Exact extremum of a signal: ``(t, value)``.
+
+        ``signal`` is a signal name or a function of the rows dict (a linear
+        combination, e.g. ``lambda r: r["angle_motor"] - r["speed_motor"]``).
+        ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to the
+        pieces that overlap ``[t_from, t_to]``.
+        """
+        if kind not in ("max", "min"):
+            raise ValueError(f"extremum: kind must be 'max' or 'min', got {kind!r}")
+        if not self.pieces:
+            y = signal(self.signals_) if callable(signal) else self.signals_[signal]
+            mask = (self.t >= t_from) & (self.t <= t_to)
+            k = int(np.argmax(y[mask]) if kind == "max" else np.argmin(y[mask]))
+            return float(self.t[mask][k]), float(y[mask][k])
+        best = None
+        cache = self.__dict__.setdefault("_extrema_cache", {})
+        for p in self._pieces_in(t_from, t_to):
+            key = (signal if isinstance(signal, str) else id(signal), id(p))
+            if key not in cache:
+                cache[key] = _pw.extrema(p.M, p.t, p.Z, self._row(signal, p), refined=self._refined(p))
+            tx, yx, tn, yn = cache[key]
+            t_c, y_c = (tx, yx) if kind == "max" else (tn, yn)
+            if best is None or (y_c > best[1] if kind == "max" else y_c < best[1]):
+                best = (t_c, y_c)
+        return best
+
+    def peak(self, signal) -> float:
+        """Largest absolute value of a signal, exact."""
+        return max(abs(self.extremum(signal, "max")[1]), abs(self.extremum(signal, "min")[1]))
+
+    def crossings(self, signal, level: float) -> list:
+        """Exact instants ``(t, direction)`` where a signal crosses ``level``."""
+        if not self.pieces:
+            y = (signal(self.signals_) if callable(signal) else self.signals_[signal]) - level
+            out = []
+            for k in np.flatnonzero(y[:-1] * y[1:] < 0):
+                tc = float(np.interp(0.0, [y[k], y[k + 1]] if y[k] < y[k + 1] else [y[k + 1], y[k]],
+                                     [self.t[k], self.t[k + 1]] if y[k] < y[k + 1] else [self.t[k + 1], self.t[k]]))
+                out.append((tc, 1 if y[k + 1] > y[k] else -1))
+            return out
+        out = []
+        for p in self.pieces:
+            for tc, d in _pw.crossings(p.M, p.t, p.Z, self._row(signal, p), level, refined=self._refined(p)):
+                if not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc)):
+                    out.append((tc, d))
+        return out
+
+    def at(self, signal, t: float) -> float:
+        """Exact value of a signal at time ``t`` (inside the run)."""
+        if not self.pieces:
+            y = signal(self.signals_) if callable(signal) else self.signals_[signal]
+            return float(np.interp(t, self.t, y))
+        for p in self.pieces:
+            if p.t[0] <= t <= p.t[-1]:
+                k = max(0, int(np.searchsorted(p.t, t, side="right")) - 1)
+                z = expm(p.M * (t - p.t[k])) @ p.Z[:, k]
+                return float(self._row(signal, p) @ z)
+        raise ValueError(f"at: t = {t} s lies outside the run [{self.t[0]}, {self.t[-1]}] s")

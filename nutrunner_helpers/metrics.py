@@ -154,7 +154,8 @@ def saturated_fraction(res, t_from: float = -math.inf, t_to: float = math.inf) -
     if span <= 0:
         return 0.0
     if res.pieces:
-        return sum(max(0.0, min(b, float(p.t[-1])) - max(a, float(p.t[0]))) for p in res.pieces if p.sat) / span
+        return sum(max(0.0, min(b, float(p.t[-1])) - max(a, float(p.t[0]))) for p in res.pieces
+                   if getattr(p.mode, "a", p.mode).sat) / span
     c = res.loop.controller
     u = res["controller_output"]
     at_limit = ((u > c.u_max + 1e-9) | (u < c.u_min - 1e-9)) & (res.t >= a) & (res.t <= b)

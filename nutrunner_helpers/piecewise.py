@@ -29,6 +29,7 @@ _FAST_STEPS = 2        # grid steps after a switch that are always looked into
 _SUB = 16              # sub-steps per looked-into step
 _POLISH = 3            # extremum candidates of each kind solved exactly, best estimates first
 _LOG_LEVELS = 30       # log-spaced points after a switch: down to 2**-30 of the first step
+_ANCHOR = 6            # log-spaced levels between two propagators from expm
 _NOISE = 1e-9          # of the largest |derivative| on a piece: below it, a sign change is round-off
 _ROUNDOFF = 1e-14      # of a piece's largest |value|: a root finder stops there
 
@@ -81,21 +82,22 @@ def first_beyond(times, Z, events):
 
 
 def log_points(M, z0, dt, levels: int = _LOG_LEVELS):
-    """``(taus, Z)`` at ``dt * 2**-j`` for j = levels .. 0 after a switch, by repeated squaring.
+    """``(taus, Z)`` at ``dt * 2**-j`` for j = levels .. 0 after a switch.
 
     A switch excites modes on every time scale, from the stiff microseconds to
     the grid step; these points resolve a transient near the start of a piece
-    whatever the output grid is.
+    whatever the output grid is.  Each squaring doubles the relative error of
+    a propagator, so the points come from ``expm`` anew every ``_ANCHOR``
+    levels and by squaring in between: the error stays below ``2**_ANCHOR``
+    round-offs (30 squarings from the smallest step would reach 1e-7).
     """
-    base = dt * 2.0 ** (-levels)
-    P = expm(M * base)
-    taus, cols = [], []
+    taus = dt * 2.0 ** (np.arange(-levels, 1))
+    cols = []
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(levels + 1):
-            taus.append(base * 2.0 ** i)
+            P = expm(M * taus[i]) if i % _ANCHOR == 0 else P @ P
             cols.append(P @ z0)
-            P = P @ P
-    return np.asarray(taus), np.column_stack(cols)
+    return taus, np.column_stack(cols)
 
 
 def piece(M, z0, t0, t1, h):
@@ -156,7 +158,7 @@ def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
     return x
 
 
-def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None):
+def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0):
     """Time in ``(a, b]`` where ``sg * row @ z`` first gets beyond 0, starting
     from ``z(a) = za`` (inside).  Two rounds of 16 exact sub-steps shrink the
     bracket 256 times for two ``expm``; safeguarded Newton finishes."""
@@ -165,7 +167,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None):
         sub = (b - a) / n_sub
         Zs = powers(propagator(M, sub), za, n_sub)
         Gs = sg * (row @ Zs)
-        hit = np.flatnonzero(Gs[1:] > 0)
+        hit = np.flatnonzero(Gs[1:] > floor)
         if not hit.size:               # only the end point is beyond (round-off)
             return b
         i = int(hit[0]) + 1
@@ -182,34 +184,39 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None):
         return b
 
 
-def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limit=np.inf, early=None):
+def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limit=np.inf, early=None,
+           floor=0.0):
     """First time the event function ``g = row @ z`` gets beyond its surface.
 
     Beyond means ``g > 0`` for direction +1 and ``g < 0`` for -1.  Besides
     the samples, the slope ``g' = row @ M @ z`` is checked, so that a dip
     beyond the surface and back within one step is not missed.
-    ``on_surface``: the piece starts on this very surface (it has just
-    switched), so only the slope at the start decides.  Returns ``(k, tau)``:
-    the event lies ``tau`` after ``times[k-1]``; or None.
+    ``on_surface``: the piece starts on this very surface, and the caller
+    has found from the dynamics that it moves inward (:func:`hybrid.side`);
+    ``floor``: values up to it are the round-off of a function that starts
+    on its surface, not beyond.  Returns ``(k, tau)``: the event lies ``tau``
+    after ``times[k-1]``; or None.
     """
     sg = float(direction)
     Mr = row @ M
     Mr2 = Mr @ M
     G = sg * (row @ Z)          # > 0 means beyond
+    if floor > 0:
+        G = np.where(G <= floor, np.minimum(G, 0.0), G)
     D = sg * (Mr @ Z)           # > 0 means moving toward beyond
-    if (D[0] > 0) if on_surface else (G[0] > 0):
+    if not on_surface and G[0] > 0:
         return 1, 0.0
     if not on_surface and len(times) > 1 and times[1] > times[0]:
         # an excursion beyond the surface right after the switch, shorter than the first step
         dt0 = float(times[1] - times[0])
         taus, Zl = early if early is not None else log_points(M, Z[:, 0], dt0)
         Gl = sg * (row @ Zl)
-        hit = np.flatnonzero(Gl > 0)
+        hit = np.flatnonzero(Gl > floor)
         if hit.size and hit[0] < len(taus) - 1:
             i = int(hit[0])
             a = float(taus[i - 1]) if i > 0 else 0.0
             za = Zl[:, i - 1] if i > 0 else Z[:, 0]
-            return 1, a + _crossing(M, row, sg, za, 0.0, float(taus[i]) - a, gb=float(Gl[i]))
+            return 1, a + _crossing(M, row, sg, za, 0.0, float(taus[i]) - a, gb=float(Gl[i]), floor=floor)
     toward = D > 0
     dts = np.diff(times)
     turn = toward[:-1] & ~toward[1:]
@@ -243,19 +250,19 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
                     ga = g(a)[0]
                 except ValueError:
                     a, ga = 0.0, G[0]
-                if ga > 0:
+                if ga > floor:
                     return k, a
-            return k, _crossing(M, row, sg, expm(M * a) @ zp if a else zp, a, dt)
+            return k, _crossing(M, row, sg, expm(M * a) @ zp if a else zp, a, dt, floor=floor)
         # A possible dip and return inside this step: look closer, at 8 sub-steps.
         sub = dt / 8.0
         Zs = powers(propagator(M, sub), zp, 8)
         Gs, Ds = sg * (row @ Zs), sg * (Mr @ Zs)
         if on_surface and k == 1:
             Gs[0] = min(Gs[0], 0.0)
-        hit = np.flatnonzero(Gs[1:] > 0)
+        hit = np.flatnonzero(Gs[1:] > floor)
         if hit.size:
             i = int(hit[0]) + 1
-            if Gs[i - 1] > 0:
+            if Gs[i - 1] > floor:
                 return k, 0.0
             base = (i - 1) * sub
             gi = lambda s, base=base: g(base + s)
@@ -273,7 +280,7 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
             except ValueError:
                 continue
             g_ext = g(s_ext)[0]
-            if g_ext <= 0:
+            if g_ext <= floor:
                 continue
             if k == 1 and on_surface and i == 0:
                 return k, 0.0

@@ -22,62 +22,49 @@ controller of :mod:`nutrunner_helpers.control`):
     python-control), with a terminal event for the torque target.  Used as
     the tight-tolerance reference in the tests and the benchmark.
 
-A result is a function of its inputs alone: nothing here reads the clock to
-decide anything.  Chattering is judged from the simulated trajectory, by
-three guards that each name themselves in the status:
-
-- *Zeno*: ``_ZENO_COUNT`` switching events within ``_ZENO_SPAN * t_end`` of
-  simulated time;
-- *rate*: ``_RATE_WINDOW`` events at more than ``_MAX_RATE`` events per
-  simulated second;
-- *cap*: more than ``_MAX_EVENTS`` events in one run.
+A :class:`ClosedLoop` is a system of the one exact engine, :mod:`hybrid`:
+its mode is :class:`LoopMode` (the saturation, the friction's sign and the
+reference's segment), and the engine chooses the mode after every event by
+the dynamics.  A result is a function of its inputs alone: nothing here reads
+the clock to decide anything; the chattering guards are the engine's
+(:data:`hybrid.GUARDS`).
 
 A controller that comes to rest on a voltage limit is not chattering: the
 saturation switches with a hysteresis of ``_HYSTERESIS`` of the limit span
 (1e-9 of 24 V is 24 nV, far below any effect on the result), so the loop
-stays in the saturated mode until it really leaves it.  The only clock is a
-safety net (``_WALL_LIMIT`` s): it raises :class:`SimulationError` and never
-changes a result.
+stays in the saturated mode until it really leaves it.  A thread whose
+friction holds the output at rest is a sliding mode of the engine.
 """
 from __future__ import annotations
 
-import time as _time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
-from . import piecewise as _pw
+from . import hybrid
 from . import screw as _screw
 from .control import PIController, Reference
 from .drivetrain import DrivetrainModel, drivetrain_model, gear_ratio
 from .motor import motor_matrices
 
-__all__ = ["ClosedLoop", "SimResult", "SimulationError", "simulate", "motor_speed_loop",
+__all__ = ["ClosedLoop", "LoopMode", "SimResult", "SimulationError", "simulate", "motor_speed_loop",
            "drivetrain_loop", "control_nlsys", "GUARDS"]
 
-_MAX_EVENTS = 500       # cap: switching events in one run (a clean run has fewer than 10)
-_ZENO_COUNT = 12        # Zeno: this many events ...
-_ZENO_SPAN = 1e-9       # ... within this fraction of the horizon
-_RATE_WINDOW = 60       # rate: this many events ...
-_MAX_RATE = 2e4         # ... at more than this many events per simulated second
+SimResult = hybrid.SimResult
+SimulationError = hybrid.SimulationError
+GUARDS = hybrid.GUARDS
 _HYSTERESIS = 1e-9      # of the voltage span: leave a limit only this far inside it
-_WALL_LIMIT = 60.0      # s of wall time: a safety net that raises, never a result
-
-def _guard_texts() -> dict:
-    """The status text of each chattering guard, from the current limits."""
-    return {
-        "zeno": f"chattering (Zeno): {_ZENO_COUNT} switching events within {_ZENO_SPAN:g} of the horizon",
-        "rate": f"chattering: more than {_MAX_RATE:g} switching events per simulated second",
-        "cap": f"chattering: more than {_MAX_EVENTS} switching events in one run",
-    }
 
 
-GUARDS = _guard_texts()
+class LoopMode(NamedTuple):
+    """A mode of a :class:`ClosedLoop`: saturation ``sat`` in {-1, 0, 1} (bottom, off, top),
+    the sign ``fric`` of the thread friction (+1 for a forward-turning output), and the
+    index ``seg`` of the reference's piece (``Reference.affine_at``)."""
 
-
-class SimulationError(RuntimeError):
-    """The solver could not finish a run; the message names the run and the limit."""
+    sat: int
+    fric: float
+    seg: int
 
 
 @dataclass(frozen=True)
@@ -186,13 +173,19 @@ class ClosedLoop:
         row = top_row(self, self.nx + 3)
         return float(row[: self.nx] @ x) + float(row[-1])
 
-    def signal_rows(self, sat: int, fric: float, a: float, b: float) -> dict:
+    def signal_rows(self, mode: LoopMode) -> dict:
         """Every named signal as a row over ``z = [x, x_i, t, 1]`` in one mode.
 
         In a piece with saturation state ``sat``, friction sign ``fric`` and
         reference ``r = a + b t``, each signal is ``row @ z``: that is what
         makes its peaks and crossings exact.
         """
+        cache = self.__dict__.setdefault("_rows", {})
+        if mode not in cache:
+            cache[mode] = self._signal_rows(mode.sat, mode.fric, *self.segment(mode.seg))
+        return cache[mode]
+
+    def _signal_rows(self, sat: int, fric: float, a: float, b: float) -> dict:
         n = self.nx
         N = n + 3
         _, u_row, us_row = _mode_matrix(self, sat, fric, a, b)
@@ -237,150 +230,60 @@ class ClosedLoop:
         return rows
 
     def signal_names(self) -> tuple:
-        return tuple(self.signal_rows(0, 1.0, 0.0, 0.0))
+        return tuple(self._signal_rows(0, 1.0, 0.0, 0.0))
 
+    # -- the hybrid system of the exact engine (:mod:`hybrid`) ------------------------------
+    def segment(self, seg: int) -> tuple[float, float]:
+        """``(a, b)`` of the reference ``r = a + b t`` on its piece ``seg``."""
+        times = self.reference.times
+        return self.reference.affine_at(float(times[seg]) if seg >= 0 else float(times[0]) - 1.0)
 
-@dataclass(frozen=True)
-class Piece:
-    """One linear piece of an exact run: ``z' = M z`` sampled at ``t``."""
+    def initial_mode(self, x0) -> LoopMode:
+        """The mode at t = 0 from the state ``x0``."""
+        n, N = self.nx, self.nx + 3
+        seg = int(np.searchsorted(np.asarray(self.reference.times, float), 0.0, side="right")) - 1
+        z = np.zeros(N)
+        z[:n], z[n + 2] = x0, 1.0
+        a, b = self.segment(seg)
+        u0 = float(_mode_matrix(self, 0, 0, a, b)[1] @ z)
+        sat = _initial_sat(self.controller, u0, float(top_row(self, N) @ z))
+        fric = -1.0 if (self.friction_gain and x0[self.i_omega] < 0) else 1.0
+        return LoopMode(sat, fric, seg)
 
-    M: np.ndarray
-    t: np.ndarray
-    Z: np.ndarray
-    sat: int
-    fric: float
-    a: float
-    b: float
+    def matrix(self, mode: LoopMode) -> np.ndarray:
+        cache = self.__dict__.setdefault("_matrices", {})
+        if mode not in cache:
+            M = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))[0]
+            M.setflags(write=False)
+            cache[mode] = M
+        return cache[mode]
 
+    def events(self, mode: LoopMode) -> list:
+        cache = self.__dict__.setdefault("_events", {})
+        if mode not in cache:
+            N = self.nx + 3
+            _, u_row, us_row = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))
+            evs = _events(self, mode.sat, mode.fric, u_row, us_row, N)
+            times = self.reference.times
+            if mode.seg + 1 < len(times):            # the reference's next breakpoint: a clock event
+                row = np.zeros(N)
+                row[N - 2], row[N - 1] = 1.0, -float(times[mode.seg + 1])
+                evs.append(hybrid.Event("ref", row, +1, clock=True))
+            cache[mode] = evs
+        return cache[mode]
 
-@dataclass
-class SimResult:
-    """A simulated time series with named signals.
+    def apply(self, name: str, t: float, z, mode: LoopMode):
+        if name == "stop":
+            return mode, True
+        if name == "ref":
+            return mode._replace(seg=mode.seg + 1), False
+        if name == "w":
+            return mode._replace(fric=-mode.fric), False
+        return mode._replace(sat={"hi": 1, "lo": -1, "in": 0}[name]), False
 
-    Index it by name: ``res["current"]``, ``res["speed_out"]``, ... All in SI.
-    ``status`` is ``"ok"``, ``"target reached"``,
-    ``"did not reach the target torque within t_max"``, ``"unstable"``, one
-    of the chattering guards of :data:`GUARDS`, or ``"controller idle ..."``;
-    ``flags`` lists everything worth a warning (empty for a clean run).
-
-    For the exact solver, :meth:`extremum`, :meth:`crossings` and :meth:`at`
-    work on the closed form of every piece.  For a ``solve_ivp`` reference
-    they fall back to the samples (use a fine output grid there).
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    signals_: dict
-    status: str
-    flags: list
-    events: list
-    method: str
-    stop_time: float | None = None
-    loop: ClosedLoop | None = None
-    pieces: list = field(default_factory=list, repr=False)
-
-    def __getitem__(self, name):
-        return self.signals_[name]
-
-    def __contains__(self, name):
-        return name in self.signals_
-
-    @property
-    def ok(self) -> bool:
-        """The run ended normally and nothing is flagged."""
-        return self.status in ("ok", "target reached") and not self.flags
-
-    @property
-    def final(self) -> dict:
-        """Value of each signal at the last instant."""
-        return {k: float(v[-1]) for k, v in self.signals_.items() if v is not None}
-
-    # -- exact read-outs ----------------------------------------------------
-    def _row(self, signal, piece: Piece):
-        rows = self.loop.signal_rows(piece.sat, piece.fric, piece.a, piece.b)
-        return signal(rows) if callable(signal) else rows[signal]
-
-    def _h_max(self) -> float:
-        if not hasattr(self, "_hmax"):
-            ref = getattr(self.loop, "reference_matrix", None)    # another hybrid system
-            M = ref() if ref is not None else _mode_matrix(self.loop, 0, 1.0, 0.0, 0.0)[0]
-            n = self.loop.nx + 1
-            self._hmax = _pw.fine_step(M[:n, :n])
-        return self._hmax
-
-    def _pieces_in(self, t_from, t_to):
-        for p in self.pieces:
-            if p.t[-1] < t_from or p.t[0] > t_to:
-                continue
-            yield p
-
-    def _refined(self, piece: Piece):
-        """The piece's samples refined for exact read-outs, computed once per piece."""
-        cache = self.__dict__.setdefault("_refined_cache", {})
-        key = id(piece)
-        if key not in cache:
-            cache[key] = _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
-        return cache[key]
-
-    def extremum(self, signal, kind: str = "max", t_from: float = -np.inf, t_to: float = np.inf):
-        """Exact extremum of a signal: ``(t, value)``.
-
-        ``signal`` is a signal name or a function of the rows dict (a linear
-        combination, e.g. ``lambda r: r["angle_motor"] - r["speed_motor"]``).
-        ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to the
-        pieces that overlap ``[t_from, t_to]``.
-        """
-        if kind not in ("max", "min"):
-            raise ValueError(f"extremum: kind must be 'max' or 'min', got {kind!r}")
-        if not self.pieces:
-            y = signal(self.signals_) if callable(signal) else self.signals_[signal]
-            mask = (self.t >= t_from) & (self.t <= t_to)
-            k = int(np.argmax(y[mask]) if kind == "max" else np.argmin(y[mask]))
-            return float(self.t[mask][k]), float(y[mask][k])
-        best = None
-        cache = self.__dict__.setdefault("_extrema_cache", {})
-        for p in self._pieces_in(t_from, t_to):
-            key = (signal if isinstance(signal, str) else id(signal), id(p))
-            if key not in cache:
-                cache[key] = _pw.extrema(p.M, p.t, p.Z, self._row(signal, p), refined=self._refined(p))
-            tx, yx, tn, yn = cache[key]
-            t_c, y_c = (tx, yx) if kind == "max" else (tn, yn)
-            if best is None or (y_c > best[1] if kind == "max" else y_c < best[1]):
-                best = (t_c, y_c)
-        return best
-
-    def peak(self, signal) -> float:
-        """Largest absolute value of a signal, exact."""
-        return max(abs(self.extremum(signal, "max")[1]), abs(self.extremum(signal, "min")[1]))
-
-    def crossings(self, signal, level: float) -> list:
-        """Exact instants ``(t, direction)`` where a signal crosses ``level``."""
-        if not self.pieces:
-            y = (signal(self.signals_) if callable(signal) else self.signals_[signal]) - level
-            out = []
-            for k in np.flatnonzero(y[:-1] * y[1:] < 0):
-                tc = float(np.interp(0.0, [y[k], y[k + 1]] if y[k] < y[k + 1] else [y[k + 1], y[k]],
-                                     [self.t[k], self.t[k + 1]] if y[k] < y[k + 1] else [self.t[k + 1], self.t[k]]))
-                out.append((tc, 1 if y[k + 1] > y[k] else -1))
-            return out
-        out = []
-        for p in self.pieces:
-            for tc, d in _pw.crossings(p.M, p.t, p.Z, self._row(signal, p), level, refined=self._refined(p)):
-                if not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc)):
-                    out.append((tc, d))
-        return out
-
-    def at(self, signal, t: float) -> float:
-        """Exact value of a signal at time ``t`` (inside the run)."""
-        if not self.pieces:
-            y = signal(self.signals_) if callable(signal) else self.signals_[signal]
-            return float(np.interp(t, self.t, y))
-        for p in self.pieces:
-            if p.t[0] <= t <= p.t[-1]:
-                k = max(0, int(np.searchsorted(p.t, t, side="right")) - 1)
-                z = expm(p.M * (t - p.t[k])) @ p.Z[:, k]
-                return float(self._row(signal, p) @ z)
-        raise ValueError(f"at: t = {t} s lies outside the run [{self.t[0]}, {self.t[-1]}] s")
+    def reference_matrix(self) -> np.ndarray:
+        """A representative matrix (for the exact read-outs' sub-step)."""
+        return _mode_matrix(self, 0, 1.0, 0.0, 0.0)[0]
 
 
 # -- loop builders ----------------------------------------------------------
@@ -502,12 +405,13 @@ def _hysteresis(c: PIController) -> float:
 
 
 def _events(loop, sat, fric, u_row, us_row, N):
-    """(surface, row, direction, action) for the events that can end this mode.
+    """The events that can end this mode (:class:`hybrid.Event`).
 
     The saturation enters when ``u`` gets beyond a limit and leaves only when
     ``u`` is back inside by the hysteresis ``eps``: a loop that rests on a
     limit stays saturated instead of switching at every round-off.
     """
+    E = hybrid.Event
     n, c = loop.nx, loop.controller
     one = np.zeros(N)
     one[n + 2] = 1.0
@@ -517,36 +421,22 @@ def _events(loop, sat, fric, u_row, us_row, N):
     top = top_row(loop, N) if hi else None
     if sat == 0:
         if hi:
-            ev.append(("hi", u_row - top, +1, ("sat", 1)))
+            ev.append(E("hi", u_row - top, +1))
         if lo:
-            ev.append(("lo", u_row - c.u_min * one, -1, ("sat", -1)))
+            ev.append(E("lo", u_row - c.u_min * one, -1))
     elif sat > 0:
-        ev.append(("hi", u_row - (top - eps * one), -1, ("sat", 0)))
+        ev.append(E("in", u_row - (top - eps * one), -1))
     else:
-        ev.append(("lo", u_row - (c.u_min + eps) * one, +1, ("sat", 0)))
+        ev.append(E("in", u_row - (c.u_min + eps) * one, +1))
     if loop.friction_gain:
         w = np.zeros(N)
         w[loop.i_omega] = 1.0
-        ev.append(("w", w, -1 if fric > 0 else +1, ("fric", -fric)))
+        ev.append(E("w", w, -1 if fric > 0 else +1))
     if loop.stop_value is not None and loop.stop_row is not None:
         g = np.zeros(N)
         g[:n] = loop.stop_row
-        ev.append(("stop", g - loop.stop_value * one, +1, ("stop", None)))
+        ev.append(E("stop", g - loop.stop_value * one, +1, smooth=True))
     return ev
-
-
-def _guard(events, t_end) -> str | None:
-    """The chattering guard a run trips, judged from its events alone."""
-    k = len(events)
-    if k > _MAX_EVENTS:
-        return _guard_texts()["cap"]
-    if k >= _ZENO_COUNT and events[-1][0] - events[-_ZENO_COUNT][0] <= _ZENO_SPAN * t_end:
-        return _guard_texts()["zeno"]
-    if k >= _RATE_WINDOW:
-        span = events[-1][0] - events[-_RATE_WINDOW][0]
-        if span * _MAX_RATE < _RATE_WINDOW - 1:
-            return _guard_texts()["rate"]
-    return None
 
 
 def _initial_sat(c: PIController, u0: float, u_top: float | None = None) -> int:
@@ -555,98 +445,19 @@ def _initial_sat(c: PIController, u0: float, u_top: float | None = None) -> int:
 
 
 def _simulate_exact(loop: ClosedLoop, t_end: float, n_samples: int, x0):
-    c = loop.controller
+    """The loop on the one exact engine: ``(pieces, events, status, stop_time)``."""
     n = loop.nx
-    N = n + 3
-    h = t_end / n_samples
-    breaks = [tb for tb in loop.reference.breakpoints() if 0.0 < tb < t_end]
-    z = np.zeros(N)
+    z = np.zeros(n + 3)
     z[:n] = x0
     z[n + 2] = 1.0
-    t0 = 0.0
-    a, b = loop.reference.affine_at(0.0)
-    sat = _initial_sat(c, float(_mode_matrix(loop, 0, 0, a, b)[1] @ z), float(top_row(loop, N) @ z))
-    fric = -1.0 if (loop.friction_gain and x0[loop.i_omega] < 0) else 1.0
-    pieces, events = [], []
-    status, stop_time = "ok", None
-    last_surface = None
-    wall0 = _time.perf_counter()
-    while t0 < t_end * (1 - 1e-12):
-        t_seg_end = min([tb for tb in breaks if tb > t0 * (1 + 1e-12) + 1e-15] + [t_end])
-        a, b = loop.reference.affine_at(t0)
-        M, u_row, us_row = _mode_matrix(loop, sat, fric, a, b)
-        with np.errstate(over="ignore", invalid="ignore"):
-            tgrid, Z = _pw.piece(M, z, t0, t_seg_end, h)
-        finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:n]), axis=0) < 1e12)
-        if not finite.all():
-            K = max(1, int(np.argmin(finite)) - 1)
-            tgrid, Z = tgrid[: K + 1], Z[:, : K + 1]
-            t_seg_end = float(tgrid[-1])
-            status = "unstable"
-        best = None
-        evs = _events(loop, sat, fric, u_row, us_row, N)
-        # Look first at the event whose function is beyond earliest on the grid;
-        # no event can come after the first sample found beyond.
-        first, t_first = _pw.first_beyond(tgrid, Z, evs)
-        early = (_pw.log_points(M, Z[:, 0], float(tgrid[1] - tgrid[0]))
-                 if len(tgrid) > 1 and tgrid[1] > tgrid[0] else None)
-        for idx in np.argsort(first, kind="stable"):
-            surface, row, direction, action = evs[idx]
-            on_surface = surface == last_surface and surface not in ("hi", "lo")
-            hit = _pw.locate(M, tgrid, Z, row, direction, on_surface,
-                             concave_filter=surface == "stop",
-                             t_limit=t_first if best is None else min(best[0], t_first), early=early)
-            if hit is not None and (best is None or (tgrid[hit[0] - 1] + hit[1]) < best[0]):
-                best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], action, surface)
-        if best is None:
-            pieces.append(Piece(M, tgrid, Z, sat, fric, a, b))
-            z, t0 = Z[:, -1], t_seg_end
-            last_surface = None
-            if status == "unstable":
-                break
-            continue
-        te, k, tau, action, last_surface = best
-        ze = expm(M * tau) @ Z[:, k - 1]
-        pieces.append(Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), sat, fric, a, b))
-        events.append((float(te), action[0], action[1]))
-        z, t0 = ze, te
-        if action[0] == "stop":
-            status, stop_time = "target reached", float(te)
-            break
-        if action[0] == "sat":
-            sat = action[1]
-        else:
-            fric = action[1]
-        guard = _guard(events, t_end)
-        if guard is not None:
-            status = guard
-            break
-        if _time.perf_counter() - wall0 > _WALL_LIMIT:
-            raise SimulationError(
-                f"simulate: the exact solver ran for more than {_WALL_LIMIT:g} s of wall time on the "
-                f"{loop.describe()} at t = {t0:.6g} s of {t_end:g} s, without tripping a chattering guard; "
-                "this is a bug, please report it with the parameters")
+    pieces, events, status = hybrid.run(loop, z, loop.initial_mode(x0), t_end, t_end / n_samples,
+                                        describe=f"simulate: the {loop.describe()}")
+    stop_time = None
+    if status == "stopped":
+        status, stop_time = "target reached", events[-1][0]
+    elif status == "horizon":
+        status = "ok"
     return pieces, events, status, stop_time
-
-
-def _assemble(loop: ClosedLoop, pieces):
-    """Sample arrays and named signals from the pieces (the first sample of
-    each piece repeats the last of the one before and is dropped)."""
-    t_all, Z_all, sig = [], [], {}
-    last_t = -np.inf
-    for p in pieces:
-        keep = p.t > last_t
-        if not keep.any():
-            continue
-        Zk = p.Z[:, keep]
-        t_all.append(p.t[keep])
-        Z_all.append(Zk)
-        for name, row in loop.signal_rows(p.sat, p.fric, p.a, p.b).items():
-            sig.setdefault(name, []).append(row @ Zk)
-        last_t = max(last_t, p.t[-1])
-    t = np.concatenate(t_all)
-    Z = np.concatenate(Z_all, axis=1)
-    return t, Z, {k: np.concatenate(v) for k, v in sig.items()}
 
 
 def _simulate_ivp(loop: ClosedLoop, t_end, n_samples, x0, method, rtol, atol, max_step):
@@ -700,10 +511,11 @@ def _simulate_ivp(loop: ClosedLoop, t_end, n_samples, x0, method, rtol, atol, ma
     sat = np.where(u_ctrl > top_row(loop, Z.shape[0]) @ Z, 1, np.where(u_ctrl < c.u_min, -1, 0))
     fric = np.where(W[loop.i_omega] < 0, -1.0, 1.0) if loop.friction_gain else np.ones_like(t)
     sig = {}
-    keys = list(zip(sat, fric, ab[:, 0], ab[:, 1]))
+    seg = np.searchsorted(np.asarray(loop.reference.times, float), t, side="right") - 1
+    keys = [LoopMode(int(a), float(b), int(c)) for a, b, c in zip(sat, fric, seg)]
     for key in dict.fromkeys(keys):
         idx = np.array([k for k, kk in enumerate(keys) if kk == key])
-        for name, row in loop.signal_rows(int(key[0]), float(key[1]), float(key[2]), float(key[3])).items():
+        for name, row in loop.signal_rows(key).items():
             sig.setdefault(name, np.zeros_like(t))[idx] = row @ Z[:, idx]
     return t, Z, sig, status, events, stop_time
 
@@ -748,7 +560,7 @@ def simulate(loop: ClosedLoop, t_end: float, method: str = "exact", n_samples: i
     pieces = []
     if method == "exact":
         pieces, events, status, stop_time = _simulate_exact(loop, float(t_end), int(n_samples), x0)
-        t, Z, sig = _assemble(loop, pieces)
+        t, Z, sig = hybrid.assemble(loop, pieces)
     else:
         t, Z, sig, status, events, stop_time = _simulate_ivp(
             loop, float(t_end), int(n_samples), x0, method, rtol, atol, max_step)

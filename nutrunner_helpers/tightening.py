@@ -38,7 +38,6 @@ shut-off a processing delay later), the steps, the monitoring limits and the bra
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -48,7 +47,6 @@ from . import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
 from .parameters import Parameters, load_values
 from .program import Joint, Program, load_joint, load_program, report_joint
-from .simulation import SimResult
 
 __all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
            "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
@@ -247,7 +245,7 @@ class TighteningModel:
         return M
 
     # -- named signals as rows -----------------------------------------------------------
-    def signal_rows(self, mode: Mode, *_unused) -> dict:
+    def signal_rows(self, mode: Mode) -> dict:
         """Every named signal as a row over ``z`` in one mode (SI units), once per mode."""
         return self.rows_of(mode)
 
@@ -299,51 +297,50 @@ class TighteningModel:
 
     def events(self, mode: Mode) -> list:
         ctx, tun, j = self.ctx, self.tun, self.joint
-        last = ctx.last
+        E = hybrid.Event
         ev = []
         if not self.short_circuit(mode):
             ei = _HYST * 2 * tun.i_max
             if mode.sw == 0:
-                ev += [("ihi", self.iref_u - tun.i_max * _ONE, +1, False),
-                       ("ilo", self.iref_u + tun.i_max * _ONE, -1, False)]
+                ev += [E("ihi", self.iref_u - tun.i_max * _ONE, +1),
+                       E("ilo", self.iref_u + tun.i_max * _ONE, -1)]
             elif mode.sw > 0:
-                ev.append(("iin", self.iref_u - (tun.i_max - ei) * _ONE, -1, False))
+                ev.append(E("iin", self.iref_u - (tun.i_max - ei) * _ONE, -1))
             else:
-                ev.append(("iin", self.iref_u + (tun.i_max - ei) * _ONE, +1, False))
+                ev.append(E("iin", self.iref_u + (tun.i_max - ei) * _ONE, +1))
             _, u_c, _ = self._u_rows(mode)
             eu = _HYST * 2 * self.supply * _ONE
             if mode.su == 0:
-                ev += [("uhi", u_c - self.u_top, +1, False), ("ulo", u_c - self.u_bot, -1, False)]
+                ev += [E("uhi", u_c - self.u_top, +1), E("ulo", u_c - self.u_bot, -1)]
             elif mode.su > 0:
-                ev.append(("uin", u_c - self.u_top + eu, -1, False))
+                ev.append(E("uin", u_c - self.u_top + eu, -1))
             else:
-                ev.append(("uin", u_c - self.u_bot - eu, +1, False))
+                ev.append(E("uin", u_c - self.u_bot - eu, +1))
         # the joint
         if mode.c == 0:
-            ev.append(("contact", self.row_a, +1, last == "release"))
+            ev.append(E("contact", self.row_a, +1))
         else:
-            ev.append(("release", self.row_a, -1, last == "contact"))
+            ev.append(E("release", self.row_a, -1))
             if j.yield_angle is not None:
                 ya = self.row_a - j.yield_angle * _ONE
-                ev.append(("yield", ya, +1, last == "unyield") if not mode.y else
-                          ("unyield", ya, -1, last == "yield"))
+                ev.append(E("yield", ya, +1) if not mode.y else E("unyield", ya, -1))
         w2 = _e("omega2")
         if mode.s > 0:
-            ev.append(("stick", w2, -1, last == "slip_fwd"))
+            ev.append(E("stick", w2, -1))
         elif mode.s < 0:
-            ev.append(("stick", w2, +1, last == "slip_back"))
+            ev.append(E("stick", w2, +1))
         else:
-            ev.append(("slip_fwd", self.row_tt - self._joint_row(mode, +1), +1, False))
-            ev.append(("slip_back", self.row_tt - self._joint_row(mode, -1), -1, False))
+            ev.append(E("slip_fwd", self.row_tt - self._joint_row(mode, +1), +1))
+            ev.append(E("slip_back", self.row_tt - self._joint_row(mode, -1), -1))
         # the program
         if mode.phase == "run":
             step = self.program.steps[mode.step]
             ev += self._program_events(mode, step)
         else:
-            ev.append(("brake_end", _T - (ctx.t_brake + self.program.brake.duration) * _ONE, +1, False, True))
+            ev.append(E("brake_end", _T - (ctx.t_brake + self.program.brake.duration) * _ONE, +1, clock=True))
         if ctx.pending:
             t_p = min(p[0] for p in ctx.pending)
-            ev.append(("do", _T - t_p * _ONE, +1, False, True))
+            ev.append(E("do", _T - t_p * _ONE, +1, clock=True))
         return ev
 
     def _gradient_row(self, mode: Mode, ratio_g: float) -> np.ndarray:
@@ -351,32 +348,32 @@ class TighteningModel:
         return self.row_meas @ self.matrix(mode) - ratio_g * (self.w1r / self.tun.n)
 
     def _program_events(self, mode: Mode, step) -> list:
-        ctx, ev = self.ctx, []
+        ctx, ev, E = self.ctx, [], hybrid.Event
         det = ctx.detected
         angle_from_step = self.row_angle - ctx.angle_step * _ONE
         if step.until == "snug" and "snug" not in det:
             if step.snug_torque is not None:
-                ev.append(("det_snug", self.row_meas - step.snug_torque * _ONE, +1, False))
+                ev.append(E("det_snug", self.row_meas - step.snug_torque * _ONE, +1))
             if step.snug_gradient is not None:
                 if ctx.armed:
-                    ev.append(("det_snug", self._gradient_row(mode, step.snug_gradient), +1, False))
+                    ev.append(E("det_snug", self._gradient_row(mode, step.snug_gradient), +1))
                 else:
-                    ev.append(("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1, False))
+                    ev.append(E("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1))
         if step.torque_limit is not None and "limit" not in det:
-            ev.append(("det_limit", self.row_meas - step.torque_limit * _ONE, +1, False))
+            ev.append(E("det_limit", self.row_meas - step.torque_limit * _ONE, +1))
         if "shutoff" not in det:
             if step.until == "target_torque":
-                ev.append(("det_shutoff", self.row_meas - step.target_torque * _ONE, +1, False))
+                ev.append(E("det_shutoff", self.row_meas - step.target_torque * _ONE, +1))
             elif step.until == "angle":
-                ev.append(("det_shutoff", self.row_angle - (ctx.angle_snug + step.angle) * _ONE, +1, False))
+                ev.append(E("det_shutoff", self.row_angle - (ctx.angle_snug + step.angle) * _ONE, +1))
             elif step.until == "yield":
                 if ctx.armed:
-                    ev.append(("det_shutoff", self._gradient_row(mode, step.yield_ratio * ctx.g0), -1, False))
+                    ev.append(E("det_shutoff", self._gradient_row(mode, step.yield_ratio * ctx.g0), -1))
                 else:
-                    ev.append(("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1, False))
+                    ev.append(E("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1))
         if step.angle_max is not None and ctx.angle_snug is not None and "angle_max" not in det:
-            ev.append(("det_angle_max", self.row_angle - (ctx.angle_snug + step.angle_max) * _ONE, +1, False))
-        ev.append(("timeout", _T - (ctx.t_step + step.max_time) * _ONE, +1, False, True))
+            ev.append(E("det_angle_max", self.row_angle - (ctx.angle_snug + step.angle_max) * _ONE, +1))
+        ev.append(E("timeout", _T - (ctx.t_step + step.max_time) * _ONE, +1, clock=True))
         return ev
 
     # -- what an event does --------------------------------------------------------------------
@@ -504,42 +501,6 @@ class TighteningModel:
         return z
 
 
-class _Signals(Mapping):
-    """The named signals of a run, each computed from the pieces when first asked for."""
-
-    def __init__(self, model: TighteningModel, parts):
-        self._model, self._parts, self._done = model, parts, {}
-
-    def __getitem__(self, name):
-        if name not in self._done:
-            rows = [self._model.rows_of(mode) for mode, _ in self._parts]
-            if name not in rows[0]:
-                raise KeyError(name)
-            self._done[name] = np.concatenate([r[name] @ Zk for r, (_, Zk) in zip(rows, self._parts)])
-        return self._done[name]
-
-    def __iter__(self):
-        return iter(self._model.rows_of(self._parts[0][0]))
-
-    def __len__(self):
-        return len(self._model.rows_of(self._parts[0][0]))
-
-
-def _assemble(model: TighteningModel, pieces):
-    """Samples of the run (each piece's first sample repeats the one before and is dropped)."""
-    t_all, parts = [], []
-    last_t = -np.inf
-    for p in pieces:
-        keep = p.t > last_t
-        if not keep.any():
-            continue
-        t_all.append(p.t[keep])
-        parts.append((p.sat, p.Z[:, keep]))
-        last_t = max(last_t, p.t[-1])
-    Z = np.concatenate([Zk for _, Zk in parts], axis=1)
-    return np.concatenate(t_all), Z, _Signals(model, parts)
-
-
 @dataclass
 class TighteningResult:
     """The outcome of :func:`tighten`.
@@ -559,7 +520,7 @@ class TighteningResult:
     shutoff_time: float | None
     snug_time: float | None
     steps: list
-    sim: SimResult
+    sim: hybrid.SimResult
     program: Program
     joint: Joint
     tuning: CascadeTuning
@@ -667,9 +628,9 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     t_end = sum(s.max_time for s in prog.steps) + prog.brake.duration + 10 * dt
     pieces, events, status = hybrid.run(model, z0, mode, t_end, dt, method=method, rtol=rtol, atol=atol,
                                         describe=model.describe())
-    t, Z, sig = _assemble(model, pieces)
+    t, Z, sig = hybrid.assemble(model, pieces)
     ok_status = status == "stopped"
-    sim = SimResult(t=t, x=Z[:NX], signals_=sig, status="ok" if ok_status else status,
+    sim = hybrid.SimResult(t=t, x=Z[:NX], signals_=sig, status="ok" if ok_status else status,
                     flags=[] if ok_status else [status], events=events, method=method,
                     stop_time=float(t[-1]), loop=model, pieces=pieces)
     ctx = model.ctx

@@ -1,35 +1,53 @@
 """Every chattering guard trips on a constructed case, with the same named status on every run.
 
-The guards judge the simulated trajectory alone (see simulation.GUARDS), so
-the status is a function of the inputs; the load test (test_load.py) runs the
-same cases on a starved CPU.
+The guards judge the simulated trajectory alone (see hybrid.GUARDS), so the
+status is a function of the inputs; the load test (test_load.py) runs the same
+cases on a starved CPU.  Zeno is a bouncing ball (its bounces accumulate at a
+finite time), not a physical case of the workbook: a self-locking thread that
+holds the output at rest is a sliding mode, and runs to its horizon.
 """
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from nutrunner_helpers import simulation as S
 
 CASES = """
 import json, sys
+import numpy as np
 from nutrunner_helpers.parameters import load_parameters
-from nutrunner_helpers import simulation as S, tasks as T
+from nutrunner_helpers import hybrid as H, simulation as S, tasks as T
 p = load_parameters()
 out = {}
+
+class Ball:
+    # a ball dropped from 1 m, restitution 0.5: z = [height, velocity, t, 1]
+    M = np.array([[0, 1, 0, 0], [0, 0, 0, -9.81], [0, 0, 0, 1], [0, 0, 0, 0]], float)
+    def matrix(self, mode): return self.M
+    def events(self, mode): return [H.Event("bounce", np.array([1.0, 0, 0, 0]), -1)]
+    def apply(self, name, t, z, mode):
+        z[0], z[1] = 0.0, -0.5 * z[1]
+        return mode, False
+    def signal_rows(self, mode): return {"height": np.array([1.0, 0, 0, 0])}
+    def reference_matrix(self): return self.M
+
+pieces, events, status = H.run(Ball(), np.array([1.0, 0, 0, 1]), 0, 3.0, 0.01)
+out["zeno"] = [status, len(events), repr(events[-1][0])]
 loop = S.drivetrain_loop(p, None, None, k_j=None, mu=0.6, open_loop_voltage=2.0)
 r = S.simulate(loop, 2.0, n_samples=400)
-out["zeno"] = [r.status, len(r.events), repr(r.t[-1])]
+out["self_locking"] = [r.status, repr(r.t[-1])]
 r, _ = T.speed_pi(p, kp=0.0, ki=500.0, t_end=30.0)
 out["cap"] = [r.status, len(r.events), repr(r.t[-1])]
-S._MAX_RATE = 100.0      # the same limit cycle switches about 120 times per second
+H._MAX_RATE = 100.0      # the same limit cycle switches about 120 times per second
 r, _ = T.speed_pi(p, kp=0.0, ki=500.0, t_end=30.0)
 out["rate"] = [r.status, len(r.events), repr(r.t[-1])]
 r, _ = T.speed_pi(p, kp=0.0, ki=0.0)
 out["idle"] = [r.status, r.flags]
 r, _ = T.rundown_pi(p, kp=1.2, ki=200.0)
-out["rest_on_limit"] = [r.status, len(r.events)]
+out["rest_on_limit"] = [r.status, len([e for e in r.events if e[1] != "ref"])]
 print(json.dumps(out))
 """
 
@@ -48,6 +66,9 @@ def two_runs():
 def test_each_guard_names_itself(two_runs):
     first, _ = two_runs
     assert first["zeno"][0] == S.GUARDS["zeno"]
+    # the bounces of a ball dropped from 1 m with restitution 0.5 end at 3 sqrt(2 h/g) = 1.355 s
+    assert float(first["zeno"][2].split("(")[-1].rstrip(")")) == pytest.approx(3 * (2 / 9.81) ** 0.5, rel=1e-6)
+    assert first["self_locking"] == ["ok", repr(np.float64(2.0))], "a self-locking thread is no chatter"
     assert first["cap"][0] == S.GUARDS["cap"]
     assert first["rate"][0].startswith("chattering: more than 100 switching events per simulated second")
     assert first["idle"][0].startswith("controller idle")

@@ -5,6 +5,7 @@ import time
 import numpy as np
 import pytest
 
+from nutrunner_helpers import hybrid as H
 from nutrunner_helpers import simulation as S
 from nutrunner_helpers import widgets as W
 
@@ -50,7 +51,7 @@ def test_extremes_return_quickly_with_a_status(panel):
         # programs on the machine cannot inflate; the solver's guards bound the work itself
         assert per_update < 2.0, f"{dict(zip(names, values))} took {per_update:.2f} s of CPU per update"
         res = panel.last_result
-        assert res is None or len(res.events) <= S._MAX_EVENTS + 1, "a run outlived the event cap"
+        assert res is None or len(res.events) <= H._MAX_EVENTS + 1, "a run outlived the event cap"
         met = panel.last_metrics
         assert met is not None and met.get("status") not in (None, "error"), f"{values}: {met}"
         assert "Traceback" not in panel.readout.value
