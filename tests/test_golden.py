@@ -1,0 +1,81 @@
+"""The engine's outputs against golden files: ``report`` and ``tighten`` of both motors.
+
+The golden files in ``tests/golden/`` were written by the one exact engine
+(issue 20) and checked against the two engines it replaced: the report of
+both motors agreed with the old ``simulation`` engine to 1.3e-9 relative in
+every value (speed errors of 0.5 % that are differences of nearly equal
+speeds: 1e-11 of the speed), the 4490H-024B tightenings exactly; the
+3564K-036B tightenings changed from NOK 'chattering (Zeno)' at 0.49 ms, a
+rounding artefact, to OK.  A change of the engine that moves any verdict,
+status or exit code, or any number by more than 1e-9 relative (an absolute
+floor of 1e-9 in the printed unit for values near zero), fails here.
+
+To write them anew after a deliberate change:
+``NUTRUNNER_WRITE_GOLDEN=1 pytest -n 0 tests/test_golden.py``, and say why in
+the commit.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+GOLDEN = Path(__file__).parent / "golden"
+MOTORS = ("4490H-024B", "3564K-036B")
+CASES = [(f"report_{m}", ["report", "--format", "json", "--motor", m], {}) for m in MOTORS] + [
+    (f"tighten_{m}_{j}", ["tighten", "--joint", j, "--format", "json"], {"NUTRUNNER_MOTOR": m})
+    for m in MOTORS for j in ("hard", "soft", "m8")]
+RTOL, ATOL = 1e-9, 1e-9
+
+
+def differences(a, b, path="", rtol=RTOL, atol=ATOL) -> list[str]:
+    """Every field where two JSON documents differ: strings, booleans, None and lengths
+    exactly, numbers beyond ``rtol`` relative (``atol`` absolute near zero)."""
+    out = []
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b), key=str):
+            if k not in a or k not in b:
+                out.append(f"{path}/{k}: only in one")
+            else:
+                out += differences(a[k], b[k], f"{path}/{k}", rtol, atol)
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: {len(a)} vs {len(b)} items"]
+        for i, (x, y) in enumerate(zip(a, b)):
+            out += differences(x, y, f"{path}[{i}]", rtol, atol)
+    elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) \
+            and not isinstance(b, bool):
+        if not abs(a - b) <= rtol * max(abs(a), abs(b)) + atol:
+            out.append(f"{path}: {a!r} vs {b!r}")
+    elif a != b:
+        out.append(f"{path}: {a!r} vs {b!r}")
+    return out
+
+
+def run_cli(args, env_extra):
+    env = {k: v for k, v in os.environ.items() if k != "NUTRUNNER_MOTOR"} | env_extra
+    out = subprocess.run([sys.executable, "-m", "nutrunner_helpers", *args], capture_output=True, text=True,
+                         env=env, timeout=300)
+    return {"exit_code": out.returncode, "output": json.loads(out.stdout)}
+
+
+def test_the_comparison_can_fail():
+    base = {"verdict": "OK", "x": [1.0, 2.0], "n": None}
+    assert differences(base, json.loads(json.dumps(base))) == []
+    assert differences(base, base | {"verdict": "NOK"})
+    assert differences(base, base | {"x": [1.0, 2.0 * (1 + 1e-8)]})
+    assert differences(base, base | {"x": [1.0]})
+    assert differences(base, base | {"n": 0.0})
+
+
+@pytest.mark.parametrize("name,args,env", CASES, ids=[c[0] for c in CASES])
+def test_output_matches_its_golden_file(name, args, env):
+    got = run_cli(args, env)
+    path = GOLDEN / f"{name}.json"
+    if os.environ.get("NUTRUNNER_WRITE_GOLDEN"):
+        path.write_text(json.dumps(got, indent=1) + "\n")
+    want = json.loads(path.read_text())
+    diff = differences(want, got)
+    assert not diff, f"{' '.join(args)}: " + "; ".join(diff[:10])
