@@ -25,7 +25,7 @@ __all__ = [
     "reduced_motor_step", "gear_ratios", "rundown_step", "rundown_profile", "rundown_pi",
     "clamping_steady_state", "clamping_controller", "clamping_run", "aim_torque_for_stress",
     "final_tightening", "clamping_energy", "clamping_held_speed", "SearchError",
-    "rundown_speed_caps",
+    "rundown_speed_caps", "NOT_REACHED", "run_failure",
 ]
 
 _TAU_FRACTION = 1.0 - math.exp(-1.0)       # 63.2 %: the time-constant reading
@@ -37,6 +37,24 @@ class SearchError(ValueError):
     The message names the task, the bracket and why; no number built from
     failed runs is ever returned.
     """
+
+
+NOT_REACHED = "did not reach the target torque within t_max"   # the status of :func:`simulation.simulate`
+
+
+def run_failure(res) -> str:
+    """Why a run ended abnormally, or ``""`` when it ended normally.
+
+    A run ends normally when it ran its whole time (status ``"ok"``), reached
+    its target (``"target reached"``), or ran its whole time without reaching
+    it (:data:`NOT_REACHED`), and nothing else is flagged.  Anything else (a
+    chattering guard, ``"unstable"``, a solver error, an idle controller) is a
+    failure: a search must not read a result from it.
+    """
+    normal = ("ok", "target reached", NOT_REACHED)
+    if res.status not in normal:
+        return res.status
+    return "; ".join(f for f in res.flags if f != NOT_REACHED)
 
 
 def limits(params) -> tuple[float, float]:
@@ -367,13 +385,16 @@ def aim_torque_for_stress(params, controller: PIController, sigma: float | None 
     bisection-safeguarded Brent iteration on a checked bracket.  If the upper
     end of the bracket is never reached within ``t_max`` (a target above what
     the motor can give), the bracket is shrunk toward its lower end, by
-    halving, until a run reaches it.
+    halving, until a run reaches it.  Every run is checked
+    (:func:`run_failure`): a run that did not reach its target within
+    ``t_max`` is a result, one that ended for any other reason an error.
 
     Raises
     ------
     SearchError
-        When no run in the bracket reaches its target, or the stress stays
-        below (or above) ``sigma`` over every reachable target.
+        When a run fails (naming its aim torque and status), no run in the
+        bracket reaches its target, or the stress stays below (or above)
+        ``sigma`` over every reachable target.
     """
     sigma = params.screw.sigma_yield if sigma is None else sigma
     lo, hi = (float(b) for b in bracket)
@@ -383,6 +404,9 @@ def aim_torque_for_stress(params, controller: PIController, sigma: float | None 
 
     def trial(T):
         res, met = clamping_run(params, controller, T, mu=mu)
+        why = run_failure(res)
+        if why:
+            raise SearchError(f"{what}: the run aimed at {T:.6g} N m ended '{why}'; no aim torque is read from a failed run")
         return res, (met["stress"] - sigma if res.status == "target reached" else None)
 
     res_lo, f_lo = trial(lo)
@@ -409,7 +433,8 @@ def aim_torque_for_stress(params, controller: PIController, sigma: float | None 
     def f(T):
         res, val = trial(T)
         if val is None:
-            raise SearchError(f"{what}: the run at {T:.6g} N m inside the checked bracket ended '{res.status}'")
+            raise SearchError(f"{what}: the run at {T:.6g} N m inside the checked bracket ended '{res.status}'"
+                              f" although {top:.4g} N m is reached; reaching is not monotone in the aim torque")
         return val
 
     return float(brentq(f, lo, top, xtol=xtol))
