@@ -15,10 +15,10 @@ from scipy.optimize import brentq
 from . import battery as _bat
 from . import thermal as _th
 from .energy import cycle_energy, nuts_per_charge
-from .tasks import final_tightening, rundown_pi
+from .tasks import SearchError, final_tightening, run_failure, rundown_pi
 
 __all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",
-           "soc_target_lost", "soc_inrush_cutoff", "energy_balance"]
+           "failure", "soc_target_lost", "soc_inrush_cutoff", "energy_balance"]
 
 
 @dataclass
@@ -33,6 +33,8 @@ class Tightening:
     ``chemical`` and ``loss`` (the pack's); ``u_min_terminal`` [V], the
     lowest terminal voltage.  ``runs`` holds every simulation result of the
     tightening in order (the report's: rundown, clamping; the cascade's: one).
+    ``reached`` is a result only when every run ended normally
+    (:func:`failure`).
     """
 
     rundown: object
@@ -137,6 +139,21 @@ def cascade_tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, 
                       u_min_terminal=u_min, runs=(res.sim,))
 
 
+def failure(t) -> str:
+    """Why a run of tightening ``t`` ended abnormally, or ``""`` when all ended normally.
+
+    Normally means: ran its whole time, or stopped at its target (the
+    cascade: ran to the end of its brake, whatever its OK/NOK verdict); see
+    :func:`tasks.run_failure`.  A tightening that ended normally either
+    ``reached`` the target or did not, and both are results; a failure is not.
+    """
+    for res in t.runs:
+        why = run_failure(res)
+        if why:
+            return why
+    return ""
+
+
 def report_pulse(params, t: Tightening | None = None) -> "_th.Pulse":
     """The heat pulse of one report tightening (ideal supply unless ``t`` is given)."""
     t = tightening(params) if t is None else t
@@ -191,6 +208,10 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
         n55, n_ideal = np.nan, stored / ideal.motor
     socs = np.sort(np.asarray(socs, float))[::-1]
     runs = [run(params, pk, s) for s in socs]
+    for s, r in zip(socs, runs):
+        if failure(r):
+            raise SearchError(f"per_charge ({controller}): the run at {100 * s:.4g} % charge ended '{failure(r)}';"
+                              " no count is built from a failed run")
     s_lost = soc_target_lost(params, pk, controller=controller)
     s_cut = pk.soc_cutoff
     soc_stop, reason = (s_lost, "target no longer reached") if s_lost > s_cut else (s_cut, "cut-off voltage")
@@ -208,24 +229,46 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
 def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: str = "report") -> float:
     """Highest state of charge [-] at which the tightening no longer reaches the target (0: never).
 
-    Found by bisection to 1e-3 on the yes/no answer of a run.
-    """
-    def reaches(s):
-        if controller == "report":
-            return tightening(params, pk, s, n_samples=n_samples).reached
-        return _runner(controller)(params, pk, s).reached
+    The pack's table points (``pk.soc``) are run first.  Along them the
+    tightening must reach the target above one state of charge and miss it
+    below; the crossing is then bisected to 1e-3 between a run that reached
+    the target and one that ended normally without it.  Returns the upper
+    end of that bracket (a state of charge that still reaches), 1.0 when not
+    even a full pack reaches the target.
 
-    lo, hi = float(pk.soc[0]), 1.0
-    if reaches(lo):
-        return 0.0
-    if not reaches(hi):
-        return 1.0
-    for _ in range(40):                              # bisection on a yes/no answer
+    Raises
+    ------
+    SearchError
+        When a run fails (a chattering guard, unstable, an early end: see
+        :func:`failure`), naming its state of charge and status; or when
+        reached and missed alternate along the table points (not monotone),
+        naming them.
+    """
+    run = _runner(controller)
+    what = f"soc_target_lost ({controller})"
+
+    def reaches(s):
+        t = run(params, pk, s, n_samples=n_samples) if controller == "report" else run(params, pk, s)
+        why = failure(t)
+        if why:
+            raise SearchError(f"{what}: the run at {100 * s:.4g} % charge ended '{why}', so it gives no answer;"
+                              " no state of charge is read from a failed run")
+        return bool(t.reached)
+
+    grid = np.unique(np.append(np.asarray(pk.soc, float), 1.0))
+    hits = [reaches(s) for s in grid]
+    turns = [k for k in range(len(grid) - 1) if hits[k] != hits[k + 1]]
+    if len(turns) > 1 or (turns and hits[turns[0]]):
+        seq = ", ".join(f"{100 * s:.4g} % {'reached' if h else 'missed'}" for s, h in zip(grid, hits))
+        raise SearchError(f"{what}: reaching the target is not monotone in the state of charge ({seq});"
+                          " no single state of charge marks where it is lost")
+    if not turns:
+        return 0.0 if hits[0] else 1.0
+    lo, hi = grid[turns[0]], grid[turns[0] + 1]   # lo missed the target, hi reached it
+    while hi - lo >= 1e-3:                           # 0.1 % of a charge: the notebook prints one decimal of %
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
-        if hi - lo < 1e-3:                           # 0.1 % of a charge: the notebook prints one decimal of %
-            break
-    return hi
+    return float(hi)
 
 
 def soc_inrush_cutoff(params, pk: "_bat.Pack") -> float:
@@ -236,7 +279,10 @@ def soc_inrush_cutoff(params, pk: "_bat.Pack") -> float:
     current (0.2 C), where the terminal voltage is the open-circuit voltage.
     """
     def margin(s):
-        return tightening(params, pk, s, n_samples=1500).u_min_terminal - pk.cutoff
+        t = tightening(params, pk, s, n_samples=1500)
+        if failure(t):
+            raise SearchError(f"soc_inrush_cutoff: the run at {100 * s:.4g} % charge ended '{failure(t)}'")
+        return t.u_min_terminal - pk.cutoff
 
     lo, hi = float(pk.soc[0]), 1.0
     if margin(hi) < 0:
