@@ -41,12 +41,14 @@ from scipy.special import ndtr, ndtri
 
 from . import vdi2230 as V
 from .program import JOINTS, Joint, load_joint, load_program
+from .tasks import SearchError
 from .tightening import tighten
 
 __all__ = ["Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
            "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
-           "iso_capability", "strategy_study", "yield_torque", "drive_torque_limit"]
+           "iso_capability", "strategy_study", "yield_torque", "drive_torque_limit",
+           "final_speed_for_overshoot"]
 
 #: Most tightenings one study may run (a guard against a typo such as 10**9).
 N_MAX = 100_000
@@ -575,3 +577,44 @@ def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, progr
                      "preload": {"mean": float(np.mean(F)), "std": float(np.std(F, ddof=1)),
                                  "min": float(np.min(F)), "max": float(np.max(F))}}
     return out
+
+
+def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.02, bisections: int = 10) -> float:
+    """Largest final speed [rad/s] whose peak torque after shut-off stays within ``limit`` of the target.
+
+    Each trial is a whole final step from snug (:func:`tighten` with
+    ``from_snug``).  The overshoot is run first on the rising grid ``speeds``
+    [rad/s]; it must stay within ``limit`` [-] up to one grid speed and exceed
+    it above.  That bracket is bisected ``bisections`` times; the result is
+    the bracket's within-limit end.
+
+    Raises
+    ------
+    SearchError
+        When a run is NOK (it ended early, or by the program's own checks:
+        its overshoot is no result), naming its speed and why; or when the
+        grid does not bracket the limit once (within, then above).
+    """
+    what = f"final_speed_for_overshoot ({100 * limit:g} %)"
+    rpm = 30.0 / math.pi
+
+    def within(w):
+        r = tighten(params, program, joint=joint, final_speed=float(w), from_snug=True)
+        if not r.ok:
+            raise SearchError(f"{what}: the run at {w * rpm:.4g} rpm is NOK ({'; '.join(r.nok)});"
+                              " no speed is read from it")
+        return r.overshoot <= limit
+
+    speeds = np.asarray(speeds, float)
+    if speeds.size < 2 or not np.all(np.diff(speeds) > 0):
+        raise SearchError(f"{what}: the speed grid must rise, with at least two speeds")
+    ok = [within(w) for w in speeds]
+    turns = [k for k in range(len(ok) - 1) if ok[k] != ok[k + 1]]
+    if len(turns) != 1 or not ok[0]:
+        seq = ", ".join(f"{w * rpm:.4g} rpm {'within' if o else 'above'}" for w, o in zip(speeds, ok))
+        raise SearchError(f"{what}: the grid does not bracket the limit once ({seq})")
+    lo, hi = speeds[turns[0]], speeds[turns[0] + 1]
+    for _ in range(int(bisections)):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if within(mid) else (lo, mid)
+    return float(lo)
