@@ -133,6 +133,10 @@ class HeatPanel:
                 u_all.append(_bat.terminal_voltage(pk, tg.ocv, i_b))
                 t0 += float(res.t[-1])
             self.ulines[k].set_data(np.concatenate(t_all), np.concatenate(u_all))
+            why = _ws.failure(tg)                          # a failed run gives no torque, reached or not
+            if why:
+                text.append(f"{k} at {100 * _SOC_SHOWN:.0f} % charge: the run failed ({why}); no result")
+                continue
             text.append(f"{k} at {100 * _SOC_SHOWN:.0f} % charge: {tg.final_torque:.3g} N·m"
                         f" ({'reached' if tg.reached else 'NOT reached'}), {tg.chemical:.4g} J from the cells,"
                         f" {tg.loss:.3g} J lost in the pack, lowest {tg.u_min_terminal:.3g} V")

@@ -37,6 +37,7 @@ All temperatures here are in kelvin; differences ``theta`` in K.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -371,9 +372,14 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
     ``inf`` marks no thermal limit: even back-to-back tightenings (the period
     equal to one tightening) stay below it; 0 means a single tightening from
     ambient already exceeds it.  The peak falls as the period grows, so the
-    period is found by bracketing root-finding on ``log(period)``.
+    period is found by bracketing root-finding on ``log(period)``.  The
+    pulse must be finite, with a positive duration
+    (:func:`pulse_from_runs` gives none from a failed run).
     """
     T_limit = net.T_max if T_limit is None else T_limit
+    if not (pulse.duration > 0 and all(math.isfinite(v) and v >= 0 for v in
+                                       (pulse.duration, pulse.i_sq, pulse.p_housing))):
+        raise ValueError(f"max_rate: the pulse must be finite with a positive duration, got {pulse}")
 
     def excess(log_period):
         period = max(float(np.exp(log_period)), pulse.duration)     # exp(log(x)) may round below x
