@@ -296,12 +296,21 @@ def pulse_from_runs(params, runs) -> Pulse:
     lasts the runs' total duration.  Replacing ``i^2(t)`` by its mean over
     the pulse changes the winding's rise within the pulse by a fraction of
     order ``duration / tau_w1`` of that rise; the tests bound it.
+
+    Every run must have ended normally (:func:`tasks.run_failure`; a
+    tightening that missed its target still heats the motor): a failed run's
+    losses are no pulse, and :class:`tasks.SearchError` names its status.
     """
     from scipy.integrate import trapezoid
 
+    from .tasks import SearchError, run_failure
+
     m = params.motor
     dur = q2 = e_f = 0.0
-    for res in runs:
+    for k, res in enumerate(runs):
+        why = run_failure(res)
+        if why:
+            raise SearchError(f"pulse_from_runs: run {k + 1} of the tightening ended '{why}'; its heat is no result")
         dur += float(res.t[-1] - res.t[0])
         q2 += float(trapezoid(res["current"] ** 2, res.t))
         w = res["speed_motor"]
