@@ -37,6 +37,7 @@ All temperatures here are in kelvin; differences ``theta`` in K.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -295,12 +296,21 @@ def pulse_from_runs(params, runs) -> Pulse:
     lasts the runs' total duration.  Replacing ``i^2(t)`` by its mean over
     the pulse changes the winding's rise within the pulse by a fraction of
     order ``duration / tau_w1`` of that rise; the tests bound it.
+
+    Every run must have ended normally (:func:`tasks.run_failure`; a
+    tightening that missed its target still heats the motor): a failed run's
+    losses are no pulse, and :class:`tasks.SearchError` names its status.
     """
     from scipy.integrate import trapezoid
 
+    from .tasks import SearchError, run_failure
+
     m = params.motor
     dur = q2 = e_f = 0.0
-    for res in runs:
+    for k, res in enumerate(runs):
+        why = run_failure(res)
+        if why:
+            raise SearchError(f"pulse_from_runs: run {k + 1} of the tightening ended '{why}'; its heat is no result")
         dur += float(res.t[-1] - res.t[0])
         q2 += float(trapezoid(res["current"] ** 2, res.t))
         w = res["speed_motor"]
@@ -371,9 +381,14 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
     ``inf`` marks no thermal limit: even back-to-back tightenings (the period
     equal to one tightening) stay below it; 0 means a single tightening from
     ambient already exceeds it.  The peak falls as the period grows, so the
-    period is found by bracketing root-finding on ``log(period)``.
+    period is found by bracketing root-finding on ``log(period)``.  The
+    pulse must be finite, with a positive duration
+    (:func:`pulse_from_runs` gives none from a failed run).
     """
     T_limit = net.T_max if T_limit is None else T_limit
+    if not (pulse.duration > 0 and all(math.isfinite(v) and v >= 0 for v in
+                                       (pulse.duration, pulse.i_sq, pulse.p_housing))):
+        raise ValueError(f"max_rate: the pulse must be finite with a positive duration, got {pulse}")
 
     def excess(log_period):
         period = max(float(np.exp(log_period)), pulse.duration)     # exp(log(x)) may round below x
