@@ -200,8 +200,14 @@ def _capability_table(d: dict) -> str:
 
 
 def _edition_command(args) -> int:
-    """``release`` and ``site``: 0 when written, 1 when a notebook failed to execute, 2 for bad input."""
+    """``release`` and ``site``: 0 when written, 1 when a notebook failed to execute, 2 for bad input.
+
+    Every error is one line on stderr, ``<command>: <path>: <why>``.
+    """
+    # Both imported before the ``try``: an ``except`` clause names each class, so neither may be
+    # bound inside the ``try`` (that made every OSError of ``release`` an UnboundLocalError).
     from .edition import ReleaseError, release
+    from .site import SiteError, build_site
 
     try:
         if args.command == "release":
@@ -209,20 +215,22 @@ def _edition_command(args) -> int:
             print(f"{args.edition} edition: {len(counts)} notebooks in {args.dir}, "
                   f"{sum(counts.values())} solution(s) removed")
             return 0
-        from .site import SiteError, build_site
-
         pages = build_site(args.dir, jobs=args.jobs)
         print(f"site: {len(pages)} pages in {args.dir} (open {args.dir}/index.html)")
         return 0
     except ReleaseError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return _one_line(args.command, str(exc), 2)
     except SiteError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+        return _one_line(args.command, str(exc), 1)
     except OSError as exc:
-        print(f"error: {args.dir}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+        where = exc.filename if exc.filename is not None else args.dir
+        return _one_line(args.command, f"{where}: {exc.strerror or exc}", 2)
+
+
+def _one_line(command: str, message: str, status: int) -> int:
+    """Print ``command: message`` on stderr as one line; return ``status``."""
+    print(f"{command}: " + " ".join(message.splitlines()), file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":
