@@ -23,18 +23,42 @@ A ``<summary>`` that names a solution in any other form (``<summary>Solution``
 after other text, ``<summary><b>Solution</b>``, an unclosed block) is refused
 with a :class:`ReleaseError` that names the notebook and the cell: a solution
 must never reach students because it was spelled differently.
+
+The output folder
+-----------------
+``release`` and ``site`` write only into a folder they create, or into one
+that holds their own manifest (:data:`MANIFEST`: the tool's name and the
+SHA-256 of every file it wrote) from an earlier run.  Anything else is refused
+in one line before any work is done (:func:`prepare_output`): an empty name,
+``/``, ``.``, the workbook's own folders, a file, a symbolic link (dangling or
+not), a folder under a file or missing, a name longer than the file system
+allows, a folder that holds a file the tool did not write or a file it wrote
+that has changed since.  The files are written into a temporary folder beside
+the target, which then takes the target's place by rename; the previous run's
+folder is removed file by file, only the files its manifest lists
+(:func:`write_output`).  A failure leaves the target as it was.
 """
 from __future__ import annotations
 
 import copy
+import hashlib
+import json
+import os
 import re
+import stat
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["EDITIONS", "NOTEBOOK_DIR", "ReleaseError", "SOLUTION_TAG", "notebook_paths",
-           "release", "strip_solutions"]
+__all__ = ["EDITIONS", "MANIFEST", "NOTEBOOK_DIR", "Output", "ReleaseError", "SOLUTION_TAG",
+           "notebook_paths", "prepare_output", "release", "strip_solutions", "write_output"]
 
-#: The workbook's own notebooks.
-NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+#: The workbook's own folder (the repository) and its notebooks and data.
+REPO_DIR = Path(__file__).resolve().parent.parent
+NOTEBOOK_DIR = REPO_DIR / "notebooks"
+_DATA_DIR = REPO_DIR / "data"
+#: The file, in a folder ``release`` or ``site`` wrote, that lists what it wrote.
+MANIFEST = ".nutrunner-manifest.json"
 EDITIONS = ("student", "teacher")
 #: The cell tag of a cell that is a solution as a whole.
 SOLUTION_TAG = "solution"
@@ -46,6 +70,301 @@ _SUMMARY_SOLUTION = re.compile(r"<summary\b[^>]*>[^\n]*?solution", re.I)
 
 class ReleaseError(ValueError):
     """A notebook or a directory the release cannot use; the message is one line."""
+
+
+# -- the output folder ----------------------------------------------------------------
+@dataclass(frozen=True)
+class Output:
+    """A folder checked by :func:`prepare_output`, for :func:`write_output`.
+
+    Attributes
+    ----------
+    target : Path
+        The folder, absolute; its parent is resolved, the folder itself is no link.
+    shown : str
+        The folder as the user named it, for messages.
+    tool : str
+        ``"release"`` or ``"site"``: the tool that writes it.
+    owned : dict or None
+        ``None`` when the folder does not exist yet; else ``{file name: sha256}``
+        of the files the tool wrote there (``{}`` for an empty folder).
+    source : Path
+        The notebooks' folder, which the target must not be or be in.
+    """
+
+    target: Path
+    shown: str
+    tool: str
+    owned: dict | None
+    source: Path
+
+
+def prepare_output(path: Path | str, tool: str, source: Path | str = NOTEBOOK_DIR) -> Output:
+    """Check that ``tool`` may write into the folder ``path``; nothing is written.
+
+    Parameters
+    ----------
+    path : path
+        The folder to write into: a new one (its parent exists), an empty one, or
+        one that holds ``tool``'s own manifest and only the files it lists, unchanged.
+    tool : str
+        The writer's name, ``"release"`` or ``"site"``.
+    source : path
+        The notebooks' folder (not a place to write into).
+
+    Returns
+    -------
+    Output
+
+    Raises
+    ------
+    ReleaseError
+        In one line naming ``path`` and why, for any other folder (see the module's docstring).
+    """
+    text = os.fspath(path)
+    shown = text if text.strip() else repr(text)
+
+    def refuse(why):
+        raise ReleaseError(f"{shown}: {why}")
+
+    parent, name = _parent_and_name(text, refuse)
+    target = parent / name
+    _refuse_workbook_folders(target, Path(source), tool, refuse)
+    try:
+        info = os.lstat(target)
+    except FileNotFoundError:
+        owned = None
+    except OSError as exc:
+        refuse(exc.strerror)
+    else:
+        owned = _owned_files(target, info, tool, refuse)
+    _probe_writable(parent, tool, refuse)
+    return Output(target, shown, tool, owned, Path(source))
+
+
+def _parent_and_name(text: str, refuse) -> tuple[Path, str]:
+    """The resolved, existing parent folder of ``text`` and its last name, or a refusal."""
+    if not text.strip():
+        refuse("an empty name; name the folder to write into")
+    if "\0" in text:
+        refuse("the name holds a NUL character")
+    path = Path(text)                            # "out/." is "out", "out/" too
+    if path.anchor and path == Path(path.anchor):
+        refuse("is the root folder; name a new folder to write into")
+    if path.name in ("", ".."):
+        refuse("names a folder by '.' or '..'; name the folder itself")
+    try:
+        parent = path.absolute().parent.resolve(strict=True)
+    except FileNotFoundError:
+        refuse(f"its folder {path.parent} does not exist; create it first")
+    except NotADirectoryError:
+        refuse("is under a file, not a folder")
+    except (OSError, RuntimeError) as exc:       # a symlink loop, a name too long on the way
+        refuse(f"its folder {path.parent}: {getattr(exc, 'strerror', None) or exc}")
+    if not parent.is_dir():
+        refuse(f"is under {path.parent}, a file, not a folder")
+    limit = _name_max(parent)
+    if len(os.fsencode(path.name)) > limit:
+        refuse(f"the name is {len(os.fsencode(path.name))} bytes long; this file system allows {limit}")
+    return parent, path.name
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def _refuse_workbook_folders(target: Path, source: Path, tool: str, refuse) -> None:
+    """Refuse the repository, its notebooks and data (and what is inside those), and the current folder."""
+    what = "edition" if tool == "release" else tool
+    for folder, name in ((source.resolve(), "the source notebooks' own folder"),
+                         (NOTEBOOK_DIR, "the workbook's notebooks folder"),
+                         (_DATA_DIR, "the workbook's data folder")):
+        if target == folder:
+            refuse(f"is {name}; write the {what} elsewhere")
+        if target.is_relative_to(folder):
+            refuse(f"is inside {name} ({folder}); write the {what} elsewhere")
+    if target == REPO_DIR:
+        refuse(f"is the workbook's own folder; write the {what} into a new folder")
+    if REPO_DIR.is_relative_to(target):
+        refuse(f"holds the workbook ({REPO_DIR}); write the {what} into a new folder")
+    try:
+        here = Path.cwd().resolve()
+    except OSError:                              # the current folder was removed
+        here = None
+    if target == here:
+        refuse(f"is the current folder; name a new folder to write the {what} into")
+
+
+def _owned_files(target: Path, info: os.stat_result, tool: str, refuse) -> dict:
+    """``{name: sha256}`` of the files ``tool`` wrote in the existing ``target``, or a refusal."""
+    if stat.S_ISLNK(info.st_mode):
+        link = os.readlink(target)
+        if not os.path.exists(target):
+            refuse(f"is a dangling symbolic link (to {link}); name a real folder")
+        refuse(f"is a symbolic link (to {link}); name the folder itself, not a link to it")
+    if not stat.S_ISDIR(info.st_mode):
+        refuse("exists and is not a directory; name a folder")
+    try:
+        names = set(os.listdir(target))
+    except OSError as exc:
+        refuse(exc.strerror)
+    if not names:
+        return {}
+    if MANIFEST not in names:
+        refuse(f"the folder holds files that {tool} did not write ({_few(names)}); "
+               "choose an empty or new folder")
+    owned = _read_manifest(target / MANIFEST, tool, refuse)
+    foreign = names - set(owned) - {MANIFEST}
+    if foreign:
+        refuse(f"the folder holds files that {tool} did not write ({_few(foreign)}); "
+               "move them away or choose an empty or new folder")
+    changed = [name for name in sorted(names & set(owned)) if not _is_as_written(target / name, owned[name])]
+    if changed:
+        it = "it" if len(changed) == 1 else "them"
+        refuse(f"{_few(changed)}: changed since {tool} wrote {it}; move {it} away or choose another folder")
+    return owned
+
+
+def _few(names) -> str:
+    names = sorted(names)
+    return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+
+
+def _read_manifest(path: Path, tool: str, refuse) -> dict:
+    """The ``{name: sha256}`` of ``tool``'s manifest at ``path``, or a refusal."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            raise ValueError("not a regular file")
+        with open(path, "rb") as f:
+            data = json.loads(f.read(1_000_000))
+        files, writer = data["files"], data["tool"]
+        if not (isinstance(files, dict) and all(_plain(n) and isinstance(h, str) for n, h in files.items())):
+            raise ValueError("its file list is not one of plain names")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        refuse(f"its {MANIFEST} is not one {tool} wrote ({exc}); choose an empty or new folder")
+    if writer != tool:
+        refuse(f"the folder holds what {writer!s:.20} wrote, not {tool}; choose an empty or new folder")
+    return files
+
+
+def _plain(name) -> bool:
+    """A file name of the folder itself: no path, not the manifest."""
+    return (isinstance(name, str) and name not in ("", ".", "..", MANIFEST)
+            and "/" not in name and os.sep not in name and "\0" not in name)
+
+
+def _is_as_written(path: Path, digest: str) -> bool:
+    """``path`` is a regular file (no link) with the SHA-256 ``digest``."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return False
+        with open(path, "rb") as f:
+            return hashlib.file_digest(f, "sha256").hexdigest() == digest
+    except OSError:
+        return False
+
+
+def _probe_writable(parent: Path, tool: str, refuse) -> None:
+    """Make and remove a folder in ``parent`` (where the temporary folder goes), or refuse."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=f".{tool}-", dir=parent))
+    except OSError as exc:
+        refuse(f"cannot write into its folder {parent}: {exc.strerror or exc}")
+
+
+def write_output(out: Output, files: dict) -> list[Path]:
+    """Write ``files`` (``{name: text or bytes}``) as the folder ``out.target``, in one step.
+
+    The files and the manifest go into a temporary folder beside the target,
+    which is renamed into place; a previous run's folder is first renamed
+    aside, then its files (those of its manifest, unchanged) are removed.  The
+    target is checked again just before: a file added meanwhile stops the write.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``files``.
+
+    Raises
+    ------
+    ReleaseError
+        In one line naming the target, if the target is no longer usable or an
+        OS error stops the write; the target is then as it was, the temporary folder gone.
+    """
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.tool}-", dir=out.target.parent))
+    except OSError as exc:
+        raise ReleaseError(f"{out.shown}: cannot write into its folder: {exc.strerror or exc}") from None
+    placed = False
+    try:
+        _fill(tmp, files, out.tool)
+        now = prepare_output(out.target, out.tool, out.source)
+        _place(tmp, now)
+        placed = True
+    except OSError as exc:
+        raise ReleaseError(f"{out.shown}: {exc.strerror or exc}") from None
+    finally:
+        if not placed:
+            _remove_temporary(tmp)
+    return [out.target / name for name in files]
+
+
+def _fill(folder: Path, files: dict, tool: str) -> None:
+    """Write ``files`` and their manifest into the new, empty ``folder``; make it a folder's usual mode."""
+    digests = {}
+    for name, data in files.items():
+        if not _plain(name):
+            raise ReleaseError(f"{name!r}: not a plain file name")
+        data = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+        with open(folder / name, "xb") as f:
+            f.write(data)
+        digests[name] = hashlib.sha256(data).hexdigest()
+    manifest = {"tool": tool, "files": digests}
+    with open(folder / MANIFEST, "x", encoding="utf-8") as f:
+        f.write(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(folder, 0o777 & ~umask)             # mkdtemp's folder is 0o700
+
+
+def _place(new: Path, out: Output) -> None:
+    """Rename the folder ``new`` to ``out.target``; the previous run's folder goes, file by file."""
+    if out.owned is None:
+        os.rename(new, out.target)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{out.tool}-old-", dir=out.target.parent))
+    os.rename(out.target, old)                   # over the empty folder just made
+    try:
+        os.rename(new, out.target)
+    except OSError:
+        os.rename(old, out.target)
+        raise
+    _remove_owned(old, out.owned)
+
+
+def _remove_owned(folder: Path, owned: dict) -> None:
+    """Remove ``folder``'s manifest and the files it lists if unchanged, then the folder if empty.
+
+    A file that is not as written (changed in the meantime) is left, and so is the folder.
+    """
+    for name, digest in owned.items():
+        if _is_as_written(folder / name, digest):
+            os.unlink(folder / name)
+    try:
+        os.unlink(folder / MANIFEST)
+        os.rmdir(folder)
+    except OSError:
+        pass
+
+
+def _remove_temporary(folder: Path) -> None:
+    """Remove the temporary folder this run made (only the files it wrote are in it)."""
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def notebook_paths(source: Path | str = NOTEBOOK_DIR) -> list[Path]:
@@ -136,27 +455,28 @@ def _clean(nb, edition: str):
 
 
 def release(out_dir: Path | str, edition: str = "student", source: Path | str = NOTEBOOK_DIR) -> dict:
-    """Write the ``edition`` of every notebook of ``source`` into ``out_dir``.
+    """Write the ``edition`` of every notebook of ``source`` as the folder ``out_dir``.
 
-    ``out_dir`` is created if needed; notebooks ``NN_name.ipynb`` in it that
-    are not in ``source`` are removed, so the directory holds exactly the
-    series.  Other files in it are left alone.
+    ``out_dir`` is new, empty, or an earlier release's (see :func:`prepare_output`);
+    afterwards it holds exactly the series and the manifest.
 
     Returns
     -------
     dict
         ``{notebook name: number of solutions removed}`` (0 for the teacher edition).
+
+    Raises
+    ------
+    ReleaseError
+        In one line, for a notebook that breaks the convention or a folder that
+        cannot be used; nothing is written then.
     """
     import nbformat
 
     if edition not in EDITIONS:
         raise ReleaseError(f"edition {edition!r}: use one of {', '.join(EDITIONS)}")
+    out = prepare_output(out_dir, "release", source)
     paths = notebook_paths(source)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ReleaseError(f"{out}: exists and is not a directory")
-    if out.exists() and out.resolve() == Path(source).resolve():
-        raise ReleaseError(f"{out}: is the source notebooks' own folder; write the edition elsewhere")
     written, counts = {}, {}
     for p in paths:
         try:
@@ -168,10 +488,5 @@ def release(out_dir: Path | str, edition: str = "student", source: Path | str = 
             nb, removed = strip_solutions(nb, p.name)
         written[p.name] = nbformat.writes(_clean(nb, edition)) + "\n"
         counts[p.name] = removed
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in out.iterdir():
-        if _NAME.match(stale.name) and stale.name not in written:
-            stale.unlink()
-    for fname, text in written.items():
-        (out / fname).write_text(text, encoding="utf-8")
+    write_output(out, written)
     return counts

@@ -17,7 +17,8 @@ import pytest
 
 from nutrunner_helpers import exercises as X
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.edition import NOTEBOOK_DIR, ReleaseError, notebook_paths, release, strip_solutions
+from nutrunner_helpers.edition import (MANIFEST, NOTEBOOK_DIR, ReleaseError, notebook_paths, release,
+                                       strip_solutions)
 
 NOTEBOOKS = notebook_paths()
 
@@ -102,7 +103,7 @@ def editions(tmp_path_factory):
 def test_every_notebook_is_released(editions):
     base, counts = editions
     for ed in ("student", "teacher"):
-        assert sorted(p.name for p in (base / ed).iterdir()) == [p.name for p in NOTEBOOKS]
+        assert sorted(p.name for p in (base / ed).iterdir()) == sorted([MANIFEST, *(p.name for p in NOTEBOOKS)])
     assert all(v == 0 for v in counts["teacher"].values())
 
 
@@ -187,16 +188,20 @@ def test_every_check_says_not_answered_yet_for_none(params, name):
 
 
 def test_release_twice_gives_identical_files(tmp_path, editions):
+    """A re-run replaces its own folder: a notebook of an earlier series goes, the rest is the same bytes."""
     base, _ = editions
+    older = tmp_path / "older_series"
+    older.mkdir()
+    for p in NOTEBOOKS:
+        (older / p.name).write_bytes(p.read_bytes())
+    (older / "99_gone.ipynb").write_bytes(NOTEBOOKS[1].read_bytes())      # a notebook no longer in the series
     for ed in ("student", "teacher"):
-        (tmp_path / ed).mkdir()
-        (tmp_path / ed / "99_gone.ipynb").write_text("{}")      # a notebook no longer in the series
-        (tmp_path / ed / "notes.txt").write_text("mine")
+        release(tmp_path / ed, ed, source=older)
+        assert (tmp_path / ed / "99_gone.ipynb").exists()
         release(tmp_path / ed, ed)
         again = {p.name: p.read_bytes() for p in (base / ed).iterdir()}
-        now = {p.name: p.read_bytes() for p in (tmp_path / ed).iterdir() if p.suffix == ".ipynb"}
+        now = {p.name: p.read_bytes() for p in (tmp_path / ed).iterdir()}
         assert now == again
-        assert (tmp_path / ed / "notes.txt").read_text() == "mine"
 
 
 def test_command(tmp_path, capsys):
