@@ -24,11 +24,10 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from .edition import NOTEBOOK_DIR, ReleaseError, notebook_paths
+from .edition import NOTEBOOK_DIR, ReleaseError, notebook_paths, prepare_output, write_output  # noqa: F401
 
 __all__ = ["MATHJAX_HOST", "SiteError", "build_site", "execute_notebook", "static_outputs"]
 
@@ -166,18 +165,20 @@ def _share_styles(pages: dict) -> dict:
 
 def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int | None = None,
                log=print) -> list[Path]:
-    """Execute every notebook of ``source`` and write the site into ``out_dir``.
+    """Execute every notebook of ``source`` and write the site as the folder ``out_dir``.
 
     Parameters
     ----------
     out_dir : path
-        Created if needed; pages of notebooks no longer in ``source`` are removed.
+        A new folder, an empty one or an earlier site's (see
+        :func:`.edition.prepare_output`), checked before any notebook runs;
+        afterwards it holds exactly this site's files and the manifest.
     source : path
         The folder of ``NN_name.ipynb`` notebooks (default: the workbook's).
     jobs : int, optional
         Notebooks executed at once (default: the number of cores, at most 4).
     log : callable
-        Called with one line per page written.
+        Called with one line per page executed.
 
     Returns
     -------
@@ -187,14 +188,24 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     Raises
     ------
     ReleaseError
-        For a ``source`` or ``out_dir`` that cannot be used (bad input).
+        For a ``source`` or ``out_dir`` that cannot be used (bad input), or an
+        OS error while writing; the folder is then as it was.
     SiteError
         If a notebook fails to execute; then no page is written.
     """
     paths = notebook_paths(source)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ReleaseError(f"{out}: exists and is not a directory")
+    out = prepare_output(out_dir, "site", source)
+    pages = _execute_all(paths, jobs, log)
+    styles = _share_styles(pages)
+    index = pages[paths[0].stem + ".html"]
+    files = {**styles, **pages, "index.html": index,
+             ".nojekyll": ""}                    # GitHub Pages: serve the files as they are
+    write_output(out, files)
+    return [Path(out_dir) / "index.html", *(Path(out_dir) / name for name in pages)]
+
+
+def _execute_all(paths: list[Path], jobs: int | None, log) -> dict:
+    """``{page name: html}`` of every notebook of ``paths``, ``jobs`` at once."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, 4, len(paths)))
     pages = {}
     if jobs == 1:
@@ -205,22 +216,8 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     try:
         for name, html in results:
             pages[name] = html
-            log(f"executed and wrote {name}")
+            log(f"executed {name}")
     finally:
         if jobs > 1:
             pool.shutdown(cancel_futures=True)
-    styles = _share_styles(pages)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in [*out.glob("[0-9][0-9]_*.html"), *out.glob("style-*.css")]:
-        if stale.name not in pages and stale.name not in styles:
-            stale.unlink()
-    for name, css in styles.items():
-        (out / name).write_text(css, encoding="utf-8")
-    written = []
-    for name, html in pages.items():
-        (out / name).write_text(html, encoding="utf-8")
-        written.append(out / name)
-    first = out / (paths[0].stem + ".html")
-    shutil.copyfile(first, out / "index.html")
-    (out / ".nojekyll").write_text("")          # GitHub Pages: serve the files as they are
-    return [out / "index.html", *written]
+    return pages
