@@ -336,7 +336,11 @@ def _place(new: Path, out: Output) -> None:
         os.rename(new, out.target)
         return
     old = Path(tempfile.mkdtemp(prefix=f".{out.tool}-old-", dir=out.target.parent))
-    os.rename(out.target, old)                   # over the empty folder just made
+    try:
+        os.rename(out.target, old)               # over the empty folder just made
+    except OSError:
+        os.rmdir(old)
+        raise
     try:
         os.rename(new, out.target)
     except OSError:
@@ -355,8 +359,11 @@ def _remove_owned(folder: Path, owned: dict) -> None:
             os.unlink(folder / name)
     try:
         os.unlink(folder / MANIFEST)
+    except FileNotFoundError:                    # an empty folder had none
+        pass
+    try:
         os.rmdir(folder)
-    except OSError:
+    except OSError:                              # not empty: what is left is not ours
         pass
 
 
