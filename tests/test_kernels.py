@@ -118,7 +118,7 @@ def json_mismatches(ref, other, path: str = "$", rel: float = REL, abs_floor: fl
     list of (str, object, object)
         ``(path, ref's value, other's value)`` for each difference: a key that
         only one has (its value ``"<missing>"`` in the other), lists of different
-        lengths, different types, any string, bool, None or integer that is not
+        lengths (both whole), different types, any string, bool, None or integer that is not
         equal, and floats outside the tolerance.  Empty when they agree.
     """
     if isinstance(ref, dict) and isinstance(other, dict):
@@ -130,8 +130,8 @@ def json_mismatches(ref, other, path: str = "$", rel: float = REL, abs_floor: fl
                 out += json_mismatches(ref[k], other[k], f"{path}.{k}", rel, abs_floor)
         return out
     if isinstance(ref, list) and isinstance(other, list):
-        if len(ref) != len(other):
-            return [(f"{path}.length", len(ref), len(other))]
+        if len(ref) != len(other):                    # both lists whole: e.g. the nok reasons
+            return [(path, ref, other)]
         out = []
         for i, (a, b) in enumerate(zip(ref, other)):
             out += json_mismatches(a, b, f"{path}[{i}]", rel, abs_floor)
@@ -171,7 +171,8 @@ def test_comparison_passes_round_off():
 
 def test_comparison_fails_a_flipped_verdict():
     flipped = _changed(_DOC, verdict="NOK", nok=["run ended early: chattering (Zeno)"])
-    assert json_mismatches(_DOC, flipped) == [("$.verdict", "OK", "NOK"), ("$.nok.length", 0, 1)]
+    assert json_mismatches(_DOC, flipped) == [("$.verdict", "OK", "NOK"),
+                                                ("$.nok", [], ["run ended early: chattering (Zeno)"])]
 
 
 def test_comparison_fails_1e5_relative():
