@@ -1,4 +1,5 @@
-"""Rounding can change no verdict: the same results under every OpenBLAS kernel family.
+"""Rounding can change no verdict: the same results under every OpenBLAS kernel family,
+and under a perturbation of every input of a tightening by 1e-12 relative.
 
 OpenBLAS picks its kernels for the CPU it runs on; ``OPENBLAS_CORETYPE`` forces
 those of another CPU, which changes the last bits of ``scipy.linalg.expm`` and of
@@ -16,20 +17,30 @@ with the unset run's (:func:`json_mismatches`).  The comparison function itself 
 tested on synthetic pairs in the default suite, so the check cannot pass by
 comparing nothing; and each forced family is checked to be in force (OpenBLAS
 reports its architecture), so it cannot pass by running the same kernels twice.
+
+In the default suite, a hypothesis test moves every float that a tightening reads
+(the motor, drivetrain, screw, tool and supply limits of ``Parameters``, the
+program and the joint) by at most 1e-12 relative, far below any datasheet's
+precision, and asks for the same verdict and the same NOK reasons.
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 import shlex
 import subprocess
 import sys
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
+from types import MappingProxyType
 
 import pytest
+from hypothesis import HealthCheck, Phase, given, note, settings
+from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parents[1]       # the worktree: ``python -m`` imports its package
 
@@ -314,3 +325,122 @@ def test_same_results_under_every_kernel_family(outcomes, family, cmd):
     mismatches = [] if ref.returncode == got.returncode else [("exit code", ref.returncode, got.returncode)]
     mismatches += json_mismatches(ref.doc, got.doc)
     assert not mismatches, describe(cmd.shell, family, mismatches)
+
+
+# -- a perturbation of 1e-12 relative changes no verdict (default suite) -------------------
+#: Relative size of the perturbation: a few thousand ulps, below any printed digit of any input.
+PERTURBATION = 1e-12
+#: The sections of Parameters that a tightening reads (tightening, cascade, program,
+#: screw: ``params.motor``, ``.drivetrain``, ``.screw``, ``.tool.mass``,
+#: ``.tasks["limits"]``); the others (battery, report, materials, the other tasks)
+#: it does not read.
+READ_BY_TIGHTENING = {"motor", "drivetrain", "screw", "tool", "tasks"}
+READ_TASKS = {"limits"}
+
+
+def _rebuild(obj, path: str, factor):
+    """``obj`` with every float ``x`` at a path ``p`` replaced by ``x (1 + factor(p))``.
+
+    Walks frozen dataclasses, tuples and mappings; of :class:`Parameters` only the
+    sections in :data:`READ_BY_TIGHTENING`, of its tasks only :data:`READ_TASKS`.
+    """
+    if isinstance(obj, bool) or obj is None:
+        return obj
+    if isinstance(obj, float):
+        return obj * (1.0 + factor(path))
+    if is_dataclass(obj) and not isinstance(obj, type):
+        names = [f.name for f in fields(obj)]
+        if type(obj).__name__ == "Parameters":
+            names = [n for n in names if n in READ_BY_TIGHTENING]
+        return replace(obj, **{n: _rebuild(getattr(obj, n), f"{path}.{n}", factor) for n in names})
+    if isinstance(obj, tuple):
+        return tuple(_rebuild(x, f"{path}[{i}]", factor) for i, x in enumerate(obj))
+    if isinstance(obj, Mapping):
+        keep = READ_TASKS if path.endswith(".tasks") else set(obj)
+        return MappingProxyType({k: (_rebuild(v, f"{path}[{k!r}]", factor) if k in keep else v)
+                                 for k, v in obj.items()})
+    return obj
+
+
+def float_paths(obj, path: str) -> list:
+    """The paths of every float that :func:`_rebuild` perturbs, in its order."""
+    seen = []
+    _rebuild(obj, path, lambda p: seen.append(p) or 0.0)
+    return seen
+
+
+def perturbed(obj, path: str, rel: dict):
+    """``obj`` with the float at each path ``p`` of ``rel`` times ``1 + rel[p]``."""
+    return _rebuild(obj, path, lambda p: rel.get(p, 0.0))
+
+
+def _tighten(params, joint: str, rel: dict | None = None):
+    """As ``python -m nutrunner_helpers tighten --joint J``, with every input perturbed by ``rel``."""
+    from nutrunner_helpers.program import load_joint, load_program
+    from nutrunner_helpers.tightening import tighten
+
+    rel = rel or {}
+    params = perturbed(params, "params", rel)
+    prog = perturbed(load_program(None, params=params), "program", rel)
+    j = perturbed(load_joint(params, joint, target_torque=prog.final.target_torque), "joint", rel)
+    return tighten(params, prog, j)
+
+
+@functools.lru_cache(maxsize=None)
+def _motor_params(motor: str):
+    from nutrunner_helpers.parameters import load_parameters
+
+    return load_parameters(motor)
+
+
+@functools.lru_cache(maxsize=None)
+def _unperturbed(motor: str, joint: str) -> tuple:
+    r = _tighten(_motor_params(motor), joint)
+    return r.verdict, tuple(r.nok)
+
+
+def _all_paths(motor: str, joint: str) -> list:
+    from nutrunner_helpers.program import load_joint, load_program
+
+    p = _motor_params(motor)
+    prog = load_program(None, params=p)
+    return (float_paths(p, "params") + float_paths(prog, "program")
+            + float_paths(load_joint(p, joint, target_torque=prog.final.target_torque), "joint"))
+
+
+def test_the_perturbation_reaches_every_input_the_tightening_reads():
+    """Not vacuous: the walk finds the motor's resistance, the gears' stiffness, the screw's
+    friction, the supply, the program's speeds and the joint's rate, and moves them."""
+    paths = _all_paths("4490H-024B", "hard")
+    for p in ("params.motor.R", "params.drivetrain.k_t", "params.screw.mu", "params.tool.mass",
+              "params.tasks['limits']['voltage_max']", "program.steps[1].speed",
+              "program.measurement.sample_rate", "joint.spring_rate"):
+        assert p in paths, f"{p} is not perturbed"
+    assert not any(p.startswith(("params.battery", "params.report")) for p in paths)
+    moved = perturbed(_motor_params("4490H-024B"), "params", {"params.motor.R": 1e-12})
+    assert moved.motor.R == _motor_params("4490H-024B").motor.R * (1 + 1e-12) != _motor_params("4490H-024B").motor.R
+
+
+@pytest.mark.parametrize("joint", JOINTS)
+@pytest.mark.parametrize("motor", MOTORS)
+@settings(max_examples=15, deadline=None, database=None, derandomize=True,
+          phases=(Phase.explicit, Phase.generate), suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_a_perturbation_of_1e12_changes_no_verdict(motor, joint, data):
+    """Every input moved by at most 1e-12 relative: the same verdict and the same NOK reasons.
+
+    Fifteen derandomized examples per motor and joint, each one tightening (bounded by
+    the program's step times).  No shrinking: a failure stops at the first example, so
+    the default suite stays fast (shrinking takes a minute or more per failing case);
+    the note lists every perturbed input, and ``phases`` with ``Phase.shrink`` finds a
+    minimal one.
+    """
+    paths = _all_paths(motor, joint)
+    u = data.draw(st.lists(st.floats(-1.0, 1.0), min_size=len(paths), max_size=len(paths)), label="u")
+    rel = {p: PERTURBATION * x for p, x in zip(paths, u) if x}
+    note(f"perturbed (relative): {rel}")
+    ref = _unperturbed(motor, joint)
+    r = _tighten(_motor_params(motor), joint, rel)
+    got = (r.verdict, tuple(r.nok))
+    assert got == ref, (f"tighten {motor} {joint}: {len(rel)} input(s) moved by at most {PERTURBATION:g} relative"
+                        f" change the result from {ref[0]} {list(ref[1])} to {got[0]} {list(got[1])}")
