@@ -57,6 +57,12 @@ REL = 1e-6
 #: 1e-3, is 0.003, where the floor allows 3e-6 relative); so the floor relaxes no number
 #: that carries information by more than a factor of a few.
 ABS_FLOOR = 1e-8
+#: Fields that are an excess over a target in % of the target, ``100 (peak/target - 1)``:
+#: compared through the peak, to ``REL`` of it (1e-4 percentage points).  The soft joint's
+#: 0.149 % overshoot is the difference of two nearly equal torques; the peak agrees to
+#: 2.5e-8 across the kernels (its final step runs 0.92 s in one mode, and the torque is the
+#: difference of two absolute angles of some hundred radians), the overshoot so to 1.7e-5.
+EXCESS_FIELDS = ("overshoot_percent",)
 
 #: The forced families, each with the architectures OpenBLAS may report for it
 #: (threadpoolctl's ``architecture``; the scipy-openblas wheels build Prescott from
@@ -150,6 +156,8 @@ def json_mismatches(ref, other, path: str = "$", rel: float = REL, abs_floor: fl
     if _is_number(ref) and _is_number(other):
         if isinstance(ref, int) and isinstance(other, int):       # counts: n, nok, seed
             return [] if ref == other else [(path, ref, other)]
+        if path.rsplit(".", 1)[-1] in EXCESS_FIELDS:
+            return [] if numbers_agree(float(ref), float(other), 0.0, 100 * rel) else [(path, ref, other)]
         return [] if numbers_agree(float(ref), float(other), rel, abs_floor) else [(path, ref, other)]
     if type(ref) is not type(other) or ref != other:
         return [(path, ref, other)]
@@ -198,7 +206,11 @@ def test_comparison_fails_a_changed_status_type_count_or_key():
     other["results"][0]["workbook"] = 1.0               # NaN against a number
     assert [p for p, _, _ in json_mismatches(_DOC, other)] == [
         "$.overshoot_percent", "$.n", "$.results[0].workbook", "$.results[0].status", "$.extra"]
-    assert json_mismatches(_DOC, _changed(_DOC, overshoot_percent=2e-8)) != []   # above the floor
+    assert json_mismatches(_DOC | {"error": 0.0}, _DOC | {"error": 2e-8}) != []   # above the floor
+    # an overshoot is compared through its peak: 1e-4 percentage points (1e-6 of the peak)
+    base = _DOC["overshoot_percent"] or 0.0
+    assert json_mismatches(_DOC, _changed(_DOC, overshoot_percent=base + 5e-5)) == []
+    assert json_mismatches(_DOC, _changed(_DOC, overshoot_percent=base + 2e-4)) != []
 
 
 def test_the_message_names_command_family_path_and_both_values():

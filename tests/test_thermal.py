@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from nutrunner_helpers import tasks
 from nutrunner_helpers import thermal as th
 from nutrunner_helpers import workshift as ws
 from nutrunner_helpers.exercises_heat import derated_current
@@ -240,11 +239,7 @@ def test_heat_view_says_when_no_rate_is_too_high():
     from nutrunner_helpers.heat_view import HeatPanel
 
     second = load_parameters("3564K-036B")
-    why = ws.failure(ws.cascade_tightening(second))
-    if why:                             # the engine's chattering on this motor: no pulse, so no rate
-        with pytest.raises(tasks.SearchError, match="pulse_from_runs: run 1 of the tightening ended"):
-            HeatPanel(second)
-        pytest.xfail(f"this motor's cascade run ends '{why}' until the solver engine is fixed")
+    assert not ws.failure(ws.cascade_tightening(second)), "the cascade tightening must end normally"
     panel = HeatPanel(second)
     heat, _ = panel.update(rate=2.0)
     assert np.isinf(heat["cascade"][2]) and np.isfinite(heat["report"][2])
