@@ -435,6 +435,17 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early):
     return best
 
 
+def _add(pieces: list, piece: Piece, entered: bool) -> None:
+    """Append a chunk: one piece per stay in a mode (a chunk that continues the mode extends
+    the piece before it), so that the read-outs refine the start of a mode only where it starts."""
+    last = pieces[-1] if pieces else None
+    if entered or last is None or last.M is not piece.M or last.t[-1] != piece.t[0]:
+        pieces.append(piece)
+        return
+    pieces[-1] = Piece(piece.M, np.concatenate([last.t, piece.t[1:]]),
+                       np.concatenate([last.Z, piece.Z[:, 1:]], axis=1), piece.mode)
+
+
 def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
         rtol: float = 1e-10, atol: float = 1e-12, describe: str = "hybrid run"):
     """Run ``system`` from ``(z0[-2], z0)`` in ``mode`` until it stops or ``t_end``.
@@ -498,9 +509,9 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
             best = _first_event(M, tgrid, Z, evs, floors, entered, early) if evs else None
-            entered = False
             if best is None:
-                pieces.append(Piece(M, tgrid, Z, mode))
+                _add(pieces, Piece(M, tgrid, Z, mode), entered)
+                entered = False
                 z, t0 = Z[:, -1], float(t1)
                 if blown:
                     status = "unstable"
@@ -509,7 +520,8 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             te, k, tau, name = best
             ze = expm(M * tau) @ Z[:, k - 1]
             ze[-2] = te
-            pieces.append(Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode))
+            _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
+            entered = False
         else:
             te, ze, name, piece = _ivp_piece(M, z, t0, t_end, h, evs, floors, method, rtol, atol)
             pieces.append(Piece(M, piece[0], piece[1], mode))

@@ -29,7 +29,7 @@ _FAST_STEPS = 2        # grid steps after a switch that are always looked into
 _SUB = 16              # sub-steps per looked-into step
 _POLISH = 3            # extremum candidates of each kind solved exactly, best estimates first
 _LOG_LEVELS = 30       # log-spaced points after a switch: down to 2**-30 of the first step
-_ANCHOR = 6            # log-spaced levels between two propagators from expm
+_ANCHOR = 10           # log-spaced levels between two propagators from expm (2**10 round-offs at most)
 _NOISE = 1e-9          # of the largest |derivative| on a piece: below it, a sign change is round-off
 _ROUNDOFF = 1e-14      # of a piece's largest |value|: a root finder stops there
 
@@ -347,14 +347,45 @@ def refine(M, times, Z, h_max):
 
 def _hermite_root(d0, d1, s0, s1, h):
     """Root in (0, h) of the cubic Hermite interpolant of a function with values
-    ``d0, d1`` and slopes ``s0, s1`` at 0 and h (``d0 * d1 < 0``); a start for Newton."""
-    # p(u) = d0 h00 + h s0 h10 + d1 h01 + h s1 h11, u in [0, 1]
+    ``d0, d1`` and slopes ``s0, s1`` at 0 and h (``d0 * d1 < 0``); a start for Newton.
+
+    Safeguarded Newton on the cubic in plain floats (the first root from 0 on,
+    where the interpolant first changes sign; a few microseconds, against some
+    hundred for ``np.roots``)."""
+    # p(u) = d0 h00 + h s0 h10 + d1 h01 + h s1 h11 = c3 u^3 + c2 u^2 + c1 u + d0, u in [0, 1]
     c3 = 2 * d0 + h * s0 - 2 * d1 + h * s1
     c2 = -3 * d0 - 2 * h * s0 + 3 * d1 - h * s1
     c1 = h * s0
-    roots = np.roots([c3, c2, c1, d0]) if abs(c3) > 1e-300 else np.roots([c2, c1, d0])
-    real = [r.real for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < 1.0]
-    return h * min(real) if real else h * d0 / (d0 - d1)
+    p = lambda u: ((c3 * u + c2) * u + c1) * u + d0
+    # the first sign change on a scan fine enough for a cubic's three roots at most
+    lo, plo = 0.0, d0
+    hi = 1.0
+    for k in range(1, 9):
+        u = k / 8.0
+        pu = p(u)
+        if (pu > 0) != (plo > 0) or pu == 0.0:
+            hi = u
+            break
+        lo, plo = u, pu
+    phi = p(hi)
+    u = lo - plo * (hi - lo) / (phi - plo) if phi != plo else 0.5 * (lo + hi)
+    for _ in range(30):
+        pu = p(u)
+        if pu == 0.0:
+            break
+        if (pu > 0) == (plo > 0):
+            lo, plo = u, pu
+        else:
+            hi = u
+        dp = (3 * c3 * u + 2 * c2) * u + c1
+        un = u - pu / dp if dp != 0.0 else 0.5 * (lo + hi)
+        if not (lo < un < hi):
+            un = 0.5 * (lo + hi)
+        if abs(un - u) <= 1e-12:
+            u = un
+            break
+        u = un
+    return h * u
 
 
 def _critical_points(M, tf, Zf, row, select=None):
@@ -435,8 +466,9 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
     tf, Zf = refined if refined is not None else refine(M, times, Z, h_max)
     G = row @ Zf
     rM = row @ M
+    rMM = rM @ M
     D = rM @ Zf
-    DD = (rM @ M) @ Zf
+    DD = rMM @ Zf
     dts = np.diff(tf)
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
     change = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _NOISE * d_scale)
@@ -459,17 +491,19 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
             s_h, v = est[j]
             kind = "max" if D[j] > 0 else "min"
             z0 = Zf[:, j]
+            seen = {}
 
-            def f(s, z0=z0):
-                z = expm(M * s) @ z0
-                return float(rM @ z), float((rM @ M) @ z)
+            def f(s, z0=z0, seen=seen):
+                z = seen[s] = expm(M * s) @ z0
+                return float(rM @ z), float(rMM @ z)
 
             try:
                 s = rtsafe(f, 0.0, float(dts[j]), float(D[j]), float(D[j + 1]), tol=1e-9, x0=s_h,
                            maxiter=12, ftol=_ROUNDOFF * d_scale)
             except ValueError:
                 continue
-            y = float(row @ (expm(M * s) @ z0))
+            z_s = seen[s] if s in seen else expm(M * s) @ z0      # the last Newton point, usually
+            y = float(row @ z_s)
             t_c = float(tf[j] + s)
             if kind == "max" and y > best["max"][1]:
                 best["max"] = (t_c, y)
