@@ -147,37 +147,61 @@ def guard(events, t_end) -> str | None:
 
 
 # -- which way the state goes off a surface ---------------------------------------------------
-def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
-    """``(sign, on_surface, floor)`` of the event function ``g = row @ z`` under ``z' = M z``.
+_SCALES: dict = {}
 
-    ``sign`` is +1 if ``g`` is beyond 0 or leaves now, -1 if it is inside or
-    moves inward, 0 if it stays on the surface to the order looked at.  The
-    terms of ``g``'s Taylor series over the time ``tau = 1e-3/||M||``,
-    ``c_k = row M^k z tau^k/k!``, are compared with the magnitudes they are
-    computed from, ``a_k = |row| |M|^k |z| tau^k/k!``: a term counts only
-    where it exceeds ``_SIDE_TOL`` of the largest ``a_k`` (the round-off of the
-    state and of the sums, on the mode's own time scale).  ``floor`` is that
-    round-off level: below it, a function that starts on its surface is
-    still on it.
-    """
+
+def _scales(M):
+    """``(|M|, tau)`` of a mode matrix, kept for the matrices that recur."""
+    hit = _SCALES.get(id(M))
+    if hit is not None and hit[0] is M:
+        return hit[1], hit[2]
     aM = np.abs(M)
     norm = float(np.max(aM.sum(axis=1)))
     tau = 1e-3 / norm if norm > 0 else 1.0
-    r, a, az = row, np.abs(row), np.abs(z)
-    terms, scale, w = [], 0.0, 1.0
+    if len(_SCALES) > 512:
+        _SCALES.clear()
+    _SCALES[id(M)] = (M, aM, tau)
+    return aM, tau
+
+
+def sides(M, R, z, orders: int = _SIDE_ORDERS):
+    """``(sign, on_surface, floor)`` of the event functions ``g = R @ z`` (one per row) under ``z' = M z``.
+
+    ``sign`` is +1 where ``g`` is beyond 0 or leaves now, -1 where it is
+    inside or moves inward, 0 where it stays on the surface to the order
+    looked at.  The terms of each ``g``'s Taylor series over the time
+    ``tau = 1e-3/||M||``, ``c_k = R M^k z tau^k/k!``, are compared with the
+    magnitudes they are computed from, ``a_k = |R| |M|^k |z| tau^k/k!``: a term
+    counts only where it exceeds ``_SIDE_TOL`` of the largest ``a_k`` (the
+    round-off of the state and of the sums, on the mode's own time scale).
+    ``floor`` is that round-off level: below it, a function that starts on its
+    surface is still on it.
+    """
+    aM, tau = _scales(M)
+    r, a, az = R, np.abs(R), np.abs(z)
+    terms = np.empty((orders + 1, R.shape[0]))
+    scale = np.zeros(R.shape[0])
+    w = 1.0
     for k in range(orders + 1):
         if k:
             r, a = r @ M, a @ aM
             w *= tau / k
-        terms.append(w * float(r @ z))
-        scale = max(scale, w * float(a @ az))
+        terms[k] = w * (r @ z)
+        scale = np.maximum(scale, w * (a @ az))
     floor = _SIDE_TOL * scale
-    for k, c in enumerate(terms):
-        if c > floor:
-            return 1, k > 0, floor
-        if c < -floor:
-            return -1, k > 0, floor
-    return 0, True, floor
+    sig = np.abs(terms) > floor                       # the significant terms of each function
+    first = np.argmax(sig, axis=0)
+    any_sig = sig.any(axis=0)
+    lead = terms[first, np.arange(R.shape[0])]
+    sign = np.where(any_sig, np.sign(lead), 0).astype(int)
+    on = ~any_sig | (first > 0)
+    return sign, on, floor
+
+
+def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
+    """:func:`sides` of one event function ``row @ z``."""
+    sign, on, floor = sides(M, row[None, :], z, orders)
+    return int(sign[0]), bool(on[0]), float(floor[0])
 
 
 def _floor(row, Z) -> float:
@@ -313,15 +337,14 @@ def _settle(view, mode, t, z, events, t_end, came_from=None):
     while True:
         M = view.matrix(mode)
         fire, floors = None, {}
-        for ev in view.events(mode):
-            if ev.clock:
-                continue
-            sign, on, floor = side(M, ev.direction * ev.row, z)
-            if sign > 0:
-                fire = ev.name
-                break
-            if on:
-                floors[ev.name] = floor
+        evs = [ev for ev in view.events(mode) if not ev.clock]
+        if evs:
+            sign, on, floor = sides(M, np.array([ev.direction * ev.row for ev in evs]), z)
+            leave = np.flatnonzero(sign > 0)
+            if leave.size:
+                fire = evs[int(leave[0])].name          # the first in the system's order
+            else:
+                floors = {ev.name: float(f) for ev, o, f in zip(evs, on, floor) if o}
         if fire is None:
             return mode, floors, False, None
         new, stop = view.apply(fire, t, z, mode)
@@ -370,12 +393,6 @@ def _piece(M, z0, t0, t1, h, phis: dict):
         Z = np.column_stack([z0, Z_in, z_last])
     Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift)
     return times, Z
-
-
-def _levels(M, dt: float) -> int:
-    """Log-spaced levels that reach below the fastest time scale of ``M`` (``1/||M||``)."""
-    scale = float(np.linalg.norm(M, np.inf)) * dt
-    return int(min(30, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
 
 
 def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
@@ -505,7 +522,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
             if entered and len(tgrid) > 1 and tgrid[1] > tgrid[0]:
                 dt0 = float(tgrid[1] - tgrid[0])
-                early = _pw.log_points(M, Z[:, 0], dt0, levels=_levels(M, dt0))
+                early = _pw.log_points(M, Z[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
             best = _first_event(M, tgrid, Z, evs, floors, entered, early) if evs else None

@@ -81,21 +81,29 @@ def first_beyond(times, Z, events):
     return first, (times[k_first] if k_first < Z.shape[1] else np.inf)
 
 
-def log_points(M, z0, dt, levels: int = _LOG_LEVELS):
+def log_levels(M, dt: float) -> int:
+    """Log-spaced levels that reach below the fastest time scale of ``M`` (``1/||M||``) from ``dt``."""
+    scale = float(np.linalg.norm(M, np.inf)) * dt
+    return int(min(_LOG_LEVELS, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
+
+
+def log_points(M, z0, dt, levels: int = _LOG_LEVELS, anchor: int = _ANCHOR):
     """``(taus, Z)`` at ``dt * 2**-j`` for j = levels .. 0 after a switch.
 
     A switch excites modes on every time scale, from the stiff microseconds to
     the grid step; these points resolve a transient near the start of a piece
     whatever the output grid is.  Each squaring doubles the relative error of
     a propagator, so the points come from ``expm`` anew every ``_ANCHOR``
-    levels and by squaring in between: the error stays below ``2**_ANCHOR``
-    round-offs (30 squarings from the smallest step would reach 1e-7).
+    levels and by squaring in between: the error stays below ``2**anchor``
+    round-offs (30 squarings from the smallest step would reach 1e-7).  The
+    event search's scan takes ``anchor=20`` (detection only: the state at an
+    event is computed again from an exact sample).
     """
     taus = dt * 2.0 ** (np.arange(-levels, 1))
     cols = []
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(levels + 1):
-            P = expm(M * taus[i]) if i % _ANCHOR == 0 else P @ P
+            P = expm(M * taus[i]) if i % anchor == 0 else P @ P
             cols.append(P @ z0)
     return taus, np.column_stack(cols)
 
@@ -321,7 +329,7 @@ def refine(M, times, Z, h_max):
                      np.maximum(1, np.ceil(dts / h_max - 1e-9) if math.isfinite(h_max) else 1)).astype(int)
     t_parts, z_parts = [times], [Z]
     if dts[0] > 0:
-        taus, Zl = log_points(M, Z[:, 0], float(dts[0]))
+        taus, Zl = log_points(M, Z[:, 0], float(dts[0]), levels=log_levels(M, float(dts[0])))
         t_parts.append(times[0] + taus[:-1])
         z_parts.append(Zl[:, :-1])
     keys = np.round(dts / max(float(np.max(dts)), 1e-300), 9)
