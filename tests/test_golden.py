@@ -28,6 +28,10 @@ CASES = [(f"report_{m}", ["report", "--format", "json", "--motor", m], {}) for m
     (f"tighten_{m}_{j}", ["tighten", "--joint", j, "--format", "json"], {"NUTRUNNER_MOTOR": m})
     for m in MOTORS for j in ("hard", "soft", "m8")]
 RTOL, ATOL = 1e-9, 1e-9
+#: Differences of nearly equal numbers, compared through the numbers they are made of:
+#: ``overshoot_percent = 100 (peak/target - 1)`` to RTOL of the peak (1e-7 percentage
+#: points), ``rel_diff = workbook/report - 1`` to RTOL of the workbook's value.
+EXCESS = {"overshoot_percent": 100.0, "rel_diff": 1.0}
 
 
 def differences(a, b, path="", rtol=RTOL, atol=ATOL) -> list[str]:
@@ -47,7 +51,11 @@ def differences(a, b, path="", rtol=RTOL, atol=ATOL) -> list[str]:
             out += differences(x, y, f"{path}[{i}]", rtol, atol)
     elif isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool) \
             and not isinstance(b, bool):
-        if not abs(a - b) <= rtol * max(abs(a), abs(b)) + atol:
+        key = path.rsplit("/", 1)[-1]
+        if key in EXCESS:
+            if not abs(a - b) <= rtol * EXCESS[key] * (1 + abs(a) / EXCESS[key]):
+                out.append(f"{path}: {a!r} vs {b!r}")
+        elif not abs(a - b) <= rtol * max(abs(a), abs(b)) + atol:
             out.append(f"{path}: {a!r} vs {b!r}")
     elif a != b:
         out.append(f"{path}: {a!r} vs {b!r}")
@@ -68,6 +76,8 @@ def test_the_comparison_can_fail():
     assert differences(base, base | {"x": [1.0, 2.0 * (1 + 1e-8)]})
     assert differences(base, base | {"x": [1.0]})
     assert differences(base, base | {"n": 0.0})
+    assert differences({"overshoot_percent": 0.15}, {"overshoot_percent": 0.15 + 5e-8}) == []
+    assert differences({"overshoot_percent": 0.15}, {"overshoot_percent": 0.15 + 5e-7})
 
 
 @pytest.mark.parametrize("name,args,env", CASES, ids=[c[0] for c in CASES])
