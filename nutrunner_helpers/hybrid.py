@@ -72,6 +72,7 @@ _RATE_WINDOW = 60       # rate: this many events ...
 _MAX_RATE = 2e4         # ... at more than this many events per simulated second
 WALL_LIMIT = 60.0       # s of wall time: a safety net that raises, never a result
 _SIDE_TOL = 1e-9        # a term below this share of its own terms' magnitude is round-off
+_REST_TOL = 1e-10       # a state at rest to this share of its rates' terms holds until a clock event
 _SIDE_ORDERS = 4        # derivatives looked at before a function counts as staying on its surface
 
 #: Grid steps solved per chunk: a mode that lasts long is solved in chunks, so
@@ -121,6 +122,8 @@ class Piece:
     t: np.ndarray
     Z: np.ndarray
     mode: Any
+    rest: bool = False          # the state is at rest (``M z = 0`` but for the clock): held exactly
+
 
 
 class Sliding(NamedTuple):
@@ -452,6 +455,39 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early):
     return best
 
 
+_SLOWEST: dict = {}
+
+
+def _slowest(M) -> float:
+    """The slowest time constant [s] of a mode's dynamics, ``1/min |lambda|`` over its
+    eigenvalues that do not vanish (kept per matrix)."""
+    hit = _SLOWEST.get(id(M))
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    n = M.shape[0] - 2
+    lam = np.abs(np.linalg.eigvals(M[:n, :n]))
+    lam = lam[lam > 1e-9 * max(1.0, float(lam.max(initial=0.0)))]
+    tau = 1.0 / float(lam.min()) if lam.size else math.inf
+    if len(_SLOWEST) > 512:
+        _SLOWEST.clear()
+    _SLOWEST[id(M)] = (M, tau)
+    return tau
+
+
+def _at_rest(M, z, zmax) -> bool:
+    """The state is an equilibrium of its mode to round-off: over the mode's slowest time
+    constant, each rate ``(M z)_i`` (but the clock's) moves its state by less than
+    ``_REST_TOL`` of the largest magnitude ``zmax_i`` that state has had in the run.  Then
+    nothing moves, no event function can reach its surface, and the state holds, to that
+    level, until the next clock event (a stalled drive, a brake that has stopped the
+    spindle)."""
+    n = M.shape[0] - 2
+    tau = _slowest(M)
+    if not math.isfinite(tau):
+        return False
+    return bool(np.all(np.abs(M[:n] @ z) * tau <= _REST_TOL * zmax[:n]))
+
+
 def _add(pieces: list, piece: Piece, entered: bool) -> None:
     """Append a chunk: one piece per stay in a mode (a chunk that continues the mode extends
     the piece before it), so that the read-outs refine the start of a mode only where it starts."""
@@ -507,9 +543,20 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
         return pieces, events, status_g
     entered = True
     window = FIRST_WINDOW
+    zmax = np.abs(z)
     while t0 < t_end * (1 - 1e-12):
         M = view.matrix(mode)
         evs = view.events(mode)
+        if method == "exact" and not entered and _at_rest(M, z, zmax):
+            # nothing moves, so no event function does: the state holds until the next clock event
+            t1 = min([t_end] + [float(-e.row[-1] / e.row[-2]) for e in evs if e.clock
+                                and -e.row[-1] / e.row[-2] > t0])
+            z1 = z.copy()
+            z1[-2] = t1
+            pieces.append(Piece(M, np.array([t0, t1]), np.column_stack([z, z1]), mode, rest=True))
+            z, t0 = z1, t1
+            entered = True                      # the clock event at t1 (if any) is found at once
+            continue
         if method == "exact":
             t1 = min(h * (math.floor(t0 / h * (1 + 1e-12)) + window), t_end)    # on the output grid
             window = min(2 * window, WINDOW)
@@ -517,6 +564,8 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
             finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:-2]), axis=0) < 1e12)
             blown = not finite.all()
+            if not blown:
+                zmax = np.maximum(zmax, np.max(np.abs(Z), axis=1))
             if blown:            # an unstable mode: look for an event before it blows up
                 K = max(1, int(np.argmin(finite)) - 1)
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
@@ -741,7 +790,7 @@ class SimResult:
         cache = self.__dict__.setdefault("_refined_cache", {})
         key = id(piece)
         if key not in cache:
-            cache[key] = _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
+            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
         return cache[key]
 
     def extremum(self, signal, kind: str = "max", t_from: float = -np.inf, t_to: float = np.inf):

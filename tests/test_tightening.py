@@ -273,3 +273,22 @@ def test_a_badly_damped_speed_loop_is_named_a_limit_cycle(params):
     r = tightening.tighten(params, joint="hard", a=1.2)
     assert not r.ok and any(x.startswith("limit cycle") for x in r.nok)
     assert tightening.tighten(params, joint="hard", a=1.5).ok
+
+
+def test_a_long_quiet_step_costs_nothing(params):
+    """Work follows the simulated events, not the step times: a final step of 1e5 s whose target
+    the drive cannot reach (it stalls at the current limit), and a brake of 1e5 s, hold the state
+    at rest once it has settled, so they give as many samples as a run of seconds."""
+    import dataclasses
+
+    prog = load_program(None, params=params)
+    normal = tightening.tighten(params, prog, joint="hard")
+    stall = tightening.tighten(params, prog.with_final(max_time=1e5, target_torque=60.0), joint="hard")
+    assert stall.verdict == "NOK" and any("not done within" in r for r in stall.nok)
+    assert stall.sim.t[-1] > 1e5 and len(stall.sim.t) < 20 * len(normal.sim.t)
+    long_brake = tightening.tighten(params, dataclasses.replace(prog, brake=dataclasses.replace(prog.brake, duration=1e5)),
+                         joint="hard")
+    assert long_brake.verdict == normal.verdict == "OK"
+    assert long_brake.final_torque == pytest.approx(normal.final_torque, rel=1e-9)
+    assert long_brake.peak_torque == pytest.approx(normal.peak_torque, rel=1e-9)
+    assert len(long_brake.sim.t) < 20 * len(normal.sim.t)
