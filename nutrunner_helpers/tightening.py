@@ -46,7 +46,8 @@ import numpy as np
 from . import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
 from .parameters import Parameters, load_values
-from .program import Joint, Program, load_joint, load_program, report_joint
+from .program import (Joint, Program, angle_window, joint_problems, load_joint, load_program, report_joint,
+                      shown, torque_window)
 
 __all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
            "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
@@ -137,6 +138,7 @@ class _Ctx:
     t_shutoff: float | None = None
     t_brake: float | None = None
     step_log: list = field(default_factory=list)
+    reached: int = 0                                  # the last step index the run entered
 
 
 class TighteningModel:
@@ -343,6 +345,13 @@ class TighteningModel:
             ev.append(E("do", _T - t_p * _ONE, +1, clock=True))
         return ev
 
+    @staticmethod
+    def current_limited(mode: Mode) -> bool:
+        """The drive holds its current limit: the current reference is saturated and the
+        current loop follows it (the voltage is not saturated).  The controller knows both;
+        the motor's torque is then fixed, so a falling gradient tells nothing of the joint."""
+        return mode.sw != 0 and mode.su == 0
+
     def _gradient_row(self, mode: Mode, ratio_g: float) -> np.ndarray:
         """``d(measured torque)/dt - g * d(measured angle)/dt`` as a row (mode's dynamics)."""
         return self.row_meas @ self.matrix(mode) - ratio_g * (self.w1r / self.tun.n)
@@ -364,10 +373,10 @@ class TighteningModel:
         if "shutoff" not in det:
             if step.until == "target_torque":
                 ev.append(E("det_shutoff", self.row_meas - step.target_torque * _ONE, +1))
-            elif step.until == "angle":
+            elif step.until == "angle" and ctx.angle_snug is not None:
                 ev.append(E("det_shutoff", self.row_angle - (ctx.angle_snug + step.angle) * _ONE, +1))
             elif step.until == "yield":
-                if ctx.armed:
+                if ctx.armed and not self.current_limited(mode):
                     ev.append(E("det_shutoff", self._gradient_row(mode, step.yield_ratio * ctx.g0), -1))
                 else:
                     ev.append(E("arm", angle_from_step - step.gradient_arm_angle * _ONE, +1))
@@ -409,23 +418,26 @@ class TighteningModel:
         if name == "det_limit":
             ctx.detected.add("limit")
             ctx.pending.append((ts_next, "abort",
-                                f"{step.name}: torque above the rundown limit {step.torque_limit:.4g} N m "
+                                f"{shown(step.name)}: torque above the rundown limit {step.torque_limit:.4g} N m "
                                 "(cross-thread check)"))
             return mode, False
         if name == "det_shutoff":
             ctx.detected.add("shutoff")
-            ctx.pending.append((ts_next + self.delay, "shutoff", ""))
+            if mode.step + 1 < len(self.program.steps):
+                ctx.pending.append((ts_next, "next", ""))          # an intermediate step: on to the next
+            else:
+                ctx.pending.append((ts_next + self.delay, "shutoff", ""))
             return mode, False
         if name == "det_angle_max":
             ctx.detected.add("angle_max")
-            ctx.pending.append((ts_next, "abort", f"{step.name}: angle above the window's "
+            ctx.pending.append((ts_next, "abort", f"{shown(step.name)}: angle above the window's "
                                 f"{math.degrees(step.angle_max):.4g} degrees from snug"))
             return mode, False
         if name == "timeout":
-            ctx.nok.append(f"{step.name}: not done within its {step.max_time:.4g} s")
-            return self._to_brake(t, mode, "timeout"), False
+            ctx.nok.append(self._timeout_reason(step, mode))
+            return self._to_brake(t, z, mode, "timeout"), False
         if name == "brake_end":
-            self._log_step("brake", ctx.t_brake, t, "brake time")
+            self._log_step("brake", ctx.t_brake, t, "brake time", z)
             return mode, True
         if name == "do":
             k = int(np.argmin([p[0] for p in ctx.pending]))
@@ -433,41 +445,62 @@ class TighteningModel:
             if action == "snug":
                 ctx.angle_snug = float(self.row_angle @ z)
                 ctx.t_snug = t
-                self._log_step(step.name, ctx.t_step, t, "snug")
-                self._check_step_angle(step, z)
-                if mode.step + 1 >= len(self.program.steps):
-                    return self._to_brake(t, mode, "snug"), False
-                ctx.t_step, ctx.angle_step = t, ctx.angle_snug
-                ctx.armed, ctx.g0 = False, None
-                ctx.detected = set()
-                ctx.pending = [p for p in ctx.pending if p[1] != "abort"]
-                return mode._replace(step=mode.step + 1), False
+                return self._next_step(t, z, mode, "snug")
+            if action == "next":
+                return self._next_step(t, z, mode, _ENDED_BY[step.until])
             if action == "shutoff":
                 ctx.t_shutoff = t
-                self._check_step_angle(step, z)
-                return self._to_brake(t, mode, "shut-off"), False
+                return self._to_brake(t, z, mode, "shut-off"), False
             ctx.nok.append(text)
-            return self._to_brake(t, mode, "abort"), False
+            return self._to_brake(t, z, mode, "abort"), False
         raise ValueError(f"tightening: unknown event {name!r}")
+
+    def _next_step(self, t: float, z: np.ndarray, mode: Mode, why: str):
+        """End the current step (its angle window checked) and start the next one."""
+        ctx, step = self.ctx, self.program.steps[mode.step]
+        self._log_step(step.name, ctx.t_step, t, why, z)
+        self._check_step_angle(step, z)
+        if mode.step + 1 >= len(self.program.steps):
+            return self._to_brake(t, z, mode, why, logged=True), False
+        ctx.t_step, ctx.angle_step = t, float(self.row_angle @ z)
+        ctx.armed, ctx.g0 = False, None
+        ctx.detected = set()
+        ctx.pending = [p for p in ctx.pending if p[1] != "abort"]
+        ctx.reached = mode.step + 1
+        return mode._replace(step=mode.step + 1), False
+
+    def _timeout_reason(self, step, mode: Mode) -> str:
+        text = f"{shown(step.name)}: not done within its {step.max_time:.4g} s"
+        if step.until == "yield" and self.current_limited(mode):
+            text += (f" (the drive held its current limit {self.tun.i_max:.4g} A: a stall, which is not "
+                     "read as yield)")
+        return text
 
     def _check_step_angle(self, step, z) -> None:
         if self.ctx.angle_snug is None:
             return
         turned = float(self.row_angle @ z) - self.ctx.angle_snug
         if step.angle_min is not None and turned < step.angle_min:
-            self.ctx.nok.append(f"{step.name}: angle {math.degrees(turned):.4g} degrees from snug, below "
+            self.ctx.nok.append(f"{shown(step.name)}: angle {math.degrees(turned):.4g} degrees from snug, below "
                                 f"the window's {math.degrees(step.angle_min):.4g} degrees")
         if step.angle_max is not None and turned > step.angle_max and "angle_max" not in self.ctx.detected:
-            self.ctx.nok.append(f"{step.name}: angle {math.degrees(turned):.4g} degrees from snug, above "
+            self.ctx.nok.append(f"{shown(step.name)}: angle {math.degrees(turned):.4g} degrees from snug, above "
                                 f"the window's {math.degrees(step.angle_max):.4g} degrees")
 
-    def _log_step(self, name, t0, t1, ended_by) -> None:
-        self.ctx.step_log.append({"name": name, "t_start": float(t0), "t_end": float(t1), "ended_by": ended_by})
+    def _log_step(self, name, t0, t1, ended_by, z) -> None:
+        """One line of the step log: its times [s], what ended it, and the measured torque
+        [N m] and angle from snug [deg] (None before snug) at its end."""
+        snug = self.ctx.angle_snug
+        self.ctx.step_log.append({
+            "name": name, "t_start": float(t0), "t_end": float(t1), "ended_by": ended_by,
+            "torque_end_Nm": float(self.row_meas @ z),
+            "angle_end_deg": None if snug is None else math.degrees(float(self.row_angle @ z) - snug)})
 
-    def _to_brake(self, t: float, mode: Mode, why: str) -> Mode:
+    def _to_brake(self, t: float, z: np.ndarray, mode: Mode, why: str, logged: bool = False) -> Mode:
         ctx = self.ctx
         if mode.phase != "brake":
-            self._log_step(self.program.steps[mode.step].name, ctx.t_step, t, why)
+            if not logged:
+                self._log_step(self.program.steps[mode.step].name, ctx.t_step, t, why, z)
             ctx.t_brake = t
             ctx.pending = []
         if self.program.brake.mode == "short_circuit":
@@ -541,7 +574,7 @@ class TighteningResult:
         """A JSON-able summary (SI units, with degrees for angles)."""
         deg = (lambda a: None if a is None else math.degrees(a))
         return {
-            "program": self.program.name, "joint": self.joint.name, "verdict": self.verdict,
+            "program": shown(self.program.name), "joint": shown(self.joint.name), "verdict": self.verdict,
             "nok": list(self.nok),
             "final_speed_rpm": self.program.final.speed * 30 / math.pi,
             "target_torque_Nm": self.target_torque,
@@ -549,8 +582,10 @@ class TighteningResult:
             "shutoff_torque_Nm": self.shutoff_torque,
             "overshoot_percent": None if self.overshoot is None else 100 * self.overshoot,
             "final_angle_deg": deg(self.final_angle), "shutoff_time_s": self.shutoff_time,
+            "torque_window_Nm": list(torque_window(self.program.final)),
+            "angle_window_deg": [deg(a) for a in angle_window(self.program.final)],
             "peak_current_A": self.sim.peak("current"), "current_limit_A": self.tuning.i_max,
-            "steps": [dict(s) for s in self.steps],
+            "steps": [{**s, "name": shown(s["name"])} for s in self.steps],
             "status": self.sim.status,
         }
 
@@ -597,7 +632,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         changes["speed"] = float(final_speed)
     if target_torque is not None:
         if prog.final.until != "target_torque":
-            raise ValueError(f"tighten: the program {prog.name!r} does not shut off on a target torque")
+            raise ValueError(f"tighten: the program {shown(prog.name)} does not shut off on a target torque")
         changes["target_torque"] = float(target_torque)
     if changes:
         prog = prog.with_final(**changes)
@@ -605,12 +640,13 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         prog = prog.with_step(prog.steps[0].name, snug_torque=float(snug_torque))
     for i, s in enumerate(prog.steps):
         if not (s.speed > 0 and math.isfinite(s.speed)):
-            raise ValueError(f"tighten: step {s.name!r}: the speed must be positive, got {s.speed!r}")
+            raise ValueError(f"tighten: step {shown(s.name)}: the speed must be positive, got {s.speed!r}")
         if (s.until == "yield" or s.snug_gradient is not None) and not s.gradient_arm_angle > 0:
-            raise ValueError(f"tighten: step {s.name!r}: a gradient is measured from an arming angle on "
+            raise ValueError(f"tighten: step {shown(s.name)}: a gradient is measured from an arming angle on "
                              "(the drive settles after a step change); set gradient_arm_angle > 0")
     target = prog.final.target_torque
     jt = joint if isinstance(joint, Joint) else load_joint(params, joint, target_torque=target)
+    _refuse(prog, jt, from_snug)
     tun = cascade_tuning(params, t_sigma=t_sigma, a=a, i_max=i_max)
     model = TighteningModel(params, prog, jt, tun, tool_body(params), transducer_gain=transducer_gain,
                             delay=delay, battery_resistance=battery_resistance, supply=supply)
@@ -655,10 +691,71 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     shut_torque = sim.at("torque_measured", t_off) if t_off is not None else None
     angle = (float(sim.at("angle_measured", float(t[-1]))) - ctx.angle_snug
              if ctx.angle_snug is not None else None)
+    if ctx.reached == last or from_snug:
+        nok += window_reasons(prog.final, float(reported), angle, shut_off=t_off is not None,
+                              angle_max_seen="angle_max" in ctx.detected)
     return TighteningResult(verdict="OK" if not nok else "NOK", nok=nok, final_torque=float(reported),
                             peak_torque=float(peak), shutoff_torque=shut_torque, final_angle=angle,
                             shutoff_time=t_off, snug_time=ctx.t_snug, steps=list(ctx.step_log), sim=sim,
                             program=prog, joint=jt, tuning=tun, target_torque=target)
+
+
+#: How the step log names the end of an intermediate step, by its stop condition.
+_ENDED_BY = {"snug": "snug", "target_torque": "target torque", "angle": "angle", "yield": "yield"}
+
+def _refuse(prog: Program, joint: Joint, from_snug: bool) -> None:
+    """Refuse, before the run, a program that cannot give a verdict on this joint (one line)."""
+    problems = joint_problems(prog, joint)
+    if not from_snug and prog.steps[0].until != "snug":
+        problems += [f"steps[{i}].{key}: an angle is measured from snug, and the program has no snug step"
+                     for i, s in enumerate(prog.steps) for key in ("angle", "angle_min", "angle_max")
+                     if getattr(s, key) is not None]
+    if problems:
+        raise ValueError(f"tighten: program {shown(prog.name)}: {problems[0]}")
+
+
+def window_reasons(step, torque: float, angle: float | None, shut_off: bool = True,
+                   angle_max_seen: bool = False) -> list:
+    """The final step's windows against the reported values, one NOK line per miss.
+
+    Parameters
+    ----------
+    step : program.Step
+        The final step (its :func:`program.torque_window` and angle window).
+    torque : float
+        The reported final torque [N m]: the peak of the measured torque.
+    angle : float or None
+        The reported angle from snug [rad] (None: no snug was found).
+    shut_off : bool
+        Whether the step shut off; a step that did not already has its reason,
+        and its torque is checked only against the window's top.
+    angle_max_seen : bool
+        The run already stopped on the angle window's top (its reason is given).
+    """
+    name, out = shown(step.name), []
+    lo, hi = torque_window(step)
+    if lo is not None and torque < lo and shut_off:
+        out.append(f"{name}: final torque {torque:.4g} N m below the torque window {lo:.4g} .. "
+                   f"{_fmt(hi)} N m")
+    if hi is not None and torque > hi:
+        out.append(f"{name}: final torque {torque:.4g} N m above the torque window {_fmt(lo)} .. "
+                   f"{hi:.4g} N m")
+    a_lo, a_hi = angle_window(step)
+    if (a_lo is not None or a_hi is not None) and angle is None:
+        out.append(f"{name}: no angle from snug (snug was not found), so the angle window is not met")
+        return out
+    deg = (lambda a: "-" if a is None else f"{math.degrees(a):.4g}")
+    if a_lo is not None and angle < a_lo and shut_off:
+        out.append(f"{name}: angle {math.degrees(angle):.4g} degrees from snug, below the window "
+                   f"{deg(a_lo)} .. {deg(a_hi)} degrees")
+    if a_hi is not None and angle > a_hi and not angle_max_seen:
+        out.append(f"{name}: angle {math.degrees(angle):.4g} degrees from snug, above the window "
+                   f"{deg(a_lo)} .. {deg(a_hi)} degrees")
+    return out
+
+
+def _fmt(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
 
 
 _SATURATION_EVENTS = {"ihi", "ilo", "iin", "uhi", "ulo", "uin"}
