@@ -672,7 +672,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     ctx = model.ctx
     nok = list(ctx.nok)
     if not ok_status:
-        nok.append(_early_end(status, events))
+        nok.append(_early_end(status, events, model))
     if ctx.t_shutoff is None and not nok:
         nok.append("no shut-off")
     t_off = ctx.t_shutoff
@@ -761,9 +761,16 @@ def _fmt(x) -> str:
 _SATURATION_EVENTS = {"ihi", "ilo", "iin", "uhi", "ulo", "uin"}
 
 
-def _early_end(status: str, events: list) -> str:
+def _early_end(status: str, events: list, model: "TighteningModel | None" = None) -> str:
     """Why a run ended before its brake did, in words a student can act on."""
     recent = [e[1] for e in events[-100:]]
+    mode = events[-1][2] if events else None
+    if (model is not None and status.startswith("chattering") and isinstance(mode, Mode)
+            and mode.phase == "run" and model.current_limited(mode) and {"stick", "slip_fwd"} & set(recent)):
+        step = model.program.steps[mode.step]
+        tail = ", which is not read as yield" if step.until == "yield" else ""
+        return (f"{shown(step.name)}: stalled at the current limit {model.tun.i_max:.4g} A (the nut stops "
+                f"and starts at the drive's largest torque){tail}")
     if status.startswith("chattering") and recent and \
             sum(name in _SATURATION_EVENTS for name in recent) >= 0.9 * len(recent):
         span = events[-1][0] - events[-len(recent)][0]
