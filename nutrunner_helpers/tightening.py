@@ -471,9 +471,9 @@ class TighteningModel:
 
     def _timeout_reason(self, step, mode: Mode) -> str:
         text = f"{shown(step.name)}: not done within its {step.max_time:.4g} s"
-        if step.until == "yield" and self.current_limited(mode):
-            text += (f" (the drive held its current limit {self.tun.i_max:.4g} A: a stall, which is not "
-                     "read as yield)")
+        if step.until == "yield" and mode.sw != 0:
+            text += (f" (the drive was at its limit, the current reference at {self.tun.i_max:.4g} A: "
+                     "a stall, which is not read as yield)")
         return text
 
     def _check_step_angle(self, step, z) -> None:

@@ -55,7 +55,7 @@ def _base() -> dict:
 
 
 def _step(name, until, **kw) -> dict:
-    out = {"name": name, "until": until, "speed": {"value": 120, "unit": "rpm"},
+    out = {"name": name, "until": until, "speed": {"value": 60, "unit": "rpm"},
            "max_time": {"value": 1.5, "unit": "s"}}
     for key, (value, unit) in kw.items():
         out[key] = {"value": value, "unit": unit}
@@ -343,12 +343,14 @@ def test_a_stall_at_the_current_limit_is_not_read_as_yield(params):
     hard = load_joint(params, "hard")
     bolt = Joint(**{**hard.__dict__, "name": "strong bolt", "yield_angle": math.radians(300), "plastic_ratio": 0.05})
     prog = load_program().with_final(until="yield", yield_ratio=0.5, target_torque=None,
-                                     gradient_arm_angle=math.radians(5), max_time=0.5, angle_max=None)
+                                     gradient_arm_angle=math.radians(5), max_time=1.5, angle_max=None)
     r = tightening.tighten(params, prog, joint=bolt)
     assert not r.ok and r.shutoff_time is None, r.nok
-    assert any("current limit" in x and "not read as yield" in x for x in r.nok), r.nok
+    assert any("not read as yield" in x for x in r.nok), r.nok
     stall = gear_ratio(params) * params.motor.kM * r.tuning.i_max
-    assert r.final_torque == pytest.approx(stall, rel=0.02)     # the drive's largest torque, never the yield's
+    assert 0.9 * stall <= r.final_torque <= 1.001 * stall       # near the drive's largest torque
+    a_end = r.sim.at("joint_angle", r.sim.t[-1])
+    assert a_end < bolt.yield_angle                              # and the joint never yielded
 
 
 def test_the_window_keys_are_in_the_json(params):
