@@ -44,7 +44,7 @@ from .program import JOINTS, Joint, load_joint, load_program
 from .tasks import SearchError
 from .tightening import tighten
 
-__all__ = ["Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
+__all__ = ["CLI_N_MAX", "N_MAX", "Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
            "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
            "iso_capability", "strategy_study", "yield_torque", "drive_torque_limit",
@@ -52,19 +52,25 @@ __all__ = ["Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capabi
 
 #: Most tightenings one study may run (a guard against a typo such as 10**9).
 N_MAX = 100_000
+#: Most tightenings per joint the ``capability`` command runs (``--n``): at about 20 ms a
+#: tightening that is a couple of minutes; ISO 5393 asks for 25 per joint.
+CLI_N_MAX = 5000
 
 
 # -- arguments -------------------------------------------------------------------
-def check_count(n, what: str = "n", least: int = 2) -> int:
-    """``n`` as an int, or ValueError (one line) if it is not a whole number in ``[least, N_MAX]``."""
+def check_count(n, what: str = "n", least: int = 2, most: int = N_MAX, why_most: str = "") -> int:
+    """``n`` as an int, or ValueError (one line) if it is not a whole number in ``[least, most]``.
+
+    ``why_most`` is said after the upper bound when ``n`` exceeds it (e.g. ``"the CPU count"``).
+    """
     if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral):
         if isinstance(n, numbers.Real) and not isinstance(n, (bool, np.bool_)) and float(n).is_integer():
             n = int(n)
         else:
             raise ValueError(f"{what} must be a whole number of tightenings, got {n!r}")
     n = int(n)
-    if not least <= n <= N_MAX:
-        why = (f"at most {N_MAX}" if n > least else
+    if not least <= n <= most:
+        why = (f"at most {most}{' (' + why_most + ')' if why_most else ''}" if n > least else
                f"at least {least}" + (" (a standard deviation needs two values)" if least == 2 else ""))
         raise ValueError(f"{what} must be {why}, got {n}")
     return n
@@ -174,7 +180,8 @@ def run(run_one: Callable[[Draw], Mapping], draws: Draws,
 
     ``run_one(draw)`` returns a mapping of numbers (or bools, or text); every
     call must return the same keys.  ``progress(k)`` is called after each
-    ``k`` tightenings done.  The draws' own arrays are added as ``mu_G``,
+    ``k`` tightenings done: after every tightening (``k = 1``), in this
+    process or in the workers alike.  The draws' own arrays are added as ``mu_G``,
     ``mu_K``, ``delay``, ``gain``.
 
     ``workers > 1`` runs the draws in that many forked processes (where the
@@ -190,11 +197,11 @@ def run(run_one: Callable[[Draw], Mapping], draws: Draws,
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         rows: list = [None] * n
-        chunks = [c for c in np.array_split(np.arange(n), min(n, 8 * workers)) if len(c)]
+        chunks = [[k] for k in range(n)]     # one tightening per task: progress per tightening
         _JOB = (run_one, draws)
         try:
             with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-                futures = {pool.submit(_run_chunk, c.tolist()): c for c in chunks}
+                futures = {pool.submit(_run_chunk, c): c for c in chunks}
                 for f in as_completed(futures):
                     for k, row in zip(futures[f], f.result()):
                         rows[k] = row

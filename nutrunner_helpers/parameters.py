@@ -25,7 +25,7 @@ from typing import Any, Mapping
 
 from . import schema
 from .schema import (MOTOR_FILE, MOTOR_REQUIRED_ROWS, QUANTITIES, VALUE_FILES, ParameterError, Quantity,
-                     display_name, read_yaml, short)
+                     display_name, read_yaml, short, shown)
 from .units import UnitError, absolute_temperature_to_kelvin, conversion_factor, parse_unit, to_si
 
 __all__ = [
@@ -35,6 +35,7 @@ __all__ = [
     "motor_variants", "datasheet_table", "printed_half_unit", "EXPLANATION_FIELDS",
     "ThreadParams", "BoltGrade", "BoltResilience", "BoltParams", "load_bolt",
     "MOTOR_ENV", "resolve_motor", "motor_name", "motor_series", "available_motors",
+    "plain_number", "option_value", "PLAIN_NUMBER", "KM_KE_TOLERANCE", "OCV_END_TOLERANCE",
 ]
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -296,37 +297,91 @@ def _read(data_dir: Path, fname: str) -> _File:
 
 # -- one value: unit, dimension, angle, finiteness, range ------------------------
 def _to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
-    """Convert ``value`` in ``unit`` to the SI unit of ``q`` and check its range."""
+    """Convert ``value`` in ``unit`` to the SI unit of ``q`` and check its range.
+
+    Messages read ``name: where: ...`` (``name: ...`` when ``where`` is empty,
+    as for a command-line option).
+    """
+    at = f"{name}: {where}" if where else name
     if q.absolute:
         return _absolute_to_si(value, unit, q, name, where)
     try:
         src = parse_unit(unit)
     except UnitError as exc:
-        raise ParameterError(f"{name}: {where}: unknown unit {short(unit)}: {exc}") from None
+        raise ParameterError(f"{at}: unknown unit {short(unit)}: {exc}") from None
     dst = parse_unit(q.si_unit or "dimensionless")
     like = q.si_unit or "a plain number"
     if src.dimensionality != dst.dimensionality:
-        raise ParameterError(f"{name}: {where}: expected {q.kind} (like {like!r}), got {unit!r}")
+        raise ParameterError(f"{at}: expected {q.kind} (like {like!r}), got {unit!r}")
     if src.angle != dst.angle:
-        raise ParameterError(f"{name}: {where}: {_angle_hint(unit, src.angle, dst.angle, q)}")
+        raise ParameterError(f"{at}: {_angle_hint(unit, src.angle, dst.angle, q)}")
     si = value * conversion_factor(src, dst)
     if not math.isfinite(si):
-        raise ParameterError(f"{name}: {where}: {value:g} {unit} is not finite in SI ({q.si_unit})")
+        raise ParameterError(f"{at}: {value:g} {unit} is not finite in SI ({q.si_unit})")
     if not q.contains(si):
-        raise ParameterError(f"{name}: {where}: {_range_problem(q, si)}, got {value:g} {unit}"
+        raise ParameterError(f"{at}: {_range_problem(q, si)}, got {value:g} {unit}"
                              f" = {si:.4g} {q.si_unit or '(pure number)'}; the physical range of"
                              f" {q.kind} is {q.range_text()}")
     return si
 
 
+#: A number as the command line accepts it: plain ASCII decimal digits, a dot, an exponent.
+#: No ``1_000``, no other scripts' digits (``٢٥``), no ``nan`` or ``inf``.
+PLAIN_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+
+def plain_number(text: Any, option: str, what: str = "a number") -> float:
+    """``text`` as a finite float if it is a plain ASCII decimal number, else ParameterError naming ``option``.
+
+    Parameters
+    ----------
+    text : str
+        As typed (surrounding blanks are ignored).
+    option : str
+        How the message names the value, e.g. ``"--final-speed"``.
+    what : str
+        What was expected, e.g. ``"a number of rpm"``.
+
+    Raises
+    ------
+    ParameterError
+        One line: ``--final-speed: expected a number of rpm (plain digits, like 250 or 2.5e2), got '1_000'``.
+    """
+    raw = str(text).strip()
+    if len(raw) > 40 or not PLAIN_NUMBER.fullmatch(raw):
+        raise ParameterError(f"{option}: expected {what} (plain digits 0-9, like 250 or 2.5e2), got {short(text)}")
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ParameterError(f"{option}: {short(text)} is too large to be a number (not finite)")
+    return value
+
+
+def option_value(text: Any, option: str, unit: str, q: Quantity) -> float:
+    """A command-line value in ``unit``, in SI, through the same range check as a file's value.
+
+    The command line is one more input file: the number must be plain
+    (:func:`plain_number`), it is converted with the same unit conversion as
+    a file's ``{value, unit}`` (so ``--final-speed 30`` is the very float of
+    ``speed: {value: 30, unit: rpm}``), and its range is ``q``'s.
+
+    Raises
+    ------
+    ParameterError
+        One line naming ``option``.
+    """
+    value = plain_number(text, option, f"a number of {unit}")
+    return _to_si(value, unit, q, option, "")
+
+
 def _absolute_to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
     """An absolute temperature (degC or K, offset applied) in K, range checked."""
+    name = f"{name}: {where}" if where else name
     try:
         si = float(absolute_temperature_to_kelvin(value, unit))
     except (UnitError, TypeError) as exc:
-        raise ParameterError(f"{name}: {where}: expected {q.kind} (like '°C' or 'K'): {exc}") from None
+        raise ParameterError(f"{name}: expected {q.kind} (like '°C' or 'K'): {exc}") from None
     if not (math.isfinite(si) and q.contains(si)):
-        raise ParameterError(f"{name}: {where}: {value:g} {unit} = {si:.5g} K is outside the physical"
+        raise ParameterError(f"{name}: {value:g} {unit} = {si:.5g} K is outside the physical"
                              f" range of this temperature, {q.range_text()}")
     return si
 
@@ -385,7 +440,9 @@ def _normalise_variant(variant: str) -> str:
 def _motor_variants(f: _File) -> list[str]:
     variants = list(f.model.variants)
     for i, v in enumerate(variants):
-        _require(variants.index(v) == i, f"{f.name}: variants[{i}]: {v!r} is listed twice")
+        _require(variants.index(v) == i, f"{f.name}: variants[{i}]: {short(v)} is listed twice")
+        _require("-" not in v, f"{f.name}: variants[{i}]: {short(v)} holds a dash; a motor is named"
+                               " SERIES-WINDING and splits at its last dash, so a winding's name may not")
     if f.model.default_variant is not None:
         _require(f.model.default_variant in variants,
                  f"{f.name}: default_variant: {f.model.default_variant!r} is not one of variants"
@@ -417,7 +474,25 @@ def _motor(f: _File, variant: str, series: str = "") -> MotorParams:
                                  + (f" (the workbook needs it: {use})" if use else
                                     " (an optional row: give it for every winding, or leave the row out)"))
         values[q.attr] = _to_si(row.values[want], row.unit, q, f.name, where)
+    _check_km_ke(f.name, want, values["kM"], values["kE"])
     return MotorParams(variant=want, series=series or _series_id(f), **values)
+
+
+#: Largest relative difference of a datasheet's torque constant k_M [N m/A] and back-EMF
+#: constant k_E [V s/rad]: in SI they are one constant (the power balance k_M I = k_E omega I
+#: of an ideal motor); sheets round them apart (the 4490 H 024 B prints 0.0242 and 0.02416,
+#: 0.17 %), but a difference of 5 % is a wrong unit or a typo, not rounding.
+KM_KE_TOLERANCE = 0.05
+
+
+def _check_km_ke(name: str, winding: str, km: float, ke: float) -> None:
+    """A winding's k_M and k_E must agree within :data:`KM_KE_TOLERANCE` (one line naming both rows)."""
+    diff = abs(km - ke) / max(km, ke)
+    _require(diff <= KM_KE_TOLERANCE,
+             f"{name}: rows.torque_constant.values.{winding} = {km:.4g} N m/A and"
+             f" rows.back_emf_constant.values.{winding} = {ke:.4g} V s/rad differ by {100 * diff:.3g} %"
+             f" (at most {100 * KM_KE_TOLERANCE:g} %): in SI the torque constant equals the back-EMF"
+             " constant; check the units and digits of both rows")
 
 
 def _series_id(f: _File) -> str:
@@ -437,7 +512,14 @@ def motor_series(data_dir: Path | str | None = None) -> tuple[str, ...]:
     d = _motors_dir(_data_dir(data_dir))
     if not d.is_dir():
         raise ParameterError(f"{display_name(d)}: does not exist (expected one YAML datasheet per motor series)")
-    return tuple(sorted(p.stem for p in d.glob("*.yaml") if p.stem != _TEMPLATE))
+    stems = sorted(p.stem for p in d.glob("*.yaml") if p.stem != _TEMPLATE)
+    seen: dict[str, str] = {}
+    for stem in stems:
+        other = seen.setdefault(_normalise_variant(stem), stem)
+        _require(other == stem, f"{display_name(d / (other + '.yaml'))} and {display_name(d / (stem + '.yaml'))}:"
+                                " two datasheets whose names differ only in case or spaces; a motor's series"
+                                " must name one file: remove or rename one")
+    return tuple(stems)
 
 
 def _read_motor(root: Path, series: str) -> _File:
@@ -452,11 +534,11 @@ def _course(root: Path):
 
 
 def _series_lookup(root: Path, series: str, name: str, origin: str = "motor name") -> str:
-    available = motor_series(root)
+    available = motor_series(root)                # refuses two files that differ only in case
     by_key = {_normalise_variant(s): s for s in available}
     key = _normalise_variant(series)
     if key not in by_key:
-        raise ParameterError(f"{origin}: unknown motor series {short(series)} in {short(name)}; choose one of"
+        raise ParameterError(f"{shown(origin)}: unknown motor series {short(series)} in {short(name)}; choose one of"
                              f" {', '.join(available)} in {display_name(_motors_dir(root))} (a motor is named"
                              f" SERIES-WINDING, e.g. {available[0] if available else '4490H'}-024B)")
     return by_key[key]
@@ -471,6 +553,12 @@ def resolve_motor(motor: str | None = None, data_dir: Path | str | None = None) 
     environment variable ``NUTRUNNER_MOTOR`` if it is set, else
     ``course.yaml``'s ``default_motor``.  The winding itself is checked when
     the datasheet is read (:func:`load_motor`).
+
+    A series may hold dashes (``data/motors/4490H-X.yaml``): a name that is a
+    series as a whole is that bare series; any other name splits at its LAST
+    dash (``4490H-X-024B`` is the winding ``024B`` of ``4490H-X``), which is
+    why a winding's name may hold no dash.  Two datasheets whose names differ
+    only in case (``4490h.yaml`` beside ``4490H.yaml``) are refused, naming both.
     """
     root = _data_dir(data_dir)
     return _resolve(root, motor, _read(root, "course.yaml"))
@@ -484,12 +572,13 @@ def _resolve(root: Path, motor: str | None, course_file: _File) -> tuple[str, st
         motor, origin = (env, MOTOR_ENV) if env else (course.default_motor, f"{course_file.name}: default_motor")
     text = str(motor).strip()
     if not text:
-        raise ParameterError(f"{origin}: empty (name a motor like {course.default_motor})")
-    default_series, _, _ = course.default_motor.partition("-")
-    if "-" in text:
-        series, _, winding = text.partition("-")
-    elif _normalise_variant(text) in {_normalise_variant(s) for s in motor_series(root)}:
-        series, winding = text, ""
+        raise ParameterError(f"{shown(origin)}: empty (name a motor like {course.default_motor})")
+    default_series, _, _ = course.default_motor.rpartition("-")
+    default_series = default_series or course.default_motor
+    if _normalise_variant(text) in {_normalise_variant(s) for s in motor_series(root)}:
+        series, winding = text, ""                # a bare series, dashes and all (4490H-X)
+    elif "-" in text:
+        series, _, winding = text.rpartition("-")     # SERIES-WINDING splits at the LAST dash
     else:
         series, winding = default_series, text
         origin = f"{origin} (a bare winding of {course_file.name}'s default series {default_series})"
@@ -646,8 +735,15 @@ def _check_other_files(files: dict[str, _File], tool: ToolSpec, screw: ScrewPara
              f" values.fracture_strength = {screw.sigma_fract / 1e6:g} MPa")
 
 
+#: How far the OCV table's first and last state of charge may lie from 0 and 100 % [-]:
+#: the pack model holds the voltage flat beyond the table, which is harmless over one
+#: percent of the charge, but over 50 % (a table of 50..100 %) it overstates the charge.
+OCV_END_TOLERANCE = 0.01
+
+
 def _check_battery(name: str, b: BatteryParams) -> None:
-    """The pack's OCV table: as many voltages as states of charge, rising, cut-off below it."""
+    """The pack's OCV table: as many voltages as states of charge, rising, covering 0..100 %
+    (within :data:`OCV_END_TOLERANCE`), cut-off below it."""
     soc, ocv = b.ocv_soc, b.ocv_cell_voltage
     _require(len(soc) == len(ocv) and len(soc) >= 2,
              f"{name}: values.ocv_state_of_charge: needs as many points as values.ocv_cell_voltage"
@@ -656,6 +752,10 @@ def _check_battery(name: str, b: BatteryParams) -> None:
              f"{name}: values.ocv_state_of_charge: must increase strictly")
     _require(all(y >= x for x, y in zip(ocv, ocv[1:])),
              f"{name}: values.ocv_cell_voltage: must not fall as the state of charge rises")
+    _require(soc[0] <= OCV_END_TOLERANCE and soc[-1] >= 1 - OCV_END_TOLERANCE,
+             f"{name}: values.ocv_state_of_charge: the table covers {100 * soc[0]:g}..{100 * soc[-1]:g} %;"
+             f" it must cover 0..100 % (its ends within {100 * OCV_END_TOLERANCE:g} % of them): outside"
+             " the table the voltage would be held flat and the charge misstated")
     _require(b.cell_cutoff_voltage < ocv[-1],
              f"{name}: values.cell_cutoff_voltage: {b.cell_cutoff_voltage:g} V must be below the"
              f" full cell's open-circuit voltage, {ocv[-1]:g} V")
@@ -799,6 +899,8 @@ def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
         return _VALUES_CACHE[key]
     f = _read(root, fname)
     values = {sec: MappingProxyType(_values(f, sec, spec)) for sec, spec in QUANTITIES[fname].items()}
+    if fname == "operator.yaml":
+        _check_operator(f.name, values["values"], root)
     notes = {sec: MappingProxyType({q.attr: (getattr(getattr(f.model, sec), k).note or "")
                                     for k, q in spec.items()})
              for sec, spec in QUANTITIES[fname].items()}
@@ -807,6 +909,15 @@ def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
     if stamp is not None:
         _VALUES_CACHE[key] = out
     return out
+
+
+def _check_operator(name: str, v: Mapping[str, float], root: Path) -> None:
+    """``operator.yaml``'s battery is part of the tool: its mass lies below the tool's (``tool.yaml``)."""
+    tool = _read(root, "tool.yaml")
+    mass = _values(tool, "values", QUANTITIES["tool.yaml"]["values"])["mass"]
+    _require(v["battery_mass"] < mass,
+             f"{name}: values.battery_mass: {v['battery_mass']:g} kg must lie below the tool's mass,"
+             f" {tool.name}: values.mass = {mass:g} kg (the battery is part of the tool)")
 
 
 _FILES = ("course.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",

@@ -33,7 +33,7 @@ from .units import MAX_UNIT_LENGTH
 
 __all__ = ["ParameterError", "Quantity", "QUANTITIES", "VALUE_FILES", "PROGRAM_QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
            "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short",
-           "MOTOR_FILE", "MOTOR_REQUIRED_ROWS", "MOTOR_NAME_PATTERN"]
+           "MOTOR_FILE", "MOTOR_REQUIRED_ROWS", "MOTOR_NAME_PATTERN", "shown"]
 
 #: Largest data file read, in bytes.
 MAX_FILE_BYTES = 256 * 1024
@@ -56,12 +56,37 @@ def short(value: Any, limit: int = 40) -> str:
 
 
 def display_name(path: Path | str) -> str:
-    """The file as messages name it: relative to the working directory, else ``dir/file``."""
+    """The file as messages name it: relative to the working directory, else its whole absolute path.
+
+    The path is shown whole (``/etc/passwd``, not ``etc/passwd``), so that a
+    message never names another file than the one read; control characters
+    in it are escaped (:func:`shown`).
+    """
     path = Path(os.path.abspath(path))
     try:
-        return str(path.relative_to(Path(os.path.abspath(os.getcwd()))))
+        return shown(path.relative_to(Path(os.path.abspath(os.getcwd()))))
     except ValueError:
-        return f"{path.parent.name}/{path.name}"
+        return shown(path)
+
+
+def shown(name: Any) -> str:
+    """``name`` as text that cannot forge a line: control characters and escapes written as ``\\x1b``, ``\\n``.
+
+    Names from data (program, step, motor and file names) go through it
+    before they reach a terminal: a name holding an ANSI escape or a newline
+    is printed escaped, as ``repr`` escapes it, never raw.
+
+    Examples
+    --------
+    >>> shown("final")
+    'final'
+    >>> shown("x\\nresult           OK")
+    'x\\\\nresult           OK'
+    """
+    text = str(name)
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
 
 
 # -- the guarded YAML reader ---------------------------------------------------
@@ -337,8 +362,9 @@ MOTOR_REQUIRED_ROWS = {
     "rated_current": "the current limit, tasks.yaml limits.current_max_ratio × I_N (notebook 03 onwards)",
 }
 
-#: A motor's name: ``SERIES-WINDING`` (``4490H-024B``) or a bare winding (``024B``).
-MOTOR_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9 ._]{0,30}(-[A-Za-z0-9 ._]{1,30})?$"
+#: A motor's name: ``SERIES-WINDING`` (``4490H-024B``) or a bare winding (``024B``).  A series may
+#: hold dashes (``4490H-X``: ``4490H-X-024B``); the name splits at its LAST dash, so a winding may not.
+MOTOR_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9 ._-]{0,60}(-[A-Za-z0-9 ._]{1,30})?$"
 
 #: file -> section -> key -> Quantity.  The single declaration of every value's
 #: unit and physical range; zero is allowed only where it is physical.
@@ -452,10 +478,10 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
     }},
     "operator.yaml": {"values": {
         "battery_mass": _pos("battery_mass", "kg"),
-        "battery_radius": _zero_ok("battery_radius", "m"),
-        "rest_radius": _zero_ok("rest_radius", "m"),
-        "grip_radius": _pos("grip_radius", "m"),
-        "hand_mass": _zero_ok("hand_mass", "kg"),
+        "battery_radius": _pos("battery_radius", "m", hi=10.0),
+        "rest_radius": _pos("rest_radius", "m", hi=10.0),
+        "grip_radius": _pos("grip_radius", "m", hi=10.0),
+        "hand_mass": _pos("hand_mass", "kg", hi=100.0),
         "hand_stiffness": _pos("hand_stiffness", "N/m"),
         "hand_damping": _zero_ok("hand_damping", "N*s/m"),
     }},
