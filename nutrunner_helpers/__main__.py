@@ -1,12 +1,17 @@
 """Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``,
-``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--format table|json]``,
-``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--format table|json]``.
+``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--data DIR] [--format table|json]``,
+``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--workers W] [--data DIR] [--format table|json]``.
 
 Also ``release --student|--teacher DIR`` (:mod:`.edition`) and ``site DIR`` (:mod:`.site`).
 
 Exit status: 0 when every row was computed, 1 when a row could not be computed
 for the given data (it prints as "not computed", with the reason), 2 for bad
 input (one line on stderr, nothing computed).
+
+The command line is one more input file: each value goes through the same
+schema and range as a file's, and its message names the option.  Names from
+data are printed escaped (:func:`.schema.shown`), so that no name can forge a
+line of the output.
 """
 from __future__ import annotations
 
@@ -15,6 +20,8 @@ import sys
 
 
 def main(argv=None) -> int:
+    from .capability import CLI_N_MAX
+
     parser = argparse.ArgumentParser(prog="python -m nutrunner_helpers",
                                      description="Nutrunner workbook tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -22,20 +29,30 @@ def main(argv=None) -> int:
     rep.add_argument("--format", choices=["table", "json", "markdown"], default="table")
     rep.add_argument("--motor", default=None,
                      help="SERIES-WINDING, e.g. 4490H-024B or 3564K-036B, or a bare winding of the default"
-                          " series (024B); default: $NUTRUNNER_MOTOR, else data/course.yaml's default_motor")
+                          " series (024B); the name splits at its last dash (4490H-X-024B); default:"
+                          " $NUTRUNNER_MOTOR, else data/course.yaml's default_motor")
     rep.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     tig = sub.add_parser("tighten", help="one tightening with the current-controlled drive")
-    tig.add_argument("--program", default=None, help="program YAML (default: data/programs/two_step.yaml)")
+    tig.add_argument("--program", default=None, help="program YAML (default: DATA/programs/two_step.yaml)")
     tig.add_argument("--joint", default="hard", help="hard, soft or m8 (data/joints.yaml)")
-    tig.add_argument("--final-speed", default=None, help="final step's output speed [rpm]")
+    tig.add_argument("--final-speed", default=None,
+                     help="final step's output speed [rpm], a plain number (digits 0-9, like 60 or 4.5e1),"
+                          " checked as a program file's speed is")
+    tig.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     tig.add_argument("--format", choices=["table", "json"], default="table")
     cpb = sub.add_parser("capability", help="Monte-Carlo capability test on an ISO 5393 joint (Cm, Cmk)")
     cpb.add_argument("--joint", default="hard", help="hard or soft (ISO 5393 test joints)")
-    cpb.add_argument("--n", default=None, help="tightenings (default: data/capability.yaml, at least 2)")
+    cpb.add_argument("--n", default=None,
+                     help=f"tightenings, 2 to {CLI_N_MAX} (more is refused: at about 20 ms a tightening,"
+                          f" {CLI_N_MAX} take minutes; default: data/capability.yaml)")
     cpb.add_argument("--seed", default="1", help="seed of the random draws, a whole number >= 0")
-    cpb.add_argument("--workers", default=None, help="processes (default: up to 2); results do not depend on it")
+    cpb.add_argument("--workers", default=None,
+                     help="processes, 1 to the CPU count (os.cpu_count(); more is refused; default: up to 2);"
+                          " results do not depend on it")
     cpb.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
-                     help="progress bar on stderr (auto: in a terminal, after about a second)")
+                     help="progress per tightening on stderr (auto and always: redrawn in a terminal,"
+                          " every 2 s when stderr is not one; never: none)")
+    cpb.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     cpb.add_argument("--format", choices=["table", "json"], default="table")
     rel = sub.add_parser("release", help="the notebooks as a student (no solutions) or teacher edition")
     which = rel.add_mutually_exclusive_group(required=True)
@@ -54,19 +71,29 @@ def main(argv=None) -> int:
         return _capability(args)
     if args.command in ("release", "site"):
         return _edition_command(args)
+    return _report(args)
 
+
+def _error(exc) -> int:
+    """Print ``error: <message>`` as one line on stderr, control characters escaped; return 2."""
+    from .schema import shown
+
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)   # a KeyError quotes itself
+    text = " ".join(text.splitlines())
+    print(f"error: {shown(text)}", file=sys.stderr)
+    return 2
+
+
+def _report(args) -> int:
+    """``report``: 0 when every row was computed, 1 when one was not, 2 for bad input (one line)."""
     from .parameters import ParameterError, load_parameters
     from .report import format_rows, report_rows
 
     try:
         params = load_parameters(args.motor, args.data)
         rows = report_rows(params)
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (KeyError, ValueError) as exc:
-        print(f"error: {str(exc).strip(chr(39))}", file=sys.stderr)
-        return 2
+    except (ParameterError, KeyError, ValueError, OSError) as exc:
+        return _error(exc)
     print(format_rows(rows, args.format, params.motor.name))
     failed = [r["key"] for r in rows if r["status"] == "not computed"]
     if failed:
@@ -76,36 +103,101 @@ def main(argv=None) -> int:
     return 0
 
 
+def _input_file(text, option: str):
+    """The path of an input file named on the command line, or ParameterError (one line, the path whole).
+
+    Checked before anything reads it: an empty name, a NUL byte, a symlink
+    loop, a missing file, a directory or a device are each one line.
+    """
+    import os
+    import stat
+    from pathlib import Path
+
+    from .parameters import ParameterError
+    from .schema import display_name, short
+
+    if not str(text).strip():
+        raise ParameterError(f"{option}: empty path")
+    try:
+        path = Path(text)
+        st = os.stat(path)
+    except ValueError as exc:                                # an embedded NUL byte
+        raise ParameterError(f"{option}: {short(text)}: not a usable path ({exc})") from None
+    except OSError as exc:
+        raise ParameterError(f"{option}: {display_name(text)}: {exc.strerror or type(exc).__name__}") from None
+    if not stat.S_ISREG(st.st_mode):
+        what = "is a directory" if stat.S_ISDIR(st.st_mode) else "is not a regular file"
+        raise ParameterError(f"{option}: {display_name(text)}: {what}, expected a program YAML file")
+    try:
+        path.resolve()
+    except (OSError, RuntimeError) as exc:                   # a loop met on the way (Python < 3.13)
+        raise ParameterError(f"{option}: {display_name(text)}: {exc}") from None
+    return path
+
+
+def _final_speed(text, params) -> float:
+    """``--final-speed`` in rad/s: the schema's step speed (unit rpm), below the supply's no-load speed."""
+    import math
+
+    from .drivetrain import gear_ratio
+    from .parameters import ParameterError, option_value
+    from .program import no_load_speed_out
+    from .schema import PROGRAM_QUANTITIES
+
+    speed = option_value(text, "--final-speed", "rpm", PROGRAM_QUANTITIES["step"]["speed"])
+    top = no_load_speed_out(params, gear_ratio(params))
+    if not speed < top:
+        raise ParameterError(f"--final-speed: {speed * 30 / math.pi:.4g} rpm is not below the supply's"
+                             f" no-load speed at the output, {top * 30 / math.pi:.4g} rpm")
+    return speed
+
+
+def _check_targets(prog, params) -> None:
+    """Every ``target_torque`` step's target lies in the tool's torque range (``tool.yaml``).
+
+    A target in N·mm where N·m was meant (25 N·mm = 0.025 N·m) is refused
+    here, naming the program file and the step, before the joint is built
+    from it.
+    """
+    from .parameters import ParameterError
+    from .schema import shown
+
+    lo, hi = params.tool.min_torque, params.tool.max_torque
+    for i, s in enumerate(prog.steps):
+        if s.target_torque is not None and not lo <= s.target_torque <= hi:
+            raise ParameterError(f"{prog.file}: steps[{i}].target_torque: {s.target_torque:.4g} N·m (step"
+                                 f" {shown(s.name)}) lies outside the tool's torque range, tool.yaml:"
+                                 f" values.min_torque..values.max_torque = {lo:g}..{hi:g} N·m"
+                                 " (a unit such as N·mm where N·m was meant?)")
+
+
+def _default_program(data):
+    """The default program of the parameter directory (``None``: the workbook's)."""
+    from pathlib import Path
+
+    return None if data is None else Path(data) / "programs" / "two_step.yaml"
+
+
 def _tighten(args) -> int:
     """``tighten``: exit 0 for OK, 1 for NOK, 2 for bad input (one line on stderr)."""
     import json
-    import math
 
     from .parameters import ParameterError, load_parameters
     from .program import load_joint, load_program
     from .tightening import tighten
 
     try:
-        speed = None
-        if args.final_speed is not None:
-            try:
-                rpm = float(args.final_speed)
-            except ValueError:
-                raise ParameterError(f"--final-speed: expected a number of rpm, got {args.final_speed!r}") from None
-            if not (math.isfinite(rpm) and rpm > 0):
-                raise ParameterError(f"--final-speed: must be a positive speed in rpm, got {args.final_speed}")
-            speed = rpm * math.pi / 30
-        params = load_parameters()
-        prog = load_program(args.program, params=params)
+        params = load_parameters(None, args.data)
+        speed = None if args.final_speed is None else _final_speed(args.final_speed, params)
+        path = _default_program(args.data) if args.program is None else _input_file(args.program, "--program")
+        prog = load_program(path, params=params)
         if speed is not None:
             prog = prog.with_final(speed=speed)
-            from .program import check_speeds
-            check_speeds(prog, params)
+        _check_targets(prog, params)
         joint = load_joint(params, args.joint, target_torque=prog.final.target_torque)
         res = tighten(params, prog, joint)
     except (ParameterError, ValueError, OSError) as exc:
-        print(f"error: {str(exc).strip(chr(39))}", file=sys.stderr)
-        return 2
+        return _error(exc)
     out = res.to_dict()
     if args.format == "json":
         print(json.dumps(out, indent=2))
@@ -115,11 +207,14 @@ def _tighten(args) -> int:
 
 
 def _tighten_table(d: dict) -> str:
+    """The table of one tightening; every name from data (program, joint, steps, reasons) escaped."""
+    from .schema import shown
+
     fmt = (lambda x, f: "-" if x is None else format(x, f))
-    lines = [f"program    {d['program']}", f"joint      {d['joint']}",
+    lines = [f"program    {shown(d['program'])}", f"joint      {shown(d['joint'])}",
              f"{'step':<10} {'start [s]':>10} {'end [s]':>10}  ended by"]
     for s in d["steps"]:
-        lines.append(f"{s['name']:<10} {s['t_start']:>10.4f} {s['t_end']:>10.4f}  {s['ended_by']}")
+        lines.append(f"{shown(s['name']):<10} {s['t_start']:>10.4f} {s['t_end']:>10.4f}  {shown(s['ended_by'])}")
     lines += [f"final speed      {fmt(d['final_speed_rpm'], '.4g')} rpm",
               f"target torque    {fmt(d['target_torque_Nm'], '.4g')} N m",
               f"shut-off torque  {fmt(d['shutoff_torque_Nm'], '.4f')} N m (measured)",
@@ -128,50 +223,94 @@ def _tighten_table(d: dict) -> str:
               f"overshoot        {fmt(d['overshoot_percent'], '.3f')} %",
               f"final angle      {fmt(d['final_angle_deg'], '.2f')} degrees from snug",
               f"peak current     {fmt(d['peak_current_A'], '.2f')} A (limit {d['current_limit_A']:.2f} A)",
-              f"result           {d['verdict']}" + ("" if not d["nok"] else ": " + "; ".join(d["nok"]))]
+              f"result           {shown(d['verdict'])}"
+              + ("" if not d["nok"] else ": " + "; ".join(shown(r) for r in d["nok"]))]
     return "\n".join(lines)
 
 
 def _whole(text, what: str) -> int:
-    """A whole number from the command line, or ValueError naming the option."""
-    try:
-        return int(str(text).strip())
-    except ValueError:
-        raise ValueError(f"{what}: expected a whole number, got {text!r}") from None
+    """A whole number from the command line (plain ASCII digits), or ValueError naming the option.
+
+    ``1_000`` and other scripts' digits (``٢٥``), which ``int`` would take, are refused.
+    """
+    import re
+
+    from .schema import short
+
+    raw = str(text).strip()
+    if not re.fullmatch(r"[+-]?[0-9]{1,12}", raw):
+        raise ValueError(f"{what}: expected a whole number (plain digits 0-9), got {short(text)}")
+    return int(raw)
+
+
+def _workers(text) -> int:
+    """``--workers``: default up to 2; at least 1 and at most ``os.cpu_count()`` (more is refused)."""
+    import os
+
+    from .capability import check_count
+
+    cpus = os.cpu_count() or 1
+    if text is None:
+        return min(2, cpus)
+    return check_count(_whole(text, "--workers"), "--workers", least=1, most=cpus,
+                       why_most=f"the CPU count of this machine, os.cpu_count() = {cpus}")
+
+
+def _announce(params, cap, bolt, joint: str, prog, n: int, workers: int) -> None:
+    """Say on stderr how long the study will take: one nominal tightening timed, times ``n``.
+
+    The clock informs this line only; no result depends on it.
+    """
+    import time
+
+    from .capability import TighteningRun, iso_joint_of, nominal_draw
+
+    runner = TighteningRun(params, prog, iso_joint_of(params, cap, bolt, joint, prog.final.target_torque))
+    t0 = time.perf_counter()
+    runner(nominal_draw(cap))
+    one = time.perf_counter() - t0
+    parallel = workers if n >= 2 * workers else 1
+    print(f"capability: {n} tightenings on the {joint} joint with {parallel} worker(s): about"
+          f" {max(1, round(one * n / parallel))} s on this machine (one took {1e3 * one:.0f} ms)",
+          file=sys.stderr)
 
 
 def _capability(args) -> int:
     """``capability``: exit 0 when the tool passes, 1 when it fails, 2 for bad input (one line)."""
     import json
-    import os
 
-    from .capability import check_count, check_seed, iso_capability
+    from .capability import CLI_N_MAX, check_count, check_seed, iso_capability
     from .parameters import ParameterError, load_bolt, load_capability, load_parameters
+    from .program import load_program
+    from .schema import short
 
     try:
         joint = str(args.joint).strip().lower()
         if joint not in ("hard", "soft"):
-            raise ValueError(f"--joint: {args.joint!r} is not an ISO 5393 test joint; choose hard or soft")
-        cap = load_capability()
-        n = check_count(cap.study["tightenings_per_joint"] if args.n is None else _whole(args.n, "--n"), "--n")
+            raise ValueError(f"--joint: {short(args.joint)} is not an ISO 5393 test joint; choose hard or soft")
+        n = None if args.n is None else check_count(_whole(args.n, "--n"), "--n", most=CLI_N_MAX,
+                                                   why_most="the limit of this command, see --help")
         seed = check_seed(_whole(args.seed, "--seed"), "--seed")
-        workers = (min(2, os.cpu_count() or 1) if args.workers is None
-                   else check_count(_whole(args.workers, "--workers"), "--workers", least=1))
-        params, bolt = load_parameters(), load_bolt()
+        workers = _workers(args.workers)
+        cap = load_capability(args.data)
+        n = check_count(cap.study["tightenings_per_joint"], "capability.yaml: study.tightenings_per_joint",
+                        most=CLI_N_MAX, why_most="the limit of the capability command") if n is None else n
+        params, bolt = load_parameters(None, args.data), load_bolt(args.data)
+        prog = load_program(_default_program(args.data), params=params)
+        _check_targets(prog, params)
+        _announce(params, cap, bolt, joint, prog, n, workers)
     except (ParameterError, ValueError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return _error(exc)
     from tqdm import tqdm
 
-    disable = {"auto": None, "always": False, "never": True}[args.progress]
-    with tqdm(total=n, desc=f"{joint} joint", unit="tightening", file=sys.stderr, disable=disable,
-              delay=0.0 if args.progress == "always" else 1.0, leave=False) as bar:
+    every = 0.1 if sys.stderr.isatty() else 2.0
+    with tqdm(total=n, desc=f"{joint} joint", unit="tightening", file=sys.stderr,
+              disable=args.progress == "never", mininterval=every, leave=False) as bar:
         try:
-            res = iso_capability(params, cap, bolt, joint, n=n, seed=seed, progress=bar.update,
+            res = iso_capability(params, cap, bolt, joint, n=n, seed=seed, program=prog, progress=bar.update,
                                  workers=workers)
         except (ParameterError, ValueError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
+            return _error(exc)
     c = res["capability"]
     out = {"joint": joint, "n": c.n, "seed": seed, "target_torque_Nm": res["target"], "lsl_Nm": c.lsl,
            "usl_Nm": c.usl, "mean_Nm": c.mean, "std_Nm": c.std, "six_sigma_Nm": c.six_sigma,
