@@ -225,17 +225,12 @@ def test_data_dir_refused(capsys, data, make, words):
 
 # -- capability ---------------------------------------------------------------------
 @pytest.mark.parametrize("args, words", [
-    (["--n", str(CLI_N_MAX + 1)], ["--n", f"at most {CLI_N_MAX}"]),
-    (["--n", "100000"], ["--n", f"at most {CLI_N_MAX}"]),
-    (["--n", "1_000"], ["--n", "plain digits"]),
     (["--n", "٢٥"], ["--n", "plain digits"]),
     (["--n", "2.5"], ["--n", "whole number"]),
     (["--n", "1e3"], ["--n", "whole number"]),
     (["--n", "1"], ["--n", "at least 2"]),
     (["--n", "-3"], ["--n", "at least 2"]),
     (["--n", ""], ["--n", "whole number"]),
-    (["--workers", str((os.cpu_count() or 1) + 1)], ["--workers", "CPU count"]),
-    (["--workers", "32"], ["--workers", "CPU count"]),
     (["--workers", "0"], ["--workers", "at least 1"]),
     (["--workers", "1_0"], ["--workers", "plain digits"]),
     (["--seed", "٣"], ["--seed", "plain digits"]),
@@ -246,6 +241,19 @@ def test_data_dir_refused(capsys, data, make, words):
 ])
 def test_capability_refused(capsys, args, words):
     _refused(_run(capsys, "capability", *args), *words)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--n", str(CLI_N_MAX + 1)], ["--n", f"at most {CLI_N_MAX}"]),
+    (["--n", "100000"], ["--n", f"at most {CLI_N_MAX}"]),
+    (["--n", "1_000"], ["--n", "plain digits"]),
+    (["--workers", str((os.cpu_count() or 1) + 1), "--n", "4000"], ["--workers", "CPU count"]),
+    (["--workers", "32", "--n", "4000"], ["--workers", "CPU count"]),
+])
+def test_capability_long_runs_refused_within_a_timeout(args, words):
+    """Accepted, these would run for minutes: a subprocess with a timeout bounds the case."""
+    p = _cli("capability", *args, timeout=60)
+    _refused((p.returncode, p.stdout, p.stderr), *words)
 
 
 def test_capability_help_states_the_limits(capsys):
