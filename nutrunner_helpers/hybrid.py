@@ -354,7 +354,7 @@ def _settle(view, mode, t, z, events, t_end, came_from=None):
         events.append((float(t), fire, new))
         if stop:
             return new, {}, True, None
-        if (len(trail) >= 2 and new == trail[-2] and through[-1] is not None
+        if (len(trail) >= 2 and new != mode and new == trail[-2] and through[-1] is not None
                 and not isinstance(mode, Sliding) and not isinstance(new, Sliding)):
             back = _surface(view.system, new, through[-1])
             if side(view.matrix(new), back.direction * back.row, z)[0] >= 0:

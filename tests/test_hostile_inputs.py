@@ -182,8 +182,9 @@ def test_target_in_newton_millimetres_blames_the_program(capsys, data, tmp_path)
     prog = tmp_path / "nmm.yaml"
     shutil.copy(data / "programs" / "two_step.yaml", prog)
     _edit(prog, 'target_torque: {value: 25,  unit: "Nm"', 'target_torque: {value: 25,  unit: "N*mm"')
+    # 0.025 N m: refused by the program's own rules (below the snug torque) before any joint is built
     line = _refused(_run(capsys, "tighten", "--data", data, "--program", prog),
-                    "nmm.yaml", "steps[1].target_torque", "torque range")
+                    "nmm.yaml", "steps[1].target_torque", "0.025 N m")
     assert "joints.yaml" not in line
 
 
@@ -196,16 +197,18 @@ def _forging_program(data: Path, tmp_path: Path) -> Path:
 
 
 def test_forged_names_cannot_forge_a_result_line(capsys, data, tmp_path):
+    """A program whose names carry ANSI escapes and newlines is refused when it loads (names must
+    be printable), in one line that shows the name escaped: no forged 'result OK' line."""
     code, out, err = _run(capsys, "tighten", "--data", data, "--program", _forging_program(data, tmp_path))
-    assert code in (0, 1) and ESC not in out and "\r" not in out
-    results = [ln for ln in out.splitlines() if ln.startswith("result")]
-    assert len(results) == 1 and out.splitlines()[0] == r"program    x\x1b[2K\rresult           OK\nprogram    y"
+    assert code == 2 and out == "" and ESC not in err and "\r" not in err
+    assert len(err.strip().splitlines()) == 1 and "\\x1b" in err
+    assert not [ln for ln in (out + err).splitlines() if ln.startswith("result")]
 
 
-def test_forged_names_in_json_are_escaped(capsys, data, tmp_path):
-    code, out, _ = _run(capsys, "tighten", "--data", data, "--program", _forging_program(data, tmp_path),
-                        "--format", "json")
-    assert ESC not in out and json.loads(out)["program"].startswith("x\x1b")
+def test_forged_names_in_json_are_refused_escaped(capsys, data, tmp_path):
+    code, out, err = _run(capsys, "tighten", "--data", data, "--program", _forging_program(data, tmp_path),
+                          "--format", "json")
+    assert code == 2 and out == "" and ESC not in err and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("joint, words", [("wobbly", ["unknown joint"]), ("x\x1b[31m", ["\\x1b[31m"]),
