@@ -246,7 +246,7 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
     name = display_name(path)
     try:
         key = (str(path.resolve()), path.stat().st_mtime_ns, name)
-    except OSError:
+    except (OSError, RuntimeError):        # a missing file, or a symlink loop (RuntimeError on 3.11)
         key = None
     if key is not None and key in _PROGRAMS:
         return _for_motor(_PROGRAMS[key], params)
@@ -536,7 +536,9 @@ def load_joint(params: Parameters, name: str, target_torque: float | None = None
         target_torque = load_program(params=None).final.target_torque
     rate = (target_torque - v["prevailing_torque"]) / v["angle_to_target"]
     if rate <= 0:
-        raise ParameterError(f"{f.name}: {key}.prevailing_torque: must lie below the target torque")
+        raise ParameterError(f"{f.name}: {key}.prevailing_torque: {v['prevailing_torque']:.4g} N m must lie "
+                             f"below the program's target torque, {target_torque:.4g} N m (check the program's "
+                             "target_torque and its unit)")
     share = v["friction_share"]
     deg = v["angle_to_target"] * 180 / math.pi
     return Joint(name=key, prevailing_torque=v["prevailing_torque"], snug_angle=v["snug_angle"],
