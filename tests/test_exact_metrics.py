@@ -35,6 +35,7 @@ def _radau_peak(res, signal, t_peak, span=4.0, n=8000):
     return _parabola_max(ref.t, ref[signal])
 
 
+@pytest.mark.reference      # Radau at rtol 1e-10, seconds of CPU: a step of CI (pytest -m reference)
 def test_speed_pi_peak_current_and_overshoot_against_radau(params):
     res, met = T.speed_pi(params)
     t_i, i_pk = res.extremum("current", "max")
@@ -51,6 +52,7 @@ def test_speed_pi_peak_current_and_overshoot_against_radau(params):
     assert met["overshoot"] == pytest.approx(ov_ref, rel=REL, abs=1e-9)
 
 
+@pytest.mark.reference      # Radau at rtol 1e-10, seconds of CPU: a step of CI (pytest -m reference)
 def test_p_only_clamping_peak_output_speed_against_radau(params):
     res, met = T.clamping_run(params, T.clamping_controller(params, "P"))
     t_pk, _ = res.extremum("speed_out", "max")
@@ -68,6 +70,7 @@ def test_clamping_pi_peak_current_against_radau(params):
     assert met["peak_current"] == pytest.approx(params.tasks["limits"]["voltage_max"] / m.R, rel=1e-12)
 
 
+@pytest.mark.reference      # Radau at rtol 1e-10, seconds of CPU: a step of CI (pytest -m reference)
 def test_settling_and_crossing_instants_against_radau(params):
     res, met = T.speed_pi(params)
     r = params.tasks["speed_pi"]["reference"]

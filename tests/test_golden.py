@@ -10,14 +10,15 @@ rounding artefact, to OK.  A change of the engine that moves any verdict,
 status or exit code, or any number by more than 1e-9 relative (an absolute
 floor of 1e-9 in the printed unit for values near zero), fails here.
 
-To write them anew after a deliberate change:
-``NUTRUNNER_WRITE_GOLDEN=1 pytest -n 0 tests/test_golden.py``, and say why in
-the commit.
+The commands run once, in the kernel-family test of CI
+(``pytest -n 0 -m kernels tests/test_kernels.py``), whose run with the
+default kernels is compared here (:func:`check_golden`); the default suite
+tests the comparison itself.  To write the files anew after a deliberate
+change: ``NUTRUNNER_WRITE_GOLDEN=1 pytest -n 0 -m kernels tests/test_kernels.py``,
+and say why in the commit.
 """
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -62,11 +63,24 @@ def differences(a, b, path="", rtol=RTOL, atol=ATOL) -> list[str]:
     return out
 
 
-def run_cli(args, env_extra):
-    env = {k: v for k, v in os.environ.items() if k != "NUTRUNNER_MOTOR"} | env_extra
-    out = subprocess.run([sys.executable, "-m", "nutrunner_helpers", *args], capture_output=True, text=True,
-                         env=env, timeout=300)
-    return {"exit_code": out.returncode, "output": json.loads(out.stdout)}
+def golden_name(command_name: str) -> str | None:
+    """The golden file of a kernel-test command (``report M``, ``tighten J M``), or None."""
+    parts = command_name.split()
+    if parts[0] == "report":
+        return f"report_{parts[1]}"
+    if parts[0] == "tighten":
+        return f"tighten_{parts[2]}_{parts[1]}"
+    return None
+
+
+def check_golden(name: str, exit_code: int, doc) -> list[str]:
+    """Differences of one command's exit code and JSON from its golden file (written anew
+    with ``NUTRUNNER_WRITE_GOLDEN=1``)."""
+    got = {"exit_code": exit_code, "output": doc}
+    path = GOLDEN / f"{name}.json"
+    if os.environ.get("NUTRUNNER_WRITE_GOLDEN"):
+        path.write_text(json.dumps(got, indent=1) + "\n")
+    return differences(json.loads(path.read_text()), got)
 
 
 def test_the_comparison_can_fail():
@@ -80,12 +94,7 @@ def test_the_comparison_can_fail():
     assert differences({"overshoot_percent": 0.15}, {"overshoot_percent": 0.15 + 5e-7})
 
 
-@pytest.mark.parametrize("name,args,env", CASES, ids=[c[0] for c in CASES])
-def test_output_matches_its_golden_file(name, args, env):
-    got = run_cli(args, env)
-    path = GOLDEN / f"{name}.json"
-    if os.environ.get("NUTRUNNER_WRITE_GOLDEN"):
-        path.write_text(json.dumps(got, indent=1) + "\n")
-    want = json.loads(path.read_text())
-    diff = differences(want, got)
-    assert not diff, f"{' '.join(args)}: " + "; ".join(diff[:10])
+def test_every_golden_file_has_its_command():
+    assert sorted(p.stem for p in GOLDEN.glob("*.json")) == sorted(c[0] for c in CASES)
+    assert [golden_name(f"tighten {j} {m}") for m in MOTORS for j in ("hard",)] == \
+        [f"tighten_{m}_hard" for m in MOTORS]

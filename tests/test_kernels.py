@@ -41,6 +41,7 @@ from types import MappingProxyType
 import pytest
 from hypothesis import HealthCheck, Phase, given, note, settings
 from hypothesis import strategies as st
+from test_golden import check_golden, golden_name
 
 ROOT = Path(__file__).resolve().parents[1]       # the worktree: ``python -m`` imports its package
 
@@ -302,6 +303,15 @@ def outcomes() -> dict:
             cmds = [PROBE_COMMAND, *COMMANDS]
             out[_family_name(family)] = dict(zip(cmds, pool.map(lambda c: run(c, family), cmds)))
     return out
+
+
+@pytest.mark.kernels
+@pytest.mark.parametrize("cmd", [c for c in COMMANDS if golden_name(c.name)], ids=lambda c: c.name)
+def test_default_kernels_match_the_golden_files(outcomes, cmd):
+    """The run with the default kernels against ``tests/golden/`` (see tests/test_golden.py)."""
+    got = outcomes["unset"][cmd]
+    diff = check_golden(golden_name(cmd.name), got.returncode, got.doc)
+    assert not diff, f"{cmd.shell}: " + "; ".join(diff[:10])
 
 
 @pytest.mark.kernels
