@@ -253,10 +253,21 @@ def test_capability_refused(capsys, args, words):
     (["--workers", str((os.cpu_count() or 1) + 1), "--n", "4000"], ["--workers", "CPU count"]),
     (["--workers", "32", "--n", "4000"], ["--workers", "CPU count"]),
 ])
-def test_capability_long_runs_refused_within_a_timeout(args, words):
-    """Accepted, these would run for minutes: a subprocess with a timeout bounds the case."""
-    p = _cli("capability", *args, timeout=60)
-    _refused((p.returncode, p.stdout, p.stderr), *words)
+def test_capability_long_runs_refused_within_a_timeout(capsys, args, words):
+    """Accepted, these would run for minutes: an alarm of 30 s bounds the case (in this process:
+    the refusal comes before any tightening runs)."""
+    import signal
+
+    def expire(signum, frame):
+        raise TimeoutError("capability accepted a run that should have been refused")
+
+    old = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(30)
+    try:
+        _refused(_run(capsys, "capability", *args), *words)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
 
 
 def test_capability_help_states_the_limits(capsys):
