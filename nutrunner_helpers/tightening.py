@@ -68,6 +68,8 @@ class ToolBody:
     ``J`` [kg m^2] (battery, rest of the tool and the hand-arm's mass at the
     grip, as point masses), ``k`` [N m/rad] and ``c`` [N m s/rad] the hand's
     rotational stiffness and damping about the spindle (``k_lin r_g^2``).
+    ``fixed``: the body is held rigidly (a fixture, or a reaction arm): the
+    reaction goes into the fixture and the body does not turn.
     """
 
     J: float
@@ -76,10 +78,15 @@ class ToolBody:
     J_battery: float
     J_rest: float
     J_hand: float
+    fixed: bool = False
 
 
-def tool_body(params: Parameters) -> ToolBody:
-    """The body's inertia and the hand's spring and damper from ``data/operator.yaml``."""
+def tool_body(params: Parameters, rigid: bool = False) -> ToolBody:
+    """The body's inertia and the hand's spring and damper from ``data/operator.yaml``.
+
+    ``rigid=True``: the same body held rigidly (``ToolBody.fixed``), the hand's
+    compliance taken out; the tool a fixture holds, or the limit of a very stiff grip.
+    """
     o = load_values("operator.yaml", params.data_dir).section("values")
     m_rest = params.tool.mass - o["battery_mass"]
     if m_rest <= 0:
@@ -89,7 +96,7 @@ def tool_body(params: Parameters) -> ToolBody:
     jh = o["hand_mass"] * o["grip_radius"] ** 2
     r2 = o["grip_radius"] ** 2
     return ToolBody(J=jb + jr + jh, k=o["hand_stiffness"] * r2, c=o["hand_damping"] * r2,
-                    J_battery=jb, J_rest=jr, J_hand=jh)
+                    J_battery=jb, J_rest=jr, J_hand=jh, fixed=bool(rigid))
 
 
 def reflected_inertia(params: Parameters, n: float) -> float:
@@ -230,8 +237,11 @@ class TighteningModel:
         if mode.s != 0:
             tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
             M[_I["omega2"]] = (self.row_tt - tj - d.d_j * 0.0) / d.J2
-        M[_I["omega_b"]] = (-m.kM * _e("i") + m.Cv * self.w1r - self.row_tt * (1 - 1 / n)
-                            - b.k * _e("phi_b") - b.c * _e("omega_b")) / b.J
+        reaction = self._reaction_row()
+        if b.fixed:                     # the fixture takes the reaction: the body stays at rest
+            M[_I["omega_b"]] = (-b.k * _e("phi_b") - b.c * _e("omega_b")) / b.J
+        else:
+            M[_I["omega_b"]] = (reaction - b.k * _e("phi_b") - b.c * _e("omega_b")) / b.J
         M[_I["i"]] = (_e("u_a") - m.R * _e("i") - m.kE * self.w1r) / m.L
         M[_I["u_a"]] = (u_s - _e("u_a")) / tun.t_sigma
         if not self.short_circuit(mode):
@@ -245,6 +255,11 @@ class TighteningModel:
         M.setflags(write=False)
         self._M[mode] = M
         return M
+
+    def _reaction_row(self) -> np.ndarray:
+        """The drive's reaction torque on the body (motor and gears), as a row over ``z``."""
+        m, n = self.params.motor, self.tun.n
+        return -m.kM * _e("i") + m.Cv * self.w1r - self.row_tt * (1 - 1 / n)
 
     # -- named signals as rows -----------------------------------------------------------
     def signal_rows(self, mode: Mode) -> dict:
@@ -269,7 +284,8 @@ class TighteningModel:
             "torque_motor": p.motor.kM * _e("i"), "torque_transmission": self.row_tt,
             "torque_measured": self.row_meas, "torque_joint": tj,
             "handle_angle": -_e("phi_b"), "handle_speed": -_e("omega_b"),
-            "handle_torque": -(b.k * _e("phi_b") + b.c * _e("omega_b")),
+            "handle_torque": (-self._reaction_row() if b.fixed
+                              else -(b.k * _e("phi_b") + b.c * _e("omega_b"))),
             "reference_out": _e("r_f"),
             "battery_current": _e("i") * 0.0 if self.r_b == 0 else _e("i"),
         }
@@ -595,7 +611,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
             snug_torque: float | None = None, i_max: float | None = None, a: float | None = None,
             t_sigma: float | None = None, transducer_gain: float = 1.0, delay: float | None = None,
             battery_resistance: float = 0.0, supply: float | None = None, from_snug: bool = False,
-            dt: float = 2e-4, method: str = "exact", rtol: float = 1e-10, atol: float = 1e-12) -> TighteningResult:
+            rigid_body: bool = False, dt: float = 2e-4, method: str = "exact", rtol: float = 1e-10, atol: float = 1e-12) -> TighteningResult:
     """Run one tightening with the current-controlled drive.
 
     Parameters
@@ -621,6 +637,9 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     from_snug : bool
         Start at head contact in the final step, running steadily at its
         speed (skips the rundown; for Monte-Carlo runs).
+    rigid_body : bool
+        Hold the tool body rigidly (:func:`tool_body` with ``rigid=True``)
+        instead of in the operator's hand.
     dt : float
         Output grid [s]; events and peaks do not depend on it.
     method : str
@@ -648,7 +667,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     jt = joint if isinstance(joint, Joint) else load_joint(params, joint, target_torque=target)
     _refuse(prog, jt, from_snug)
     tun = cascade_tuning(params, t_sigma=t_sigma, a=a, i_max=i_max)
-    model = TighteningModel(params, prog, jt, tun, tool_body(params), transducer_gain=transducer_gain,
+    model = TighteningModel(params, prog, jt, tun, tool_body(params, rigid=rigid_body), transducer_gain=transducer_gain,
                             delay=delay, battery_resistance=battery_resistance, supply=supply)
     model.ctx = _Ctx()
     last = len(prog.steps) - 1
