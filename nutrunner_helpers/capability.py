@@ -48,7 +48,7 @@ __all__ = ["CLI_N_MAX", "N_MAX", "Draw", "Draws", "draw", "nominal_draw", "run",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
            "BoltJoint", "m8_joint", "strategy_programs", "TighteningRun", "iso_joint_of",
            "iso_capability", "strategy_study", "yield_torque", "drive_torque_limit",
-           "final_speed_for_overshoot"]
+           "final_speed_for_overshoot", "LimitNotReached", "holding_speed"]
 
 #: Most tightenings one study may run (a guard against a typo such as 10**9).
 N_MAX = 100_000
@@ -586,17 +586,29 @@ def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, progr
     return out
 
 
-def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.02, bisections: int = 10) -> float:
+class LimitNotReached(SearchError):
+    """The overshoot stays within the limit at every speed of the grid: no design speed follows from it."""
+
+
+def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.02, bisections: int = 10,
+                              rigid_body: bool = False) -> float:
     """Largest final speed [rad/s] whose peak torque after shut-off stays within ``limit`` of the target.
 
     Each trial is a whole final step from snug (:func:`tighten` with
-    ``from_snug``).  The overshoot is run first on the rising grid ``speeds``
+    ``from_snug``; ``rigid_body`` holds the tool rigidly instead of in the
+    hand).  The overshoot is run first on the rising grid ``speeds``
     [rad/s]; it must stay within ``limit`` [-] up to one grid speed and exceed
     it above.  That bracket is bisected ``bisections`` times; the result is
-    the bracket's within-limit end.
+    the bracket's within-limit end.  The grid should follow the motor: up to
+    the speed its drive can hold at the target torque (:func:`holding_speed`),
+    since a faster set speed is not reached at the shut-off.
 
     Raises
     ------
+    LimitNotReached
+        When every grid speed stays within the limit (a :class:`SearchError`):
+        the limit does not bind on this grid, the message names the top speed
+        and its overshoot.
     SearchError
         When a run is NOK (it ended early, or by the program's own checks:
         its overshoot is no result), naming its speed and why; or when the
@@ -604,18 +616,25 @@ def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.0
     """
     what = f"final_speed_for_overshoot ({100 * limit:g} %)"
     rpm = 30.0 / math.pi
+    extra = {"rigid_body": True} if rigid_body else {}
+    last = {}
 
     def within(w):
-        r = tighten(params, program, joint=joint, final_speed=float(w), from_snug=True)
+        r = tighten(params, program, joint=joint, final_speed=float(w), from_snug=True, **extra)
         if not r.ok:
             raise SearchError(f"{what}: the run at {w * rpm:.4g} rpm is NOK ({'; '.join(r.nok)});"
                               " no speed is read from it")
+        last[float(w)] = r.overshoot
         return r.overshoot <= limit
 
     speeds = np.asarray(speeds, float)
     if speeds.size < 2 or not np.all(np.diff(speeds) > 0):
         raise SearchError(f"{what}: the speed grid must rise, with at least two speeds")
     ok = [within(w) for w in speeds]
+    if all(ok):
+        top = float(speeds[-1])
+        raise LimitNotReached(f"{what}: the grid does not bracket the limit: the overshoot stays within it up to "
+                              f"the grid's top, {top * rpm:.4g} rpm ({100 * last[top]:.3g} %)")
     turns = [k for k in range(len(ok) - 1) if ok[k] != ok[k + 1]]
     if len(turns) != 1 or not ok[0]:
         seq = ", ".join(f"{w * rpm:.4g} rpm {'within' if o else 'above'}" for w, o in zip(speeds, ok))
@@ -625,3 +644,16 @@ def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.0
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if within(mid) else (lo, mid)
     return float(lo)
+
+
+def holding_speed(params, torque: float) -> float:
+    """The output speed [rad/s] at which the drive holds ``torque`` [N m] on its nominal supply.
+
+    From the motor's voltage balance, ``U_N = R i + k_E n w`` with
+    ``i = torque / (n k_M)``: a set speed above it is not reached while the joint
+    takes ``torque``.
+    """
+    from .drivetrain import gear_ratio
+
+    m, n = params.motor, gear_ratio(params)
+    return (m.U_N - m.R * torque / (n * m.kM)) / (m.kE * n)
