@@ -536,11 +536,12 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
     status = "horizon"
     wall0 = _time.perf_counter()
     phis = {}
+    start = mode
     mode, floors, stop, status_g = _settle(view, mode, t0, z, events, t_end)
-    if stop:
-        return pieces, events, "stopped"
-    if status_g is not None:
-        return pieces, events, status_g
+    if stop or status_g is not None:            # done at the start: one sample, the initial state
+        m0 = mode if not stop else start
+        return [Piece(view.matrix(m0), np.array([t0]), z[:, None].copy(), m0)], events, \
+            ("stopped" if stop else status_g)
     entered = True
     window = FIRST_WINDOW
     zmax = np.abs(z)

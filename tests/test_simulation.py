@@ -96,3 +96,13 @@ def test_held_speed_closed_form_against_the_exact_solver(params, case, mu):
 def test_held_speed_refuses_a_p_controller(params):
     with pytest.raises(ValueError, match="holds no speed"):
         T.clamping_held_speed(params, T.clamping_controller(params, "P"))
+
+
+def test_a_target_reached_at_the_start_stops_there(params):
+    """A stop event beyond its surface at t = 0 (an aim torque of 1e-300 N m) ends the run at once,
+    with the initial state as its one sample: no empty result (hypothesis found this)."""
+    from nutrunner_helpers import tasks as T
+
+    res, met = T.clamping_run(params, T.clamping_controller(params, "PI+prefilter"), 5.27e-301, mu=0.5)
+    assert res.status == "target reached" and res.stop_time == 0.0
+    assert len(res.t) == 1 and res["angle_out"][0] == 0.0
