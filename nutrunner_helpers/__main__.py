@@ -2,7 +2,7 @@
 ``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--data DIR] [--format table|json]``,
 ``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--workers W] [--data DIR] [--format table|json]``.
 
-Also ``release --student|--teacher DIR`` (:mod:`.edition`) and ``site DIR`` (:mod:`.site`).
+Also ``release --student|--teacher DIR`` (:mod:`.tools.edition`) and ``site DIR`` (:mod:`.tools.website`).
 
 Exit status: 0 when every row was computed, 1 when a row could not be computed
 for the given data (it prints as "not computed", with the reason), 2 for bad
@@ -10,7 +10,7 @@ input (one line on stderr, nothing computed).
 
 The command line is one more input file: each value goes through the same
 schema and range as a file's, and its message names the option.  Names from
-data are printed escaped (:func:`.schema.shown`), so that no name can forge a
+data are printed escaped (:func:`.loading.schema.shown`), so that no name can forge a
 line of the output.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ import sys
 
 
 def main(argv=None) -> int:
-    from .capability import CLI_N_MAX
+    from .studies.capability import CLI_N_MAX
 
     parser = argparse.ArgumentParser(prog="python -m nutrunner_helpers",
                                      description="Nutrunner workbook tools")
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
 
 def _error(exc) -> int:
     """Print ``error: <message>`` as one line on stderr, control characters escaped; return 2."""
-    from .schema import shown
+    from .loading.schema import shown
 
     text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)   # a KeyError quotes itself
     text = " ".join(text.splitlines())
@@ -86,8 +86,8 @@ def _error(exc) -> int:
 
 def _report(args) -> int:
     """``report``: 0 when every row was computed, 1 when one was not, 2 for bad input (one line)."""
-    from .parameters import ParameterError, load_parameters
-    from .report import format_rows, report_rows
+    from .loading.parameters import ParameterError, load_parameters
+    from .studies.report import format_rows, report_rows
 
     try:
         params = load_parameters(args.motor, args.data)
@@ -113,8 +113,8 @@ def _input_file(text, option: str):
     import stat
     from pathlib import Path
 
-    from .parameters import ParameterError
-    from .schema import display_name, short
+    from .loading.parameters import ParameterError
+    from .loading.schema import display_name, short
 
     if not str(text).strip():
         raise ParameterError(f"{option}: empty path")
@@ -139,10 +139,10 @@ def _final_speed(text, params) -> float:
     """``--final-speed`` in rad/s: the schema's step speed (unit rpm), below the supply's no-load speed."""
     import math
 
-    from .drivetrain import gear_ratio
-    from .parameters import ParameterError, option_value
-    from .program import no_load_speed_out
-    from .schema import PROGRAM_QUANTITIES
+    from .models.drivetrain import gear_ratio
+    from .loading.parameters import ParameterError, option_value
+    from .models.program import no_load_speed_out
+    from .loading.schema import PROGRAM_QUANTITIES
 
     speed = option_value(text, "--final-speed", "rpm", PROGRAM_QUANTITIES["step"]["speed"])
     top = no_load_speed_out(params, gear_ratio(params))
@@ -159,8 +159,8 @@ def _check_targets(prog, params) -> None:
     here, naming the program file and the step, before the joint is built
     from it.
     """
-    from .parameters import ParameterError
-    from .schema import shown
+    from .loading.parameters import ParameterError
+    from .loading.schema import shown
 
     lo, hi = params.tool.min_torque, params.tool.max_torque
     for i, s in enumerate(prog.steps):
@@ -182,9 +182,9 @@ def _tighten(args) -> int:
     """``tighten``: exit 0 for OK, 1 for NOK, 2 for bad input (one line on stderr)."""
     import json
 
-    from .parameters import ParameterError, load_parameters
-    from .program import load_joint, load_program
-    from .tightening import tighten
+    from .loading.parameters import ParameterError, load_parameters
+    from .models.program import load_joint, load_program
+    from .models.tightening import tighten
 
     try:
         params = load_parameters(None, args.data)
@@ -208,7 +208,7 @@ def _tighten(args) -> int:
 
 def _tighten_table(d: dict) -> str:
     """The table of one tightening; every name from data (program, joint, steps, reasons) escaped."""
-    from .schema import shown
+    from .loading.schema import shown
 
     fmt = (lambda x, f: "-" if x is None else format(x, f))
     lines = [f"program    {shown(d['program'])}", f"joint      {shown(d['joint'])}",
@@ -235,7 +235,7 @@ def _whole(text, what: str) -> int:
     """
     import re
 
-    from .schema import short
+    from .loading.schema import short
 
     raw = str(text).strip()
     if not re.fullmatch(r"[+-]?[0-9]{1,12}", raw):
@@ -247,7 +247,7 @@ def _workers(text) -> int:
     """``--workers``: default up to 2; at least 1 and at most ``os.cpu_count()`` (more is refused)."""
     import os
 
-    from .capability import check_count
+    from .studies.capability import check_count
 
     cpus = os.cpu_count() or 1
     if text is None:
@@ -263,7 +263,7 @@ def _announce(params, cap, bolt, joint: str, prog, n: int, workers: int) -> None
     """
     import time
 
-    from .capability import TighteningRun, iso_joint_of, nominal_draw
+    from .studies.capability import TighteningRun, iso_joint_of, nominal_draw
 
     runner = TighteningRun(params, prog, iso_joint_of(params, cap, bolt, joint, prog.final.target_torque))
     t0 = time.perf_counter()
@@ -279,10 +279,10 @@ def _capability(args) -> int:
     """``capability``: exit 0 when the tool passes, 1 when it fails, 2 for bad input (one line)."""
     import json
 
-    from .capability import CLI_N_MAX, check_count, check_seed, iso_capability
-    from .parameters import ParameterError, load_bolt, load_capability, load_parameters
-    from .program import load_program
-    from .schema import short
+    from .studies.capability import CLI_N_MAX, check_count, check_seed, iso_capability
+    from .loading.parameters import ParameterError, load_bolt, load_capability, load_parameters
+    from .models.program import load_program
+    from .loading.schema import short
 
     try:
         joint = str(args.joint).strip().lower()
@@ -345,8 +345,8 @@ def _edition_command(args) -> int:
     """
     # Both imported before the ``try``: an ``except`` clause names each class, so neither may be
     # bound inside the ``try`` (that made every OSError of ``release`` an UnboundLocalError).
-    from .edition import ReleaseError, release
-    from .site import SiteError, build_site
+    from .tools.edition import ReleaseError, release
+    from .tools.website import SiteError, build_site
 
     try:
         if args.command == "release":

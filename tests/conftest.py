@@ -9,7 +9,7 @@ sys.path.insert(0, os.path.dirname(__file__))      # test_load reuses test_guard
 
 import pytest  # noqa: E402
 
-from nutrunner_helpers.parameters import DATA_DIR, load_parameters  # noqa: E402
+from nutrunner_helpers.loading.parameters import DATA_DIR, load_parameters  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -8,8 +8,8 @@ from scipy.integrate import quad
 from nutrunner_helpers import battery as bat
 from nutrunner_helpers import checks, tasks
 from nutrunner_helpers import workshift as ws
-from nutrunner_helpers.exercises_heat import derated_current
-from nutrunner_helpers.parameters import load_parameters
+from nutrunner_helpers.course.exercises_heat import derated_current
+from nutrunner_helpers.loading.parameters import load_parameters
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +87,7 @@ def test_source_resistance_exact_against_radau(params, r_s):
 
 def test_stall_against_a_sagging_source(params):
     """Too weak a source stalls the clamping: the held torque is n k_M OCV / (R + R_s) at rest."""
-    from nutrunner_helpers.drivetrain import gear_ratio
+    from nutrunner_helpers.models.drivetrain import gear_ratio
 
     u_ocv, r_s = 22.0, 0.4
     res, met = tasks.final_tightening(params, u_max=u_ocv, source_resistance=r_s, t_max=3.0)

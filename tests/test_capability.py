@@ -14,9 +14,9 @@ from scipy import integrate, stats
 from nutrunner_helpers import capability as C
 from nutrunner_helpers import checks
 from nutrunner_helpers import vdi2230 as V
-from nutrunner_helpers.exercises import Answer
-from nutrunner_helpers.exercises_capability import exercise_16_capability
-from nutrunner_helpers.parameters import ParameterError, load_capability
+from nutrunner_helpers.course.exercises import Answer
+from nutrunner_helpers.course.exercises_capability import exercise_16_capability
+from nutrunner_helpers.loading.parameters import ParameterError, load_capability
 
 
 @pytest.fixture(scope="module")
@@ -313,7 +313,7 @@ def test_cli_same_seed_same_numbers_whatever_the_workers(capsys):
 # -- the exact solver route (one small study) -----------------------------------------------------
 @pytest.fixture(scope="module")
 def bolt():
-    from nutrunner_helpers.parameters import load_bolt
+    from nutrunner_helpers.loading.parameters import load_bolt
     return load_bolt()
 
 
@@ -375,7 +375,7 @@ def test_output_grid_does_not_change_the_results(params, cap, bolt):
 
 
 def test_yield_torque_is_vdi2230s_torque_at_the_yield_preload(params):
-    from nutrunner_helpers.parameters import load_bolt
+    from nutrunner_helpers.loading.parameters import load_bolt
 
     bolt = load_bolt()
     for mu_G, mu_K in ((0.08, 0.10), (0.14, 0.16)):
@@ -391,7 +391,7 @@ def test_drive_torque_limit_is_where_the_cascade_stalls(params):
     report's joint settles slowly: 30 s of one step (cheap for the exact solver).
     """
     from nutrunner_helpers import tightening
-    from nutrunner_helpers.program import Brake, Measurement, Program, Step
+    from nutrunner_helpers.models.program import Brake, Measurement, Program, Step
 
     t_drive = C.drive_torque_limit(params)
     cc = params.tasks["clamping_control"]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import energy, tasks
-from nutrunner_helpers.parameters import BatteryParams
+from nutrunner_helpers.loading.parameters import BatteryParams
 
 
 class _Run:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import tasks as T
-from nutrunner_helpers.simulation import simulate
+from nutrunner_helpers.models.simulation import simulate
 
 REL = 1e-6
 

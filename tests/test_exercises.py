@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 from nutrunner_helpers import checks
 from nutrunner_helpers import exercises as X
 from nutrunner_helpers import tasks
-from nutrunner_helpers.drivetrain import drivetrain_model, gear_ratio
-from nutrunner_helpers.motor import steady_state_speed
-from nutrunner_helpers.screw import joint_stiffness
-from nutrunner_helpers.units import convert
+from nutrunner_helpers.models.drivetrain import drivetrain_model, gear_ratio
+from nutrunner_helpers.models.motor import steady_state_speed
+from nutrunner_helpers.models.screw import joint_stiffness
+from nutrunner_helpers.loading.units import convert
 
 
 def rejected(answer, *words):
@@ -166,7 +166,7 @@ def test_05_mistakes(params, stages, words):
 
 
 def test_05_ratio_limits_come_from_the_data(params):
-    from nutrunner_helpers.exercises import _planetary_ratio_max
+    from nutrunner_helpers.course.exercises import _planetary_ratio_max
 
     n_max = _planetary_ratio_max(params)
     m, d = params.motor, params.drivetrain

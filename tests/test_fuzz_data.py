@@ -22,8 +22,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters, load_values
-from nutrunner_helpers.schema import MOTOR_FILE, QUANTITIES, VALUE_FILES
+from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_parameters, load_values
+from nutrunner_helpers.loading.schema import MOTOR_FILE, QUANTITIES, VALUE_FILES
 
 # Every shipped data file, by its path under data/ (motors/4490H.yaml ...); the template is no data.
 FILES = sorted(p.relative_to(DATA_DIR).as_posix() for p in DATA_DIR.rglob("*.yaml") if p.stem != "TEMPLATE")

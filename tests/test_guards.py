@@ -18,7 +18,7 @@ from nutrunner_helpers import simulation as S
 CASES = """
 import json, sys
 import numpy as np
-from nutrunner_helpers.parameters import load_parameters
+from nutrunner_helpers.loading.parameters import load_parameters
 from nutrunner_helpers import hybrid as H, simulation as S, tasks as T
 p = load_parameters()
 out = {}

@@ -29,9 +29,9 @@ from pathlib import Path
 import pytest
 
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.capability import CLI_N_MAX
-from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_parameters, load_values
-from nutrunner_helpers.schema import display_name, shown
+from nutrunner_helpers.studies.capability import CLI_N_MAX
+from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_parameters, load_values
+from nutrunner_helpers.loading.schema import display_name, shown
 
 ROOT = Path(__file__).resolve().parent.parent
 ESC = "\x1b"
@@ -290,7 +290,7 @@ def test_capability_progress_off_a_terminal():
 def test_progress_once_per_tightening_in_workers():
     """The forked path reports every tightening (not once per chunk of n/16)."""
     from nutrunner_helpers import capability as C
-    from nutrunner_helpers.parameters import load_capability
+    from nutrunner_helpers.loading.parameters import load_capability
 
     ticks: list = []
     d = C.draw(load_capability(), 12, 3)
@@ -388,7 +388,7 @@ def test_km_ke_within_tolerance_accepted(data):
 
 @pytest.mark.parametrize("series", ["4490H", "3564K"])
 def test_shipped_sheets_hold_km_equal_ke(series):
-    from nutrunner_helpers.parameters import KM_KE_TOLERANCE, motor_variants
+    from nutrunner_helpers.loading.parameters import KM_KE_TOLERANCE, motor_variants
 
     for w in motor_variants(series=series):
         m = load_parameters(f"{series}-{w}").motor

@@ -388,8 +388,8 @@ def perturbed(obj, path: str, rel: dict):
 
 def _tighten(params, joint: str, rel: dict | None = None):
     """As ``python -m nutrunner_helpers tighten --joint J``, with every input perturbed by ``rel``."""
-    from nutrunner_helpers.program import load_joint, load_program
-    from nutrunner_helpers.tightening import tighten
+    from nutrunner_helpers.models.program import load_joint, load_program
+    from nutrunner_helpers.models.tightening import tighten
 
     rel = rel or {}
     params = perturbed(params, "params", rel)
@@ -400,7 +400,7 @@ def _tighten(params, joint: str, rel: dict | None = None):
 
 @functools.lru_cache(maxsize=None)
 def _motor_params(motor: str):
-    from nutrunner_helpers.parameters import load_parameters
+    from nutrunner_helpers.loading.parameters import load_parameters
 
     return load_parameters(motor)
 
@@ -412,7 +412,7 @@ def _unperturbed(motor: str, joint: str) -> tuple:
 
 
 def _all_paths(motor: str, joint: str) -> list:
-    from nutrunner_helpers.program import load_joint, load_program
+    from nutrunner_helpers.models.program import load_joint, load_program
 
     p = _motor_params(motor)
     prog = load_program(None, params=p)

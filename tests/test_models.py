@@ -4,7 +4,7 @@ import pytest
 import sympy as sp
 
 from nutrunner_helpers import motor as M, screw as S, symbolic as Y, tasks as T
-from nutrunner_helpers.drivetrain import drivetrain_model, gear_ratio, planetary_candidates
+from nutrunner_helpers.models.drivetrain import drivetrain_model, gear_ratio, planetary_candidates
 
 
 def test_motor_poles(params):

@@ -6,8 +6,8 @@ import sys
 import pytest
 import yaml
 
-from nutrunner_helpers.parameters import load_parameters
-from nutrunner_helpers.report import report_rows
+from nutrunner_helpers.loading.parameters import load_parameters
+from nutrunner_helpers.studies.report import report_rows
 
 
 def _cli(*args, timeout=60):
@@ -106,7 +106,7 @@ def test_values_move_when_a_parameter_moves(data_copy, params):
 @pytest.mark.parametrize("variant", ["024B", "036B", "048B", "3564K-036B"])
 def test_every_explanation_fills_in_for_every_winding(variant):
     """Compared with the report anyway (as_report_motor), every note of another motor fills in."""
-    from nutrunner_helpers.report import row_result
+    from nutrunner_helpers.studies.report import row_result
 
     p = load_parameters(variant)
     for key in p.report:
@@ -155,7 +155,7 @@ def test_every_template_uses_only_its_own_groups_numbers(params):
     import string
 
     from nutrunner_helpers import report as R
-    from nutrunner_helpers.parameters import EXPLANATION_FIELDS
+    from nutrunner_helpers.loading.parameters import EXPLANATION_FIELDS
 
     for key, rr in params.report.items():
         if not rr.explanation:

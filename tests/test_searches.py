@@ -14,7 +14,7 @@ from nutrunner_helpers import capability as cap
 from nutrunner_helpers import tasks
 from nutrunner_helpers import thermal as th
 from nutrunner_helpers import workshift as ws
-from nutrunner_helpers.tasks import NOT_REACHED, SearchError
+from nutrunner_helpers.studies.tasks import NOT_REACHED, SearchError
 
 ZENO = "chattering (Zeno): 12 switching events within 1e-09 s"
 

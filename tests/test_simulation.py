@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import tasks as T
-from nutrunner_helpers.control import PIController
-from nutrunner_helpers.simulation import control_nlsys, drivetrain_loop, simulate
+from nutrunner_helpers.models.pi import PIController
+from nutrunner_helpers.models.simulation import control_nlsys, drivetrain_loop, simulate
 
 
 def _clamp(params, **kw):
@@ -70,8 +70,8 @@ def test_python_control_nlsys_uses_the_same_right_hand_side(params):
 
 def test_open_loop_step_has_the_bare_motor_time_constant(params):
     res = T.motor_step(params)
-    from nutrunner_helpers.metrics import time_to_fraction
-    from nutrunner_helpers.motor import motor_poles, steady_state_speed
+    from nutrunner_helpers.studies.metrics import time_to_fraction
+    from nutrunner_helpers.models.motor import motor_poles, steady_state_speed
 
     p1, p2 = motor_poles(params.motor)
     w_end = steady_state_speed(params.motor, 24.0)
@@ -84,7 +84,7 @@ def test_open_loop_step_has_the_bare_motor_time_constant(params):
 
 @pytest.mark.parametrize("case, mu", [("PI", 0.0), ("PI+prefilter", 0.0), ("PI+prefilter", 0.1)])
 def test_held_speed_closed_form_against_the_exact_solver(params, case, mu):
-    from nutrunner_helpers.screw import friction_gain, joint_stiffness
+    from nutrunner_helpers.models.screw import friction_gain, joint_stiffness
 
     ctrl = T.clamping_controller(params, case)
     res, met = T.clamping_run(params, ctrl, mu=mu)

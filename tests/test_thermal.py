@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 
 from nutrunner_helpers import thermal as th
 from nutrunner_helpers import workshift as ws
-from nutrunner_helpers.exercises_heat import derated_current
-from nutrunner_helpers.parameters import ParameterError, load_parameters
-from nutrunner_helpers.units import absolute_temperature_to_kelvin, kelvin_to
+from nutrunner_helpers.course.exercises_heat import derated_current
+from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
+from nutrunner_helpers.loading.units import absolute_temperature_to_kelvin, kelvin_to
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def test_temperatures_load_with_their_offset(params):
 def test_a_temperature_in_a_wrong_unit_is_refused(tmp_path):
     import shutil
 
-    from nutrunner_helpers.parameters import DATA_DIR
+    from nutrunner_helpers.loading.parameters import DATA_DIR
 
     d = tmp_path / "data"
     shutil.copytree(DATA_DIR, d)
@@ -216,7 +216,7 @@ def test_heat_view_moves_its_lines(params):
     """The live view: a slider step moves the lines of the one figure and the readout."""
     import matplotlib
     matplotlib.use("Agg")
-    from nutrunner_helpers.heat_view import HeatPanel
+    from nutrunner_helpers.views.heat_view import HeatPanel
 
     panel = HeatPanel(params)
     fig = panel.fig
@@ -236,7 +236,7 @@ def test_heat_view_says_when_no_rate_is_too_high():
     """The 3564K-036B's cascade stays below the maximum even back to back: the readout says so, not 'inf'."""
     import matplotlib
     matplotlib.use("Agg")
-    from nutrunner_helpers.heat_view import HeatPanel
+    from nutrunner_helpers.views.heat_view import HeatPanel
 
     second = load_parameters("3564K-036B")
     assert not ws.failure(ws.cascade_tightening(second)), "the cascade tightening must end normally"

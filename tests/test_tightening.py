@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import cascade, tightening
-from nutrunner_helpers.drivetrain import gear_ratio
-from nutrunner_helpers.parameters import ParameterError, load_parameters
-from nutrunner_helpers.program import Joint, load_joint, load_program
+from nutrunner_helpers.models.drivetrain import gear_ratio
+from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
+from nutrunner_helpers.models.program import Joint, load_joint, load_program
 
 
 @pytest.fixture(scope="module")
@@ -242,7 +242,7 @@ def test_bad_programs_name_the_file_and_key(tmp_path, change, where):
 
 def test_speed_above_the_supply_is_refused(params):
     with pytest.raises(ParameterError, match="no-load speed"):
-        from nutrunner_helpers.program import check_speeds
+        from nutrunner_helpers.models.program import check_speeds
 
         check_speeds(load_program().with_final(speed=100.0), params)
 

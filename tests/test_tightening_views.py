@@ -122,7 +122,7 @@ def test_the_target_slider_reaches_beyond_the_current_limit(params):
 def test_static_figures_fit_the_pane(params):
     import matplotlib.pyplot as plt
 
-    from nutrunner_helpers.plots import PANE_PX
+    from nutrunner_helpers.views.plots import PANE_PX
 
     prog = P.load_program()
     runs = [tightening.tighten(params, prog, joint=j) for j in ("hard", "soft")]

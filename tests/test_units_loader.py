@@ -4,8 +4,8 @@ import math
 import pytest
 import yaml
 
-from nutrunner_helpers.parameters import ParameterError, load_motor, load_parameters
-from nutrunner_helpers.units import normalise_unit, parse_quantity, ureg
+from nutrunner_helpers.loading.parameters import ParameterError, load_motor, load_parameters
+from nutrunner_helpers.loading.units import normalise_unit, parse_quantity, ureg
 
 
 # -- pint's known traps -------------------------------------------------------

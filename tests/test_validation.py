@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from nutrunner_helpers import parameters as P
-from nutrunner_helpers.parameters import ParameterError, load_parameters
+from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
 
 FAST = 1.0          # s: a failing load must answer well under a second
 

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from nutrunner_helpers import checks, screw, tasks
 from nutrunner_helpers import vdi2230 as V
-from nutrunner_helpers.parameters import DATA_DIR, ParameterError, load_bolt, printed_half_unit
+from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_bolt, printed_half_unit
 
 RAW = yaml.safe_load((DATA_DIR / "thread_M8.yaml").read_text(encoding="utf-8"))
 
@@ -244,7 +244,7 @@ def test_exercise_never_raises(bolt, answer):
 
 # -- the slider panel -------------------------------------------------------------------
 def test_bolt_panel_moves_its_lines_and_readout(bolt):
-    from nutrunner_helpers.bolt_view import bolt_view
+    from nutrunner_helpers.views.bolt_view import bolt_view
 
     panel = bolt_view(bolt, 25.0, 0.10)
     x0, y0 = panel.line_data("elastic")
@@ -292,7 +292,7 @@ def _mutation(draw):
 def test_mutated_thread_file_loads_physically_or_is_refused(data_copy, mutation):
     import time
 
-    from nutrunner_helpers.schema import QUANTITIES
+    from nutrunner_helpers.loading.schema import QUANTITIES
 
     text, what = mutation
     (data_copy / FNAME).write_text(text, encoding="utf-8")

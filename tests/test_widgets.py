@@ -102,7 +102,7 @@ def test_a_failing_run_is_shown_not_raised(params):
 
 # -- the panel's layout and its static figure ------------------------------------
 def test_panel_fits_the_pane_with_readable_text(panel):
-    from nutrunner_helpers.plots import PANE_PX
+    from nutrunner_helpers.views.plots import PANE_PX
 
     width_px = panel.fig.get_figwidth() * panel.fig.dpi
     assert width_px + W.COLUMN_PX <= PANE_PX + 20, f"figure {width_px:.0f} px + column {W.COLUMN_PX} px"
@@ -132,7 +132,7 @@ def test_show_emits_a_static_image_for_exports(panel, monkeypatch):
     import struct
 
     import IPython.display
-    from nutrunner_helpers.plots import PANE_PX
+    from nutrunner_helpers.views.plots import PANE_PX
 
     shown = []
     monkeypatch.setattr(IPython.display, "display", lambda obj, **kw: shown.append((obj, kw)))
@@ -150,7 +150,7 @@ def test_show_emits_a_static_image_for_exports(panel, monkeypatch):
 def test_settle_limits_holds_small_moves_and_follows_large_ones():
     import matplotlib.pyplot as plt
 
-    from nutrunner_helpers.plots import settle_limits
+    from nutrunner_helpers.views.plots import settle_limits
 
     fig, ax = plt.subplots()
     (line,) = ax.plot([0, 1], [0, 10])
@@ -169,7 +169,7 @@ def test_settle_limits_holds_small_moves_and_follows_large_ones():
 def test_fit_pane_shrinks_only_wide_figures():
     import matplotlib.pyplot as plt
 
-    from nutrunner_helpers.plots import PANE_PX, fit_pane
+    from nutrunner_helpers.views.plots import PANE_PX, fit_pane
 
     wide = plt.figure(figsize=(14, 4), dpi=100)
     narrow = plt.figure(figsize=(5, 4), dpi=100)
@@ -185,10 +185,10 @@ def test_fit_pane_shrinks_only_wide_figures():
 # -- tuning maps ---------------------------------------------------------------------
 def test_speed_pi_map_masks_match_the_runs_they_come_from(params):
     from nutrunner_helpers import tasks as T
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
     kp, ki = [0.0, 0.22], [6.46, 500.0]
-    m = tuning.speed_pi_map(params, kp, ki, n_samples=200)
+    m = tuning_maps.speed_pi_map(params, kp, ki, n_samples=200)
     assert m["unstable"].shape == (2, 2) and m["unstable"][1, 0], "P = 0, I = 500 is unstable"
     for a, i in enumerate(ki):
         for b, p in enumerate(kp):
@@ -197,20 +197,20 @@ def test_speed_pi_map_masks_match_the_runs_they_come_from(params):
             assert m["over_current"][a, b] == (met["peak_current"] > T.current_limit(params)), (p, i)
     union = m["unstable"] | m["chattering"] | m["over_current"]
     assert np.array_equal(m["violation"], union), "violation is the union of the violations"
-    assert "saturated" in m["masks"] and "saturated" not in tuning.VIOLATIONS
+    assert "saturated" in m["masks"] and "saturated" not in tuning_maps.VIOLATIONS
 
 
 def test_clamping_map_marks_a_target_not_reached(params):
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
-    m = tuning.clamping_map(params, [0.0, 0.38], [0.0, 1200.0], n_samples=150)
+    m = tuning_maps.clamping_map(params, [0.0, 0.38], [0.0, 1200.0], n_samples=150)
     assert m["not_reached"][0, 0], "no gain at all cannot reach the target"
     assert not m["not_reached"][1, 1] and not m["unstable"][1, 1]
     assert m["violation"][0, 0] and not np.array_equal(m["not_reached"], m["over_current"])
 
 
 def _synthetic_map():
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
     kp, ki = np.linspace(0.1, 1.0, 6), np.linspace(0.0, 100.0, 5)
     P, I = np.meshgrid(kp, ki)
@@ -224,7 +224,7 @@ def _synthetic_map():
     m["not_reached"] = np.zeros(P.shape, bool)
     m["not_reached"][0, :2] = True
     m["violation"] = m["unstable"] | m["over_current"] | m["not_reached"]
-    assert set(m["masks"]) <= set(tuning.MASKS)
+    assert set(m["masks"]) <= set(tuning_maps.MASKS)
     return m
 
 
@@ -232,19 +232,19 @@ def test_each_mask_has_its_own_hatch_and_legend_entry():
     import matplotlib.pyplot as plt
     from matplotlib.collections import PatchCollection
 
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
     m = _synthetic_map()
     fig, ax = plt.subplots()
-    tuning.plot_tuning_map(m, "err", "Error", "%", [(0.28, 50.0, "report"), (0.28, 50.0, "slider")], ax)
+    tuning_maps.plot_tuning_map(m, "err", "Error", "%", [(0.28, 50.0, "report"), (0.28, 50.0, "slider")], ax)
     hatched = {c.get_hatch(): len(c.get_paths()) for c in ax.collections if isinstance(c, PatchCollection)}
-    expected = {tuning.MASKS["unstable"][0]: 1, tuning.MASKS["over_current"][0]: 3,
-                tuning.MASKS["not_reached"][0]: 2}
+    expected = {tuning_maps.MASKS["unstable"][0]: 1, tuning_maps.MASKS["over_current"][0]: 3,
+                tuning_maps.MASKS["not_reached"][0]: 2}
     assert hatched == expected
     assert len(set(hatched)) == 3, "three masks, three different hatches"
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     for name in m["masks"]:
-        assert any(t.startswith(tuning.MASKS[name][3] + " (") for t in legend), f"legend does not name {name}"
+        assert any(t.startswith(tuning_maps.MASKS[name][3] + " (") for t in legend), f"legend does not name {name}"
     assert any(t.startswith("unstable (1 ") for t in legend), "the unstable cell is not counted as such"
     sizes = [ln.get_markersize() for ln in ax.get_lines()]
     assert len(sizes) == 2 and sizes[0] != sizes[1], "coinciding marks must both stay visible"
@@ -256,11 +256,11 @@ def test_colour_scale_is_not_swamped_by_one_row():
     import matplotlib.pyplot as plt
     from matplotlib.collections import QuadMesh
 
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
     m = _synthetic_map()
     fig, ax = plt.subplots()
-    tuning.plot_tuning_map(m, "err", "Error", "%", (), ax)
+    tuning_maps.plot_tuning_map(m, "err", "Error", "%", (), ax)
     mesh = next(c for c in ax.collections if isinstance(c, QuadMesh))
     bulk = m["err"][1:, :]
     span = mesh.norm.vmax - mesh.norm.vmin
@@ -269,7 +269,7 @@ def test_colour_scale_is_not_swamped_by_one_row():
     assert "clipped above" in ax.get_title()
     assert fig.axes[-1] is not ax and fig.axes[-1].collections, "a colour bar"
     plt.close(fig)
-    lo, hi, clip_lo, clip_hi = tuning.robust_limits(bulk)
+    lo, hi, clip_lo, clip_hi = tuning_maps.robust_limits(bulk)
     assert (lo, hi, clip_lo, clip_hi) == (bulk.min(), bulk.max(), False, False), "a smooth field is not clipped"
 
 
@@ -277,24 +277,24 @@ def test_a_mask_on_every_cell_is_named_not_hatched():
     import matplotlib.pyplot as plt
     from matplotlib.collections import PatchCollection
 
-    from nutrunner_helpers import tuning
+    from nutrunner_helpers import tuning_maps
 
     m = _synthetic_map()
     m["over_current"][:] = True
     fig, ax = plt.subplots()
-    tuning.plot_tuning_map(m, "err", "Error", "%", (), ax)
+    tuning_maps.plot_tuning_map(m, "err", "Error", "%", (), ax)
     hatches = [c.get_hatch() for c in ax.collections if isinstance(c, PatchCollection)]
-    assert tuning.MASKS["over_current"][0] not in hatches
+    assert tuning_maps.MASKS["over_current"][0] not in hatches
     assert any("not hatched" in t.get_text() for t in ax.get_legend().get_texts())
     plt.close(fig)
 
 
 def test_tuning_figure_fits_the_pane():
-    from nutrunner_helpers import tuning
-    from nutrunner_helpers.plots import PANE_PX
+    from nutrunner_helpers import tuning_maps
+    from nutrunner_helpers.views.plots import PANE_PX
 
     m = _synthetic_map()
-    fig, axes = tuning.tuning_figure(m, [("err", "Error", "%", False), ("err", "Error", "%", True),
+    fig, axes = tuning_maps.tuning_figure(m, [("err", "Error", "%", False), ("err", "Error", "%", True),
                                          ("err", "Error", "%", False)])
     assert fig.get_figwidth() * fig.dpi <= PANE_PX
     assert axes.shape == (2, 2) and not axes[1, 1].axison
@@ -308,7 +308,7 @@ def test_free_body_diagram_has_both_bodies_the_elements_and_ground():
     from matplotlib.patches import FancyArrowPatch, Rectangle
 
     from nutrunner_helpers import diagrams
-    from nutrunner_helpers.plots import PANE_PX
+    from nutrunner_helpers.views.plots import PANE_PX
 
     ax = diagrams.drivetrain_free_body()
     fig = ax.figure

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from .report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
+from ..studies.report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
 
 __all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "said",
            "report_note", "Answer"]

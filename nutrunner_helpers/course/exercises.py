@@ -25,7 +25,7 @@ import numbers
 from dataclasses import dataclass
 
 import numpy as np
-from .metrics import saturated_fraction
+from ..studies.metrics import saturated_fraction
 
 __all__ = [
     "Answer", "GAIN_MAX",
@@ -252,7 +252,7 @@ def _numeric(answer, expected: float, what: str, unit: str, hint: str, mistakes=
 
 
 def _current_problem(params, met) -> list:
-    from .tasks import current_limit
+    from ..studies.tasks import current_limit
 
     limit = current_limit(params)
     if met["peak_current"] > limit:
@@ -345,7 +345,7 @@ def exercise_01_dc_gain(params, answer) -> Answer:
     datasheet's speed constant, rev/s, the inverse, and the datasheet's
     ``n_0/U_N``.
     """
-    from .units import convert
+    from ..loading.units import convert
 
     miss = _missing(answer)
     if miss is not None:
@@ -384,7 +384,7 @@ def exercise_02_no_load_current(params, answer) -> Answer:
     forgotten, the viscous part forgotten, omega in rpm, the datasheet's
     ``n_0`` in place of the model's speed.
     """
-    from .motor import steady_state_speed
+    from ..models.motor import steady_state_speed
 
     miss = _missing(answer)
     if miss is not None:
@@ -418,8 +418,8 @@ def exercise_03_gains(params, kp, ki) -> Answer:
     checked before anything is simulated.  Named: the report's gains, P only
     (I = 0), no control at all.
     """
-    from . import tasks as T
-    from .tasks import current_limit
+    from ..studies import tasks as T
+    from ..studies.tasks import current_limit
 
     task = params.tasks["speed_pi"]
     run = _run_pi_gains(kp, ki, task, "motor", "start from the map's valley",
@@ -460,7 +460,7 @@ def _step_speeds(params, t):
 
     reduced model ``V G0 (1 - exp(-t/tau))`` with ``tau`` of eq. (16).
     """
-    from .motor import model_time_constant, motor_poles, steady_state_speed
+    from ..models.motor import model_time_constant, motor_poles, steady_state_speed
 
     m = params.motor
     v = params.tasks["motor_step"]["voltage"]
@@ -545,7 +545,7 @@ def _planetary_ratio_max(params) -> float:
     a quadratic in ``n``; the larger root is the limit (a larger ``n`` asks
     for more motor speed than ``U`` gives).
     """
-    from .tasks import limits
+    from ..studies.tasks import limits
 
     m, d = params.motor, params.drivetrain
     w2 = max(params.tasks["rundown_pi"]["profile_speed"])
@@ -602,8 +602,8 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     tool's torque) and stay below :func:`_planetary_ratio_max` (the rundown's
     speed at 24 V).
     """
-    from .drivetrain import gear_ratio
-    from .tasks import limits
+    from ..models.drivetrain import gear_ratio
+    from ..studies.tasks import limits
 
     teeth = (z_sun1, z_ring1, z_sun2, z_ring2)
     names = ("Z_sun1", "Z_ring1", "Z_sun2", "Z_ring2")
@@ -656,8 +656,8 @@ def exercise_06_time_constant(params, answer) -> Answer:
     Named mistakes: the bare motor's 4.9 ms (datasheet or model), 1/|lambda|,
     the imaginary part, the fastest eigenvalue, milliseconds, the sign.
     """
-    from .drivetrain import drivetrain_model, gear_ratio
-    from .motor import mechanical_time_constant, model_time_constant
+    from ..models.drivetrain import drivetrain_model, gear_ratio
+    from ..models.motor import mechanical_time_constant, model_time_constant
 
     miss = _missing(answer)
     if miss is not None:
@@ -695,7 +695,7 @@ def exercise_07_gains(params, kp, ki) -> Answer:
     Named: the report's gains, P only (a type-0 loop lags a ramp further and
     further), a run the solver stops before the ramps end.
     """
-    from . import tasks as T
+    from ..studies import tasks as T
 
     task = params.tasks["rundown_pi"]
     run = _run_pi_gains(kp, ki, task, "tool", "start from the report's gains and raise I",
@@ -733,9 +733,9 @@ def exercise_08_angle(params, voltage, answer) -> Answer:
     24 V angle, ``k_j`` rounded to 4 as in the report, degrees, turns, the
     motor-side angle, the datasheet's stall torque.
     """
-    from .drivetrain import gear_ratio
-    from .screw import joint_stiffness
-    from .tasks import limits
+    from ..models.drivetrain import gear_ratio
+    from ..models.screw import joint_stiffness
+    from ..studies.tasks import limits
 
     miss = _missing(voltage, "the voltage")
     if miss is not None:
@@ -779,8 +779,8 @@ def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     Named: the report's ``K_pf = 1.0067`` (runs fast), no prefilter (``K_pf =
     1``), the inverted prefilter, P only.
     """
-    from . import tasks as T
-    from .screw import joint_stiffness
+    from ..studies import tasks as T
+    from ..models.screw import joint_stiffness
 
     gains, miss = _gains(("K_p", "K_i", "K_pf"), (kp, ki, kpf))
     if miss is not None:
@@ -826,7 +826,7 @@ def _aim_estimate(params, mu: float, sigma: float) -> float:
     The transmission torque at the stop, with the output turning at the
     reference speed and its inertia's torque neglected.
     """
-    from .screw import angle_for_stress, friction_gain, joint_stiffness
+    from ..models.screw import angle_for_stress, friction_gain, joint_stiffness
 
     s = params.screw
     phi = angle_for_stress(s, sigma)
@@ -844,7 +844,7 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
     the screw data's ``mu`` in place of ``mu``, the joint damping left out,
     a stress typed in place of a torque, N mm.
     """
-    from . import tasks as T
+    from ..studies import tasks as T
 
     miss = _first_missing(mu, answer, names=("μ", "your answer"))
     if miss is not None:
@@ -908,7 +908,7 @@ def exercise_11_nuts(params, answer) -> Answer:
     Named mistakes: the unhalved count, four times (eq. 55 without its
     factor 2 on the halved energy), the count halved instead of the energy.
     """
-    from . import tasks as T
+    from ..studies import tasks as T
 
     miss = _missing(answer)
     if miss is not None:

@@ -1,14 +1,14 @@
 """The exercise check of notebook 15 (the bolted joint by VDI 2230).
 
-Same rules as :mod:`nutrunner_helpers.exercises`: the check returns an
-:class:`~nutrunner_helpers.exercises.Answer`, never raises, and names the
+Same rules as :mod:`nutrunner_helpers.course.exercises`: the check returns an
+:class:`~nutrunner_helpers.course.exercises.Answer`, never raises, and names the
 common wrong answers when an answer matches one.
 """
 from __future__ import annotations
 
 import math
 
-from . import vdi2230 as V
+from ..models import vdi2230 as V
 from .exercises import Answer, _first_missing, _guard, _Mistake, _numeric
 
 __all__ = ["exercise_15_torque"]
@@ -56,7 +56,7 @@ def exercise_15_torque(bolt, mu_G, mu_K, answer) -> Answer:
     Parameters
     ----------
     bolt : BoltParams
-        From :func:`nutrunner_helpers.parameters.load_bolt`.
+        From :func:`nutrunner_helpers.loading.parameters.load_bolt`.
     mu_G, mu_K : float
         Friction in the thread and under the head [-], each in [0, 0.5].
     answer : float

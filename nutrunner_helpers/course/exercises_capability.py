@@ -44,8 +44,8 @@ def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     mistake it matches.  The required values come from ``capability.yaml``
     of ``params.data_dir``.
     """
-    from .capability import capability
-    from .parameters import load_capability
+    from ..studies.capability import capability
+    from ..loading.parameters import load_capability
 
     miss = _first_missing(lsl, usl, cm, cmk, names=("LSL", "USL", "your Cm", "your Cmk"))
     if miss is not None:

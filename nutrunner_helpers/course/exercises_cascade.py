@@ -1,11 +1,11 @@
 """The exercise checks of notebooks 13 (the cascade) and 14 (the tightening program).
 
-They follow :mod:`nutrunner_helpers.exercises`: each returns an
-:class:`~nutrunner_helpers.exercises.Answer` (truthy when it passes) with a
+They follow :mod:`nutrunner_helpers.course.exercises`: each returns an
+:class:`~nutrunner_helpers.course.exercises.Answer` (truthy when it passes) with a
 one-line message, never raises, and names the common mistakes when an answer
 matches one.  The tolerance is the precision of an answer written to three
 significant digits, shrunk to a quarter of the gap to a mistake that lies
-closer (:func:`~nutrunner_helpers.exercises._tolerance`).
+closer (:func:`~nutrunner_helpers.course.exercises._tolerance`).
 """
 from __future__ import annotations
 
@@ -42,9 +42,9 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     (``k_M`` forgotten), ``a`` forgotten or squared, ``T_sub = T_sigma``, a gain
     per rad/s of *output* speed (times ``n``).
     """
-    from . import cascade
-    from .drivetrain import gear_ratio
-    from .parameters import load_values
+    from ..models import cascade
+    from ..models.drivetrain import gear_ratio
+    from ..loading.parameters import load_values
 
     miss = _first_missing(f_switch, kp_current, kp_speed, names=("f_S", "k_p (current)", "k_p (speed)"))
     if miss is not None:
@@ -110,8 +110,8 @@ def _largest_speed(params, joint, target: float, limit: float, delay: float, ine
     positive root of a quadratic); ``J`` is the reflected inertia
     ``J1 n^2 + J2`` (times ``inertia_scale``) or ``inertia``.
     """
-    from .drivetrain import gear_ratio
-    from .tightening import reflected_inertia
+    from ..models.drivetrain import gear_ratio
+    from ..models.tightening import reflected_inertia
 
     k = joint.rate
     J = (reflected_inertia(params, gear_ratio(params)) if inertia is None else inertia) * inertia_scale
@@ -134,9 +134,9 @@ def exercise_14_final_speed(params, answer) -> Answer:
     ``J1 + J2`` (``n^2`` forgotten), ``E = J w^2`` or ``E = J w^2/4`` (the
     factor 1/2 twice or not at all).
     """
-    from . import program as P
-    from .drivetrain import gear_ratio
-    from .tightening import energy_overshoot
+    from ..models import program as P
+    from ..models.drivetrain import gear_ratio
+    from ..models.tightening import energy_overshoot
 
     miss = _first_missing(answer, names=("your answer",))
     if miss is not None:

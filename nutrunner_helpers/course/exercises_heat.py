@@ -13,7 +13,7 @@ __all__ = ["exercise_17_derated_current", "derated_current"]
 
 
 def _celsius(T: float) -> float:
-    from .units import kelvin_to
+    from ..loading.units import kelvin_to
 
     return float(kelvin_to(T, "°C"))
 
@@ -29,7 +29,7 @@ def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction
     rated speed: the loss is then unknown and left out, as the notebook says).
     The flags switch off one ingredient each (the common mistakes).
     """
-    from . import thermal as th
+    from ..studies import thermal as th
 
     heat = params.tasks["heat"]
     net = th.network(params, heat["rated_r_th2_reduction"] if reduction else 0.0, T_amb)
@@ -49,7 +49,7 @@ def exercise_17_derated_current(params, answer) -> Answer:
     loss left out (only for a sheet that prints a rated speed), and the ambient
     left at the datasheet's 22 °C.
     """
-    from . import thermal as th
+    from ..studies import thermal as th
 
     m, heat = params.motor, params.tasks["heat"]
     T_hot = heat["exercise_ambient_temperature"]

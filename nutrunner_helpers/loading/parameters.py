@@ -3,7 +3,7 @@
 Every physical number of the workbook lives in ``data/``, written with its
 unit as printed in its source.  This module reads those files with
 ``yaml.safe_load`` only, converts each value once with pint (see
-:mod:`nutrunner_helpers.units`), checks its dimension and sign, and returns
+:mod:`nutrunner_helpers.loading.units`), checks its dimension and sign, and returns
 frozen dataclasses of plain floats.
 
 Any problem raises :class:`ParameterError`, whose message names the file, the
@@ -31,20 +31,25 @@ from .units import UnitError, absolute_temperature_to_kelvin, conversion_factor,
 __all__ = [
     "ParameterError", "MotorParams", "DrivetrainParams", "ScrewParams",
     "BatteryParams", "MaterialParams", "ToolSpec", "ReportResult", "Parameters",
-    "DATA_DIR", "load_parameters", "load_motor", "load_report_results",
+    "DATA_DIR", "DATA_ENV", "TREE_DATA_DIR", "load_parameters", "load_motor", "load_report_results",
     "motor_variants", "datasheet_table", "printed_half_unit", "EXPLANATION_FIELDS",
     "ThreadParams", "BoltGrade", "BoltResilience", "BoltParams", "load_bolt",
     "MOTOR_ENV", "resolve_motor", "motor_name", "motor_series", "available_motors",
     "plain_number", "option_value", "PLAIN_NUMBER", "KM_KE_TOLERANCE", "OCV_END_TOLERANCE",
 ]
 
-DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+#: The environment variable that names the data folder (first choice), e.g. for an installed package.
+DATA_ENV = "NUTRUNNER_DATA"
+#: The data folder of the working tree, when the package is imported from the clone (second choice).
+TREE_DATA_DIR = Path(__file__).resolve().parents[2] / "data"
+#: The workbook's data folder: ``$NUTRUNNER_DATA`` when it is set, else the working tree's ``data/``.
+DATA_DIR = Path(os.environ[DATA_ENV]) if os.environ.get(DATA_ENV) else TREE_DATA_DIR
 
 
 #: The names a note template of ``report_results.yaml`` (``explanation``) may
 #: use, as plain fields with a standard format spec (``{name}``, ``{name:.2f}``):
 #: the row's own values ``workbook`` and ``report``, and the derived numbers
-#: that the row's group in :mod:`nutrunner_helpers.report` provides (a test
+#: that the row's group in :mod:`nutrunner_helpers.studies.report` provides (a test
 #: checks that every template's fields are in its own group's numbers).
 EXPLANATION_FIELDS = frozenset({
     "workbook", "report",
@@ -265,6 +270,9 @@ class Parameters:
 def _data_dir(data_dir: Path | str | None) -> Path:
     """The parameter directory; ``None`` is the workbook's ``data/``, ``""`` an error."""
     if data_dir is None:
+        if not DATA_DIR.is_dir():
+            raise ParameterError(f"no data folder: set {DATA_ENV} (now {short(os.environ.get(DATA_ENV, 'unset'))})"
+                                 f" or use the working tree's {display_name(TREE_DATA_DIR)}, or give --data DIR")
         return DATA_DIR
     if isinstance(data_dir, str) and not data_dir.strip():
         raise ParameterError("--data: empty path (leave the option out for the workbook's data/)")

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 from .drivetrain import gear_ratio
-from .parameters import Parameters, load_values
+from ..loading.parameters import Parameters, load_values
 
 __all__ = ["CascadeTuning", "tuning", "current_loop_tf", "speed_loop_tfs", "phase_margin_so",
            "torque_at_current", "current_for_torque"]

@@ -22,7 +22,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .parameters import DrivetrainParams, MotorParams, Parameters
+from ..loading.parameters import DrivetrainParams, MotorParams, Parameters
 
 __all__ = ["STATE_NAMES", "DrivetrainModel", "gear_ratio", "stage_ratio", "drivetrain_model",
            "drivetrain_ss", "planetary_candidates", "reflected_torque_speed"]

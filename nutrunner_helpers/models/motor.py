@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .parameters import MotorParams
+from ..loading.parameters import MotorParams
 
 __all__ = [
     "motor_matrices", "motor_ss", "motor_tf", "motor_poles", "mechanical_time_constant",

@@ -45,9 +45,9 @@ from typing import Annotated, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model
 
-from . import schema
-from .parameters import DATA_DIR, Parameters, _to_si, load_values
-from .schema import PROGRAM_QUANTITIES, ParameterError, ValueEntry, display_name, read_yaml
+from ..loading import schema
+from ..loading.parameters import DATA_DIR, Parameters, _to_si, load_values
+from ..loading.schema import PROGRAM_QUANTITIES, ParameterError, ValueEntry, display_name, read_yaml
 
 __all__ = ["Step", "Measurement", "Brake", "Program", "Joint", "JOINTS", "UNTIL", "load_program",
            "load_joint", "report_joint", "DEFAULT_PROGRAM", "DEFAULT_TORQUE_TOLERANCE", "MAX_STEPS",
@@ -434,7 +434,7 @@ def _for_motor(prog: Program, params: Parameters | None) -> Program:
     if params is None and not any(s.speed_ratio is not None for s in prog.steps):
         return prog
     if params is None:
-        from .parameters import load_parameters
+        from ..loading.parameters import load_parameters
 
         params = load_parameters()
     from .drivetrain import gear_ratio

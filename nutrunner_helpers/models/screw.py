@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .parameters import ScrewParams
+from ..loading.parameters import ScrewParams
 
 __all__ = ["area", "axial_stiffness", "lead", "joint_stiffness", "axial_force", "stress",
            "friction_gain", "screw_torque", "angle_for_stress"]

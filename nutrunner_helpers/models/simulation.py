@@ -1,13 +1,13 @@
 """Closed-loop simulation of the motor and drivetrain, with events.
 
 Two solvers share one model definition (the plant matrices ``A, B, E`` and the
-controller of :mod:`nutrunner_helpers.control`):
+controller of :mod:`nutrunner_helpers.models.pi`):
 
 ``method="exact"`` (default, used by the sliders)
     Between events the closed loop is linear: the saturation is either off or
     pinned at a limit, and the thread friction has a fixed sign.  With the
     augmented state ``z = [x, x_i, t, 1]`` each such piece is ``z' = M z``,
-    solved *exactly* on a uniform grid (:mod:`nutrunner_helpers.piecewise`).
+    solved *exactly* on a uniform grid (:mod:`nutrunner_helpers.solver.piecewise`).
     Events (a saturation limit, a sign change of the output speed, the torque
     target) are found between grid points by root-finding on
     ``expm(M tau) z_k``.  Stiffness costs nothing here: the eigenvalue near
@@ -42,9 +42,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import hybrid
+from ..solver import hybrid
 from . import screw as _screw
-from .control import PIController, Reference
+from .pi import PIController, Reference
 from .drivetrain import DrivetrainModel, drivetrain_model, gear_ratio
 from .motor import motor_matrices
 
@@ -99,7 +99,7 @@ class ClosedLoop:
         the motor current, so this limit is exact for an ideal converter;
         below full duty the controller sets ``u`` and the sag only moves the
         limit (the battery then carries ``u i / U_terminal``, see
-        :mod:`nutrunner_helpers.battery`).
+        :mod:`nutrunner_helpers.models.battery`).
     """
 
     A: np.ndarray

@@ -43,9 +43,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import hybrid
+from ..solver import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
-from .parameters import Parameters, load_values
+from ..loading.parameters import Parameters, load_values
 from .program import (Joint, Program, angle_window, joint_problems, load_joint, load_program, report_joint,
                       shown, torque_window)
 

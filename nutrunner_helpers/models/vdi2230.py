@@ -2,7 +2,7 @@
 
 All inputs and outputs are SI (m, N, N m, Pa, rad); the thread, the head and the
 strength class come from ``data/thread_M8.yaml`` through
-:func:`nutrunner_helpers.parameters.load_bolt`.  Every function accepts numpy
+:func:`nutrunner_helpers.loading.parameters.load_bolt`.  Every function accepts numpy
 arrays for the friction coefficients, forces and torques.
 
 Two routes to the tightening torque are kept side by side:
@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from .parameters import BoltGrade, BoltResilience, ThreadParams
+from ..loading.parameters import BoltGrade, BoltResilience, ThreadParams
 
 __all__ = [
     "VDI_PITCH", "VDI_THREAD", "VDI_TORSION",

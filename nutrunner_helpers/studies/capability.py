@@ -39,10 +39,10 @@ from typing import Callable, Mapping
 import numpy as np
 from scipy.special import ndtr, ndtri
 
-from . import vdi2230 as V
-from .program import JOINTS, Joint, load_joint, load_program
+from ..models import vdi2230 as V
+from ..models.program import JOINTS, Joint, load_joint, load_program
 from .tasks import SearchError
-from .tightening import tighten
+from ..models.tightening import tighten
 
 __all__ = ["CLI_N_MAX", "N_MAX", "Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",
@@ -411,7 +411,7 @@ def drive_torque_limit(params) -> float:
     drives through the standing winding if that is less
     (:func:`cascade.torque_at_current`; no C_0, as in the model).
     """
-    from . import cascade
+    from ..models import cascade
 
     tun = cascade.tuning(params)
     return cascade.torque_at_current(params, min(tun.i_max, tun.u_max / params.motor.R))

@@ -1,8 +1,8 @@
 """The report's tasks as functions: one place that turns parameters into results.
 
 The notebooks call these, and so does the reproduction report
-(:mod:`nutrunner_helpers.report`), so every number the workbook states has one
-implementation.  Inputs are a :class:`~nutrunner_helpers.parameters.Parameters`
+(:mod:`nutrunner_helpers.studies.report`), so every number the workbook states has one
+implementation.  Inputs are a :class:`~nutrunner_helpers.loading.parameters.Parameters`
 object and, where a student may vary them, gains or settings; outputs are SI.
 """
 from __future__ import annotations
@@ -12,13 +12,13 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from . import motor as _motor
-from . import screw as _screw
-from .control import PIController, Reference
-from .drivetrain import drivetrain_model, gear_ratio, stage_ratio
-from .energy import electrical_energy, energy_split, nuts_per_charge
+from ..models import motor as _motor
+from ..models import screw as _screw
+from ..models.pi import PIController, Reference
+from ..models.drivetrain import drivetrain_model, gear_ratio, stage_ratio
+from ..models.energy import electrical_energy, energy_split, nuts_per_charge
 from .metrics import first_crossing, loop_metrics, ramp_and_flat_errors, settling_instant
-from .simulation import ClosedLoop, drivetrain_loop, motor_speed_loop, simulate
+from ..models.simulation import ClosedLoop, drivetrain_loop, motor_speed_loop, simulate
 
 __all__ = [
     "limits", "current_limit", "motor_step", "motor_verification", "speed_pi",
@@ -224,7 +224,7 @@ def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_sampl
 
     ``u_max`` [V] overrides the supply (a battery's open-circuit voltage) and
     ``source_resistance`` [ohm] is its internal resistance (default: the ideal
-    supply of ``tasks.yaml``; see :class:`~nutrunner_helpers.simulation.ClosedLoop`).
+    supply of ``tasks.yaml``; see :class:`~nutrunner_helpers.models.simulation.ClosedLoop`).
 
     Returns ``(result, metrics)``; metrics add ``pieces`` (error at the end of
     each ramp and flat piece, % of the flat speed) and ``ramp_error_closed_form``

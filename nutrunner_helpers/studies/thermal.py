@@ -242,9 +242,9 @@ def printed_half_units(motor, attrs=RATED_POINT_INPUTS, data_dir=None) -> dict:
     """
     import yaml
 
-    from .parameters import DATA_DIR
-    from .schema import MOTOR_FILE, QUANTITIES
-    from .units import to_si
+    from ..loading.parameters import DATA_DIR
+    from ..loading.schema import MOTOR_FILE, QUANTITIES
+    from ..loading.units import to_si
 
     root = DATA_DIR if data_dir is None else data_dir
     with open(f"{root}/motors/{motor.series}.yaml", encoding="utf-8") as f:

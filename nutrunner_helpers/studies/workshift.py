@@ -2,8 +2,8 @@
 
 Task layer: runs the report's tightening (the rundown PI of section 7, then
 the final clamping of section 10.3) from an ideal supply or from the pack of
-:mod:`nutrunner_helpers.battery`, and hands its losses to
-:mod:`nutrunner_helpers.thermal` and its energy to the battery.
+:mod:`nutrunner_helpers.models.battery`, and hands its losses to
+:mod:`nutrunner_helpers.studies.thermal` and its energy to the battery.
 """
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from . import battery as _bat
+from ..models import battery as _bat
 from . import thermal as _th
-from .energy import cycle_energy, nuts_per_charge
+from ..models.energy import cycle_energy, nuts_per_charge
 from .tasks import SearchError, final_tightening, run_failure, rundown_pi
 
 __all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",
@@ -99,7 +99,7 @@ def tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, n_sample
 
     From a pack the controllers' top limit is its open-circuit voltage and the
     solver's source resistance its internal resistance (the terminal voltage
-    at full duty, :class:`~nutrunner_helpers.simulation.ClosedLoop`).  The
+    at full duty, :class:`~nutrunner_helpers.models.simulation.ClosedLoop`).  The
     state of charge is held over one tightening: one tightening draws well
     under 0.1 % of a charge.
     """
@@ -124,7 +124,7 @@ def cascade_tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, 
     voltage) and ``battery_resistance``; the battery side is accounted here
     from its voltage and current as for the report's controller.
     """
-    from .tightening import tighten
+    from ..models.tightening import tighten
 
     if pk is None:
         u_ocv, kw = params.tasks["limits"]["voltage_max"], {}

@@ -38,8 +38,8 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
 
     ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
     """
-    from .capability import iso_capability
-    from .parameters import load_bolt, load_capability, load_parameters
+    from ..studies.capability import iso_capability
+    from ..loading.parameters import load_bolt, load_capability, load_parameters
 
     params, cap, bolt = load_parameters(), load_capability(), load_bolt()
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
@@ -55,10 +55,10 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     import control
 
-    from . import tasks as T
-    from .parameters import load_parameters
-    from .simulation import control_nlsys, simulate
-    from .widgets import clamping_view
+    from ..studies import tasks as T
+    from ..loading.parameters import load_parameters
+    from ..models.simulation import control_nlsys, simulate
+    from ..views.widgets import clamping_view
 
     params = load_parameters()
     ctrl = T.clamping_controller(params, "PI+prefilter")
@@ -126,7 +126,7 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     plt.close(panel.fig)
 
     # notebook 14's slider: a whole tightening program (rundown, final step, shut-off, brake), full redraw
-    from .tightening_views import program_view
+    from ..views.tightening_views import program_view
 
     panel14 = program_view(params)
     sims14, totals14 = [], []
@@ -158,8 +158,8 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
 def tightening_cases(repeat: int = 15) -> dict:
     """One full tightening (rundown, snug, final step, shut-off, brake) with the cascade,
     exact against Radau at rtol 1e-10, on each joint; medians of this run."""
-    from .parameters import load_parameters
-    from .tightening import tighten
+    from ..loading.parameters import load_parameters
+    from ..models.tightening import tighten
 
     params = load_parameters()
     rows = []

@@ -14,7 +14,7 @@ A worked solution is marked in exactly one of two ways:
 The student edition removes every such block and cell; a markdown cell that
 is left empty is dropped.  It keeps everything else: the exercise's text, its
 ``my_x = None`` cell and the check function's call, which then returns
-"NOT ANSWERED YET" (see :class:`nutrunner_helpers.exercises.Answer`).
+"NOT ANSWERED YET" (see :class:`nutrunner_helpers.course.exercises.Answer`).
 The teacher edition keeps the solutions.  Both are written without outputs
 and execution counts, sorted and indented as ``nbformat`` writes them, so that
 the same notebooks give the same bytes.
@@ -54,7 +54,7 @@ __all__ = ["EDITIONS", "MANIFEST", "NOTEBOOK_DIR", "Output", "ReleaseError", "SO
            "notebook_paths", "prepare_output", "release", "strip_solutions", "write_output"]
 
 #: The workbook's own folder (the repository) and its notebooks and data.
-REPO_DIR = Path(__file__).resolve().parent.parent
+REPO_DIR = Path(__file__).resolve().parents[2]
 NOTEBOOK_DIR = REPO_DIR / "notebooks"
 _DATA_DIR = REPO_DIR / "data"
 #: The file, in a folder ``release`` or ``site`` wrote, that lists what it wrote.

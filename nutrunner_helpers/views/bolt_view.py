@@ -1,10 +1,10 @@
 """Notebook 15's live panel: thread friction, head friction and torque against the bolt.
 
 Three sliders (mu_G, mu_K, the tightening torque).  The figure is drawn once;
-a slider step recomputes the closed forms of :mod:`nutrunner_helpers.vdi2230`
+a slider step recomputes the closed forms of :mod:`nutrunner_helpers.models.vdi2230`
 (microseconds), moves the lines with ``set_data``, resizes the bars and blits
 them onto the cached background (the axes' limits never move), as
-:class:`~nutrunner_helpers.widgets.SliderPanel` does.  With ``%matplotlib widget`` (ipympl) the canvas
+:class:`~nutrunner_helpers.views.widgets.SliderPanel` does.  With ``%matplotlib widget`` (ipympl) the canvas
 sits below the sliders.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from . import vdi2230 as V
+from ..models import vdi2230 as V
 from .plots import label
 from .widgets import _in_kernel
 

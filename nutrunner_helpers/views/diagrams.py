@@ -142,7 +142,7 @@ def drivetrain_free_body(ax=None):
     stiffness ``k_j`` and thread friction tie ``J_2`` to the ground (the housing and
     the workpiece).  Every torque on a body is a curved rotation arrow on it: blue
     drives the positive sense of its angle, red opposes it.  The equations under the
-    picture are the model's (:mod:`nutrunner_helpers.drivetrain`).
+    picture are the model's (:mod:`nutrunner_helpers.models.drivetrain`).
 
     Parameters
     ----------

@@ -13,11 +13,11 @@ import time
 
 import numpy as np
 
-from . import battery as _bat
-from . import thermal as _th
-from . import workshift as _ws
+from ..models import battery as _bat
+from ..studies import thermal as _th
+from ..studies import workshift as _ws
 from .plots import label
-from .units import convert, kelvin_to
+from ..loading.units import convert, kelvin_to
 
 __all__ = ["HeatPanel"]
 

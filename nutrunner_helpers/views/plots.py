@@ -1,7 +1,7 @@
 """Figures with every axis labelled ``Quantity [unit]``.
 
 Signals are SI; they are converted for display only, through the same pint
-registry the loader uses (:func:`nutrunner_helpers.units.convert`).
+registry the loader uses (:func:`nutrunner_helpers.loading.units.convert`).
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .units import convert
+from ..loading.units import convert
 
 __all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits",
            "fit_pane", "PANE_PX", "SIGNALS"]

@@ -1,6 +1,6 @@
 """Views of notebooks 13 (the cascade) and 14 (the tightening program).
 
-Two slider panels built on :class:`~nutrunner_helpers.widgets.SliderPanel`:
+Two slider panels built on :class:`~nutrunner_helpers.views.widgets.SliderPanel`:
 
 * :func:`cascade_view` (notebook 13): the report's clamping task (hold the
   output speed until the target torque) run by the current-controlled
@@ -98,7 +98,7 @@ def cascade_run(params, i_max: float, a: float, t_sigma: float, base=None, dt: f
     without thread friction) are used again; ``dt`` [s] is the output grid
     (peaks and events do not depend on it).
     """
-    from . import tightening
+    from ..models import tightening
 
     base = tightening.clamping_cascade(params, dt=dt) if base is None else base
     res = tightening.tighten(params, base.program, joint=base.joint, i_max=i_max, a=a, t_sigma=t_sigma, dt=dt)
@@ -258,9 +258,9 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
     slider's grid: see :func:`current_slider`), ``a`` and ``T_sigma`` at
     ``data/drive.yaml``.
     """
-    from . import cascade
-    from . import tasks as T
-    from . import tightening
+    from ..models import cascade
+    from ..studies import tasks as T
+    from ..models import tightening
 
     tun = cascade.tuning(params)
     base = tightening.clamping_cascade(params, dt=dt)
@@ -299,7 +299,7 @@ def target_slider_max(params) -> float:
     when that is more, so that a student can always try a target the current
     limit cannot give.
     """
-    from . import cascade
+    from ..models import cascade
 
     t_max = cascade.torque_at_current(params, cascade.tuning(params).i_max)
     return max(50.0, 5.0 * math.ceil(1.1 * t_max / 5.0))
@@ -314,7 +314,7 @@ def program_run(params, final_speed_rpm: float, snug_torque: float, target_torqu
     reaction torque at the handle [N m].  ``joint`` is a name of
     ``data/joints.yaml`` (its rate follows the target) or a Joint.
     """
-    from . import tightening
+    from ..models import tightening
 
     w = float(final_speed_rpm) * math.pi / 30.0
     res = tightening.tighten(params, prog, joint=joint, final_speed=w, target_torque=float(target_torque),
@@ -348,7 +348,7 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
     Three panels, as notebook 09's (the current is notebook 13's subject): the torque with the
     target, the output speed and the reaction torque at the handle.
     """
-    from . import program as P
+    from ..models import program as P
 
     prog = P.load_program()
     final, first = prog.final, prog.steps[0]

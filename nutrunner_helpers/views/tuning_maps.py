@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from . import tasks as T
+from ..studies import tasks as T
 
 __all__ = ["speed_pi_map", "clamping_map", "plot_tuning_map", "tuning_figure", "MASKS",
            "VIOLATIONS", "robust_limits"]

@@ -135,7 +135,7 @@ class SliderPanel:
     Notes
     -----
     A slider step re-simulates and moves the lines.  While the data stay inside
-    the axes' limits (:func:`~nutrunner_helpers.plots.settle_limits` keeps them
+    the axes' limits (:func:`~nutrunner_helpers.views.plots.settle_limits` keeps them
     with some hysteresis) only the lines are redrawn onto a cached background
     (blitting) and sent at once; a change of limits redraws the whole figure.
     With ipympl the frame is pushed from the callback, without waiting for the
@@ -371,7 +371,7 @@ class SliderPanel:
 # -- the four views the notebooks use -----------------------------------------
 def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
     """Notebook 03: PI speed control of the motor; sliders P, I, reference."""
-    from . import tasks as T
+    from ..studies import tasks as T
 
     task = params.tasks["speed_pi"]
     lo, hi = T.limits(params)
@@ -395,7 +395,7 @@ def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
 
 def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
     """Notebook 07: PI on the motor-side speed following the rundown profile."""
-    from . import tasks as T
+    from ..studies import tasks as T
 
     task = params.tasks["rundown_pi"]
     lo, hi = T.limits(params)
@@ -416,7 +416,7 @@ def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
 
 def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
     """Notebook 09: hold 3 rad/s until the output torque reaches the target."""
-    from . import tasks as T
+    from ..studies import tasks as T
 
     task = params.tasks["clamping_control"]
     lo, hi = T.limits(params)
@@ -442,8 +442,8 @@ def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
 
 def stress_view(params, n_samples: int = 600) -> SliderPanel:
     """Notebook 10: thread friction and aim torque against the screw's yield."""
-    from . import screw as S
-    from . import tasks as T
+    from ..models import screw as S
+    from ..studies import tasks as T
 
     ctrl = T.clamping_controller(params, "PI+prefilter")
     target0 = params.tasks["stress_friction"]["target_torque_final"]

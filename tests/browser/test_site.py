@@ -16,8 +16,8 @@ from urllib.parse import urljoin, urlparse
 
 import pytest
 
-from nutrunner_helpers.edition import notebook_paths
-from nutrunner_helpers.site import MATHJAX_HOST
+from nutrunner_helpers.tools.edition import notebook_paths
+from nutrunner_helpers.tools.website import MATHJAX_HOST
 
 NOTEBOOKS = [p.stem for p in notebook_paths()]
 EXERCISES = {p.stem for p in notebook_paths() if "checks.exercise_" in p.read_text()}
