@@ -271,8 +271,9 @@ def _data_dir(data_dir: Path | str | None) -> Path:
     """The parameter directory; ``None`` is the workbook's ``data/``, ``""`` an error."""
     if data_dir is None:
         if not DATA_DIR.is_dir():
-            raise ParameterError(f"no data folder: set {DATA_ENV} (now {short(os.environ.get(DATA_ENV, 'unset'))})"
-                                 f" or use the working tree's {display_name(TREE_DATA_DIR)}, or give --data DIR")
+            where = f"{DATA_ENV}={display_name(DATA_DIR)}" if os.environ.get(DATA_ENV) else f"{DATA_ENV} is unset"
+            raise ParameterError(f"no data folder: {where} and the working tree's {display_name(TREE_DATA_DIR)}"
+                                 f" does not exist (set {DATA_ENV}=DIR, or give --data DIR)")
         return DATA_DIR
     if isinstance(data_dir, str) and not data_dir.strip():
         raise ParameterError("--data: empty path (leave the option out for the workbook's data/)")
