@@ -11,6 +11,7 @@ first use: ``from nutrunner_helpers import tasks, widgets`` is
 ``nutrunner_helpers.studies.tasks`` and ``nutrunner_helpers.views.widgets``.
 """
 import importlib as _importlib
+
 # The workbook's matrices are 2x2 to 8x8: BLAS threads only add overhead, and on a
 # busy machine (a shared JupyterHub, CI with other jobs) their wake-ups made a
 # 20 ms simulation take seconds.  One thread, for numpy and scipy alike.

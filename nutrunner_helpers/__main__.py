@@ -139,10 +139,10 @@ def _final_speed(text, params) -> float:
     """``--final-speed`` in rad/s: the schema's step speed (unit rpm), below the supply's no-load speed."""
     import math
 
-    from .models.drivetrain import gear_ratio
     from .loading.parameters import ParameterError, option_value
-    from .models.program import no_load_speed_out
     from .loading.schema import PROGRAM_QUANTITIES
+    from .models.drivetrain import gear_ratio
+    from .models.program import no_load_speed_out
 
     speed = option_value(text, "--final-speed", "rpm", PROGRAM_QUANTITIES["step"]["speed"])
     top = no_load_speed_out(params, gear_ratio(params))
@@ -279,10 +279,10 @@ def _capability(args) -> int:
     """``capability``: exit 0 when the tool passes, 1 when it fails, 2 for bad input (one line)."""
     import json
 
-    from .studies.capability import CLI_N_MAX, check_count, check_seed, iso_capability
     from .loading.parameters import ParameterError, load_bolt, load_capability, load_parameters
-    from .models.program import load_program
     from .loading.schema import short
+    from .models.program import load_program
+    from .studies.capability import CLI_N_MAX, check_count, check_seed, iso_capability
 
     try:
         joint = str(args.joint).strip().lower()

@@ -1,7 +1,7 @@
 """Shared fixtures.  Plotting is headless: MPLBACKEND=Agg before matplotlib loads."""
 import os
-import sys
 import shutil
+import sys
 from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from nutrunner_helpers import battery as bat
-from nutrunner_helpers import checks, tasks
-from nutrunner_helpers import workshift as ws
+from nutrunner_helpers import battery as bat, checks, tasks, workshift as ws
 from nutrunner_helpers.course.exercises_heat import derated_current
 from nutrunner_helpers.loading.parameters import load_parameters
 

@@ -7,13 +7,10 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 from scipy import integrate, stats
 
-from nutrunner_helpers import capability as C
-from nutrunner_helpers import checks
-from nutrunner_helpers import vdi2230 as V
+from nutrunner_helpers import capability as C, checks, vdi2230 as V
 from nutrunner_helpers.course.exercises import Answer
 from nutrunner_helpers.course.exercises_capability import exercise_16_capability
 from nutrunner_helpers.loading.parameters import ParameterError, load_capability

@@ -17,8 +17,14 @@ import pytest
 
 from nutrunner_helpers import exercises as X
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.tools.edition import (MANIFEST, NOTEBOOK_DIR, ReleaseError, notebook_paths, release,
-                                       strip_solutions)
+from nutrunner_helpers.tools.edition import (
+    MANIFEST,
+    NOTEBOOK_DIR,
+    ReleaseError,
+    notebook_paths,
+    release,
+    strip_solutions,
+)
 
 NOTEBOOKS = notebook_paths()
 

@@ -8,16 +8,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
-from nutrunner_helpers import checks
-from nutrunner_helpers import exercises as X
-from nutrunner_helpers import tasks
+from nutrunner_helpers import checks, exercises as X, tasks
+from nutrunner_helpers.loading.units import convert
 from nutrunner_helpers.models.drivetrain import drivetrain_model, gear_ratio
 from nutrunner_helpers.models.motor import steady_state_speed
 from nutrunner_helpers.models.screw import joint_stiffness
-from nutrunner_helpers.loading.units import convert
 
 
 def rejected(answer, *words):

@@ -7,13 +7,10 @@ import math
 
 import pytest
 
-from nutrunner_helpers import checks
-from nutrunner_helpers import exercises_cascade as XC
-from nutrunner_helpers import program as P
-from nutrunner_helpers import tightening
-from nutrunner_helpers.models.drivetrain import gear_ratio
+from nutrunner_helpers import checks, exercises_cascade as XC, program as P, tightening
 from nutrunner_helpers.course.exercises import Answer
 from nutrunner_helpers.loading.parameters import load_values
+from nutrunner_helpers.models.drivetrain import gear_ratio
 
 F_S = 40e3                       # the exercise's PWM frequency [Hz]
 

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_parameters, load_values
 from nutrunner_helpers.loading.schema import MOTOR_FILE, QUANTITIES, VALUE_FILES

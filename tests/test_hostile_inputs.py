@@ -29,9 +29,9 @@ from pathlib import Path
 import pytest
 
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.studies.capability import CLI_N_MAX
 from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_parameters, load_values
 from nutrunner_helpers.loading.schema import display_name, shown
+from nutrunner_helpers.studies.capability import CLI_N_MAX
 
 ROOT = Path(__file__).resolve().parent.parent
 ESC = "\x1b"

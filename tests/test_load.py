@@ -22,7 +22,6 @@ import subprocess
 import sys
 
 import pytest
-
 from test_guards import CASES
 
 pytestmark = pytest.mark.load

@@ -11,11 +11,19 @@ import pytest
 import yaml
 
 from nutrunner_helpers import checks
-from nutrunner_helpers.loading.parameters import (DATA_DIR, MOTOR_ENV, ParameterError, available_motors,
-                                          datasheet_table, load_motor, load_parameters, resolve_motor)
-from nutrunner_helpers.studies.report import MOTOR_INDEPENDENT, NOT_APPLICABLE, report_rows, summary
+from nutrunner_helpers.loading.parameters import (
+    DATA_DIR,
+    MOTOR_ENV,
+    ParameterError,
+    available_motors,
+    datasheet_table,
+    load_motor,
+    load_parameters,
+    resolve_motor,
+)
 from nutrunner_helpers.loading.schema import MOTOR_FILE, MOTOR_REQUIRED_ROWS, QUANTITIES
 from nutrunner_helpers.loading.units import absolute_temperature_to_kelvin, parse_unit
+from nutrunner_helpers.studies.report import MOTOR_INDEPENDENT, NOT_APPLICABLE, report_rows, summary
 
 SECOND = "3564K-036B"
 

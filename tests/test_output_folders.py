@@ -22,11 +22,18 @@ from pathlib import Path
 
 import pytest
 
-from nutrunner_helpers import edition
-from nutrunner_helpers import website as site_module
+from nutrunner_helpers import edition, website as site_module
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.tools.edition import (MANIFEST, NOTEBOOK_DIR, REPO_DIR, ReleaseError, notebook_paths,
-                                       prepare_output, release, write_output)
+from nutrunner_helpers.tools.edition import (
+    MANIFEST,
+    NOTEBOOK_DIR,
+    REPO_DIR,
+    ReleaseError,
+    notebook_paths,
+    prepare_output,
+    release,
+    write_output,
+)
 
 TOOLS = ("release", "site")
 CANARY = b"the user's own bytes, not the tool's\n"

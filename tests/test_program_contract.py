@@ -23,8 +23,8 @@ import pytest
 import yaml
 
 from nutrunner_helpers import tightening
-from nutrunner_helpers.models.drivetrain import gear_ratio
 from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
+from nutrunner_helpers.models.drivetrain import gear_ratio
 from nutrunner_helpers.models.program import DEFAULT_PROGRAM, Joint, load_joint, load_program
 
 #: CPU seconds one case may take (a run is about 0.1 s; a refusal far less).

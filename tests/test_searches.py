@@ -9,11 +9,7 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from nutrunner_helpers import battery as bat
-from nutrunner_helpers import capability as cap
-from nutrunner_helpers import tasks
-from nutrunner_helpers import thermal as th
-from nutrunner_helpers import workshift as ws
+from nutrunner_helpers import battery as bat, capability as cap, tasks, thermal as th, workshift as ws
 from nutrunner_helpers.studies.tasks import NOT_REACHED, SearchError
 
 ZENO = "chattering (Zeno): 12 switching events within 1e-09 s"

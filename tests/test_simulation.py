@@ -70,8 +70,8 @@ def test_python_control_nlsys_uses_the_same_right_hand_side(params):
 
 def test_open_loop_step_has_the_bare_motor_time_constant(params):
     res = T.motor_step(params)
-    from nutrunner_helpers.studies.metrics import time_to_fraction
     from nutrunner_helpers.models.motor import motor_poles, steady_state_speed
+    from nutrunner_helpers.studies.metrics import time_to_fraction
 
     p1, p2 = motor_poles(params.motor)
     w_end = steady_state_speed(params.motor, 24.0)

@@ -5,7 +5,7 @@ import nbformat
 import pytest
 
 from nutrunner_helpers.__main__ import main
-from nutrunner_helpers.tools.website import SiteError, WIDGET_MIME, _offline, _share_styles, build_site, static_outputs
+from nutrunner_helpers.tools.website import WIDGET_MIME, SiteError, _offline, _share_styles, build_site, static_outputs
 
 
 def _display(data):

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from nutrunner_helpers import thermal as th
-from nutrunner_helpers import workshift as ws
+from nutrunner_helpers import thermal as th, workshift as ws
 from nutrunner_helpers.course.exercises_heat import derated_current
 from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
 from nutrunner_helpers.loading.units import absolute_temperature_to_kelvin, kelvin_to

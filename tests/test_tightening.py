@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from nutrunner_helpers import cascade, tightening
-from nutrunner_helpers.models.drivetrain import gear_ratio
 from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
+from nutrunner_helpers.models.drivetrain import gear_ratio
 from nutrunner_helpers.models.program import Joint, load_joint, load_program
 
 

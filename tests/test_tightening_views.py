@@ -10,14 +10,16 @@ import math
 
 import numpy as np
 import pytest
+from test_widgets import (  # noqa: F401  (run here on these views)
+    test_extremes_return_quickly_with_a_status,
+    test_moving_each_slider_changes_lines_and_readout,
+    test_panel_fits_the_pane_with_readable_text,
+    test_readout_shows_the_key_metrics,
+    test_show_emits_a_static_image_for_exports,
+    test_static_figure_shows_the_defaults_not_the_slider,
+)
 
-from nutrunner_helpers import program as P
-from nutrunner_helpers import tightening
-from nutrunner_helpers import tightening_views as V
-from test_widgets import (test_extremes_return_quickly_with_a_status,  # noqa: F401  (run here on these views)
-                          test_moving_each_slider_changes_lines_and_readout, test_panel_fits_the_pane_with_readable_text,
-                          test_readout_shows_the_key_metrics, test_show_emits_a_static_image_for_exports,
-                          test_static_figure_shows_the_defaults_not_the_slider)
+from nutrunner_helpers import program as P, tightening, tightening_views as V
 
 VIEWS = [V.cascade_view, V.program_view]
 
@@ -79,8 +81,7 @@ def test_the_readout_gives_the_results_and_names_a_nok(program_panel):
 def test_the_cascade_view_starts_at_the_reports_limit_and_stalls_below_i_T(params):
     import matplotlib.pyplot as plt
 
-    from nutrunner_helpers import cascade
-    from nutrunner_helpers import tasks as T
+    from nutrunner_helpers import cascade, tasks as T
 
     p = V.cascade_view(params)
     try:

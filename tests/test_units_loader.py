@@ -1,6 +1,8 @@
 """The loader: pint's traps are guarded, good data loads in SI, bad data speaks."""
+import dataclasses
 import math
 
+import pint
 import pytest
 import yaml
 
@@ -32,7 +34,7 @@ def test_per_minute_inside_a_compound_unit_keeps_two_pi():
 
 
 def test_capital_Ohm_and_gcm2_are_normalised():
-    with pytest.raises(Exception):
+    with pytest.raises(pint.errors.UndefinedUnitError):
         ureg.Quantity(1, "Ohm")
     assert parse_quantity(0.22, "Ohm").to("ohm").magnitude == pytest.approx(0.22)
     assert parse_quantity(0.22, "Ω").to("ohm").magnitude == pytest.approx(0.22)
@@ -57,7 +59,7 @@ def test_values_are_plain_floats_and_frozen(params):
     assert params.motor.L == pytest.approx(73e-6)
     assert params.motor.J == pytest.approx(1.3e-5)
     assert params.motor.Cv == pytest.approx(7.72e-7 * 60 / (2 * math.pi))
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         params.motor.R = 1.0
 
 

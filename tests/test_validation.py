@@ -10,8 +10,8 @@ hangs and runaway memory.  Only ``load_parameters``, ``ParameterError`` and
 """
 import math
 import os
-import resource
 import re
+import resource
 import subprocess
 import sys
 import time

@@ -13,8 +13,7 @@ import pytest
 import yaml
 from scipy.optimize import brentq
 
-from nutrunner_helpers import checks, screw, tasks
-from nutrunner_helpers import vdi2230 as V
+from nutrunner_helpers import checks, screw, tasks, vdi2230 as V
 from nutrunner_helpers.loading.parameters import DATA_DIR, ParameterError, load_bolt, printed_half_unit
 
 RAW = yaml.safe_load((DATA_DIR / "thread_M8.yaml").read_text(encoding="utf-8"))
@@ -259,8 +258,12 @@ def test_bolt_panel_moves_its_lines_and_readout(bolt):
 
 
 # -- fuzzing thread_M8.yaml: loads physically or is refused in one line -----------------
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import (  # noqa: E402
+    HealthCheck,
+    given,
+    settings,
+    strategies as st,  # noqa: E402
+)
 from test_fuzz_data import HOSTILE, UNITS, _copy, _delete, _get, _in_range, _paths, _set  # noqa: E402
 
 FNAME = "thread_M8.yaml"

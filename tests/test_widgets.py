@@ -5,9 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from nutrunner_helpers import hybrid as H
-from nutrunner_helpers import simulation as S
-from nutrunner_helpers import widgets as W
+from nutrunner_helpers import hybrid as H, widgets as W
 
 VIEWS = [W.speed_pi_view, W.rundown_pi_view, W.clamping_view, W.stress_view]
 
@@ -132,6 +130,7 @@ def test_show_emits_a_static_image_for_exports(panel, monkeypatch):
     import struct
 
     import IPython.display
+
     from nutrunner_helpers.views.plots import PANE_PX
 
     shown = []
@@ -184,8 +183,7 @@ def test_fit_pane_shrinks_only_wide_figures():
 
 # -- tuning maps ---------------------------------------------------------------------
 def test_speed_pi_map_masks_match_the_runs_they_come_from(params):
-    from nutrunner_helpers import tasks as T
-    from nutrunner_helpers import tuning_maps
+    from nutrunner_helpers import tasks as T, tuning_maps
 
     kp, ki = [0.0, 0.22], [6.46, 500.0]
     m = tuning_maps.speed_pi_map(params, kp, ki, n_samples=200)

@@ -81,7 +81,7 @@ def report_check(params, key: str, value_si: float) -> dict:
 
 
 from .exercises import *  # noqa: E402,F401,F403
-from .exercises_cascade import *  # noqa: E402,F401,F403
-from .exercises_capability import *  # noqa: E402,F401,F403
 from .exercises_bolt import *  # noqa: E402,F401,F403
+from .exercises_capability import *  # noqa: E402,F401,F403
+from .exercises_cascade import *  # noqa: E402,F401,F403
 from .exercises_heat import *  # noqa: E402,F401,F403

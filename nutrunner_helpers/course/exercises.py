@@ -25,6 +25,7 @@ import numbers
 from dataclasses import dataclass
 
 import numpy as np
+
 from ..studies.metrics import saturated_fraction
 
 __all__ = [
@@ -779,8 +780,8 @@ def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     Named: the report's ``K_pf = 1.0067`` (runs fast), no prefilter (``K_pf =
     1``), the inverted prefilter, P only.
     """
-    from ..studies import tasks as T
     from ..models.screw import joint_stiffness
+    from ..studies import tasks as T
 
     gains, miss = _gains(("K_p", "K_i", "K_pf"), (kp, ki, kpf))
     if miss is not None:

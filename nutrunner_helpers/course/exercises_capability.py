@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exercises import Answer, _Mistake, _first_missing, _guard, _numeric
+from .exercises import Answer, _first_missing, _guard, _Mistake, _numeric
 
 __all__ = ["exercise_16_capability"]
 
@@ -44,8 +44,8 @@ def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     mistake it matches.  The required values come from ``capability.yaml``
     of ``params.data_dir``.
     """
-    from ..studies.capability import capability
     from ..loading.parameters import load_capability
+    from ..studies.capability import capability
 
     miss = _first_missing(lsl, usl, cm, cmk, names=("LSL", "USL", "your Cm", "your Cmk"))
     if miss is not None:

@@ -42,9 +42,9 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     (``k_M`` forgotten), ``a`` forgotten or squared, ``T_sub = T_sigma``, a gain
     per rad/s of *output* speed (times ``n``).
     """
+    from ..loading.parameters import load_values
     from ..models import cascade
     from ..models.drivetrain import gear_ratio
-    from ..loading.parameters import load_values
 
     miss = _first_missing(f_switch, kp_current, kp_speed, names=("f_S", "k_p (current)", "k_p (speed)"))
     if miss is not None:

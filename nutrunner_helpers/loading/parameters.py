@@ -24,8 +24,18 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from . import schema
-from .schema import (MOTOR_FILE, MOTOR_REQUIRED_ROWS, QUANTITIES, VALUE_FILES, ParameterError, Quantity,
-                     display_name, read_yaml, short, shown)
+from .schema import (
+    MOTOR_FILE,
+    MOTOR_REQUIRED_ROWS,
+    QUANTITIES,
+    VALUE_FILES,
+    ParameterError,
+    Quantity,
+    display_name,
+    read_yaml,
+    short,
+    shown,
+)
 from .units import UnitError, absolute_temperature_to_kelvin, conversion_factor, parse_unit, to_si
 
 __all__ = [

@@ -29,8 +29,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .drivetrain import gear_ratio
 from ..loading.parameters import Parameters, load_values
+from .drivetrain import gear_ratio
 
 __all__ = ["CascadeTuning", "tuning", "current_loop_tf", "speed_loop_tfs", "phase_margin_so",
            "torque_at_current", "current_for_torque"]

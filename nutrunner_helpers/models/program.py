@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model
+from pydantic import ConfigDict, Field, StringConstraints, ValidationError, create_model
 
 from ..loading import schema
 from ..loading.parameters import DATA_DIR, Parameters, _to_si, load_values

@@ -44,9 +44,9 @@ import numpy as np
 
 from ..solver import hybrid
 from . import screw as _screw
-from .pi import PIController, Reference
 from .drivetrain import DrivetrainModel, drivetrain_model, gear_ratio
 from .motor import motor_matrices
+from .pi import PIController, Reference
 
 __all__ = ["ClosedLoop", "LoopMode", "SimResult", "SimulationError", "simulate", "motor_speed_loop",
            "drivetrain_loop", "control_nlsys", "GUARDS"]

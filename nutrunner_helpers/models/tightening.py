@@ -43,11 +43,20 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..loading.parameters import Parameters, load_values
 from ..solver import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
-from ..loading.parameters import Parameters, load_values
-from .program import (Joint, Program, angle_window, joint_problems, load_joint, load_program, report_joint,
-                      shown, torque_window)
+from .program import (
+    Joint,
+    Program,
+    angle_window,
+    joint_problems,
+    load_joint,
+    load_program,
+    report_joint,
+    shown,
+    torque_window,
+)
 
 __all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
            "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
@@ -158,7 +167,7 @@ class TighteningModel:
         self.nx = NX
         self.x0 = None
         self._M = {}
-        m, d, n = params.motor, params.drivetrain, tun.n
+        d, n = params.drivetrain, tun.n
         th1 = _e("phi1") - _e("phi_b")
         th2 = _e("phi2") - _e("phi_b")
         self.w1r = _e("omega1") - _e("omega_b")
@@ -638,7 +647,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         prog = prog.with_final(**changes)
     if snug_torque is not None:
         prog = prog.with_step(prog.steps[0].name, snug_torque=float(snug_torque))
-    for i, s in enumerate(prog.steps):
+    for s in prog.steps:
         if not (s.speed > 0 and math.isfinite(s.speed)):
             raise ValueError(f"tighten: step {shown(s.name)}: the speed must be positive, got {s.speed!r}")
         if (s.until == "yield" or s.snug_gradient is not None) and not s.gradient_arm_angle > 0:

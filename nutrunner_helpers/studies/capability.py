@@ -41,8 +41,8 @@ from scipy.special import ndtr, ndtri
 
 from ..models import vdi2230 as V
 from ..models.program import JOINTS, Joint, load_joint, load_program
-from .tasks import SearchError
 from ..models.tightening import tighten
+from .tasks import SearchError
 
 __all__ = ["CLI_N_MAX", "N_MAX", "Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
            "fraction_below", "mean_shift", "closed_form_run_one", "check_count", "check_seed",

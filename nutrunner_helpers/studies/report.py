@@ -22,11 +22,11 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..models import motor as _motor
-from . import tasks as T
 from ..loading.parameters import Parameters, load_parameters
-from ..models.simulation import SimulationError
 from ..loading.units import convert, to_si
+from ..models import motor as _motor
+from ..models.simulation import SimulationError
+from . import tasks as T
 
 __all__ = ["workbook_values", "report_rows", "format_rows", "explain", "compare", "tolerance_text",
            "row_result", "applies", "GROUP_OF", "TASK_OF_SECTION", "MOTOR_INDEPENDENT",

@@ -12,13 +12,12 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from ..models import motor as _motor
-from ..models import screw as _screw
-from ..models.pi import PIController, Reference
+from ..models import motor as _motor, screw as _screw
 from ..models.drivetrain import drivetrain_model, gear_ratio, stage_ratio
 from ..models.energy import electrical_energy, energy_split, nuts_per_charge
-from .metrics import first_crossing, loop_metrics, ramp_and_flat_errors, settling_instant
+from ..models.pi import PIController, Reference
 from ..models.simulation import ClosedLoop, drivetrain_loop, motor_speed_loop, simulate
+from .metrics import first_crossing, loop_metrics, ramp_and_flat_errors, settling_instant
 
 __all__ = [
     "limits", "current_limit", "motor_step", "motor_verification", "speed_pi",

@@ -13,8 +13,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..models import battery as _bat
+from ..models.energy import cycle_energy
 from . import thermal as _th
-from ..models.energy import cycle_energy, nuts_per_charge
 from .tasks import SearchError, final_tightening, run_failure, rundown_pi
 
 __all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",

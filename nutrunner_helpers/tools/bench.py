@@ -38,8 +38,8 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
 
     ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
     """
-    from ..studies.capability import iso_capability
     from ..loading.parameters import load_bolt, load_capability, load_parameters
+    from ..studies.capability import iso_capability
 
     params, cap, bolt = load_parameters(), load_capability(), load_bolt()
     workers = min(2, os.cpu_count() or 1) if workers is None else workers
@@ -55,9 +55,9 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
     import control
 
-    from ..studies import tasks as T
     from ..loading.parameters import load_parameters
     from ..models.simulation import control_nlsys, simulate
+    from ..studies import tasks as T
     from ..views.widgets import clamping_view
 
     params = load_parameters()

@@ -13,11 +13,10 @@ import time
 
 import numpy as np
 
-from ..models import battery as _bat
-from ..studies import thermal as _th
-from ..studies import workshift as _ws
-from .plots import label
 from ..loading.units import convert, kelvin_to
+from ..models import battery as _bat
+from ..studies import thermal as _th, workshift as _ws
+from .plots import label
 
 __all__ = ["HeatPanel"]
 

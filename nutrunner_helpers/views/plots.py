@@ -131,7 +131,7 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
     for i, (ax, panel) in enumerate(zip(axes, panels)):
         for j, tr in enumerate(panel.traces):
             (lines[(i, j)],) = ax.plot([], [], label=tr.legend or None, **tr.style)
-        for value, text in panel.upper + panel.lower:
+        for value, _text in panel.upper + panel.lower:
             # limits: dashed red lines, named in the readout (not in a legend: text is
             # most of the cost of a redraw)
             ax.axhline(display(value, panel.si_unit, panel.shown_unit), color="#b42318",

@@ -258,9 +258,8 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
     slider's grid: see :func:`current_slider`), ``a`` and ``T_sigma`` at
     ``data/drive.yaml``.
     """
-    from ..models import cascade
+    from ..models import cascade, tightening
     from ..studies import tasks as T
-    from ..models import tightening
 
     tun = cascade.tuning(params)
     base = tightening.clamping_cascade(params, dt=dt)

@@ -76,7 +76,8 @@ def lab(tmp_path_factory):
                 break
             except OSError:
                 if proc.poll() is not None or time.time() > deadline:
-                    raise RuntimeError("JupyterLab did not start:\n" + (tmp / "jupyterlab.log").read_text()[-3000:])
+                    raise RuntimeError("JupyterLab did not start:\n"
+                                       + (tmp / "jupyterlab.log").read_text()[-3000:]) from None
                 time.sleep(0.5)
         yield base
     finally:
