@@ -1,7 +1,7 @@
 """Shared fixtures.  Plotting is headless: MPLBACKEND=Agg before matplotlib loads."""
 import os
-import sys
 import shutil
+import sys
 from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -9,7 +9,7 @@ sys.path.insert(0, os.path.dirname(__file__))      # test_load reuses test_guard
 
 import pytest  # noqa: E402
 
-from nutrunner_helpers.parameters import DATA_DIR, load_parameters  # noqa: E402
+from nutrunner_helpers.loading.parameters import DATA_DIR, load_parameters  # noqa: E402
 
 
 @pytest.fixture(scope="session")
