@@ -21,8 +21,6 @@ import json
 import os
 from pathlib import Path
 
-import pytest
-
 GOLDEN = Path(__file__).parent / "golden"
 MOTORS = ("4490H-024B", "3564K-036B")
 CASES = [(f"report_{m}", ["report", "--format", "json", "--motor", m], {}) for m in MOTORS] + [

@@ -39,8 +39,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 import pytest
-from hypothesis import HealthCheck, Phase, given, note, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, Phase, given, note, settings, strategies as st
 from test_golden import check_golden, golden_name
 
 ROOT = Path(__file__).resolve().parents[1]       # the worktree: ``python -m`` imports its package
