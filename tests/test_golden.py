@@ -31,12 +31,29 @@ RTOL, ATOL = 1e-9, 1e-9
 #: ``overshoot_percent = 100 (peak/target - 1)`` to RTOL of the peak (1e-7 percentage
 #: points), ``rel_diff = workbook/report - 1`` to RTOL of the workbook's value.
 EXCESS = {"overshoot_percent": 100.0, "rel_diff": 1.0}
+#: Report results that are such differences too: a speed error ``100 (ref - w) / ref`` [%]
+#: at a stiff stop event (the drivetrain's ||M|| is 3e8 1/s there), compared to RTOL of
+#: the speed itself, i.e. RTOL * 100 percentage points; its ``rel_diff`` to the same over
+#: the report's value.  (A stop instant that moves by its root finder's last bits moves
+#: such an error by 1e-8 of itself, 1e-11 of the speed.)
+NEAR_EQUALS = {"clamp_pi_error": 100.0, "clamp_prefilter_error": 100.0}
 
 
 def differences(a, b, path="", rtol=RTOL, atol=ATOL) -> list[str]:
     """Every field where two JSON documents differ: strings, booleans, None and lengths
     exactly, numbers beyond ``rtol`` relative (``atol`` absolute near zero)."""
     out = []
+    if isinstance(a, dict) and isinstance(b, dict) and a.get("key") in NEAR_EQUALS \
+            and a.get("key") == b.get("key"):
+        scale = rtol * NEAR_EQUALS[a["key"]]
+        report = a.get("report")
+        tol = {"workbook": scale, "rel_diff": scale / abs(report) if report else 0.0}
+        for k in tol:
+            x, y = a.get(k), b.get(k)
+            if isinstance(x, (int, float)) and isinstance(y, (int, float)):
+                if not abs(x - y) <= tol[k]:
+                    out.append(f"{path}/{k}: {x!r} vs {y!r}")
+                a, b = {**a, k: 0.0}, {**b, k: 0.0}       # compared; the rest as usual below
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b), key=str):
             if k not in a or k not in b:
@@ -79,6 +96,16 @@ def check_golden(name: str, exit_code: int, doc) -> list[str]:
     if os.environ.get("NUTRUNNER_WRITE_GOLDEN"):
         path.write_text(json.dumps(got, indent=1) + "\n")
     return differences(json.loads(path.read_text()), got)
+
+
+def test_a_speed_error_is_compared_through_its_speed():
+    base = {"key": "clamp_pi_error", "report": 0.53, "workbook": 0.5424, "rel_diff": 0.5424 / 0.53 - 1}
+    close = base | {"workbook": 0.5424 * (1 + 1e-8), "rel_diff": 0.5424 * (1 + 1e-8) / 0.53 - 1}
+    assert not differences(base, close)                  # 5e-9 percentage points: 5e-11 of the speed
+    far = base | {"workbook": 0.5424 + 1e-6}
+    assert differences(base, far)                        # 1e-8 of the speed
+    assert differences(base, base | {"rel_diff": base["rel_diff"] + 1e-6})
+    assert differences(base, base | {"note": "other"})   # the other fields as before
 
 
 def test_the_comparison_can_fail():

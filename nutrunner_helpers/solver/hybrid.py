@@ -58,9 +58,9 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from . import piecewise as _pw
+from .flow import expm
 
 __all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "GUARDS", "run", "rows_of",
            "WINDOW"]
@@ -423,8 +423,9 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     return need
 
 
-def _first_event(M, tgrid, Z, evs, floors, entered, early):
-    """The earliest event of a chunk: ``(t, k, tau, name)`` or None."""
+def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
+    """The earliest event of a chunk: ``(t, k, tau, name)`` or None.  ``flows``
+    receives the steps' flows (:func:`piecewise.locate`), by event name."""
     clock = None
     for ev in evs:
         if ev.clock:
@@ -448,8 +449,11 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early):
     for idx in np.argsort(first, kind="stable"):
         ev = evs[idx]
         limit = t_first if best is None else min(best[0], t_first)
+        mine = {} if flows is not None else None
         hit = _pw.locate(M, tgrid, Z, ev.row, ev.direction, bool(on[idx]), concave_filter=ev.smooth,
-                         t_limit=limit, early=early, floor=float(fl[idx]))
+                         t_limit=limit, early=early, floor=float(fl[idx]), flows=mine)
+        if mine:
+            flows[ev.name] = mine
         if hit is not None and (best is None or tgrid[hit[0] - 1] + hit[1] < best[0]):
             best = (tgrid[hit[0] - 1] + hit[1], hit[0], hit[1], ev.name)
     return best
@@ -575,7 +579,8 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 early = _pw.log_points(M, Z[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
-            best = _first_event(M, tgrid, Z, evs, floors, entered, early) if evs else None
+            flows: dict = {}
+            best = _first_event(M, tgrid, Z, evs, floors, entered, early, flows) if evs else None
             if best is None:
                 _add(pieces, Piece(M, tgrid, Z, mode), entered)
                 entered = False
@@ -585,7 +590,8 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                     break
                 continue
             te, k, tau, name = best
-            ze = expm(M * tau) @ Z[:, k - 1]
+            fl = flows.get(name, {}).get(k)         # the located event's own Newton points
+            ze = (fl(tau) if fl is not None else expm(M * tau) @ Z[:, k - 1]).copy()
             ze[-2] = te
             _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
             entered = False

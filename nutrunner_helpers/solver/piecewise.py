@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
+
+from .flow import Flow, expm
 
 __all__ = ["powers", "piece", "first_beyond", "rtsafe", "locate", "refine", "extrema", "crossings", "fine_step"]
 
@@ -166,10 +167,12 @@ def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
     return x
 
 
-def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0):
+def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow=None, zb=None):
     """Time in ``(a, b]`` where ``sg * row @ z`` first gets beyond 0, starting
     from ``z(a) = za`` (inside).  Two rounds of 16 exact sub-steps shrink the
-    bracket 256 times for two ``expm``; safeguarded Newton finishes."""
+    bracket 256 times for two ``expm``; safeguarded Newton finishes, on a
+    :class:`~.flow.Flow` (``flow``, if the caller has one for this step, keeps
+    the points for the caller).  ``zb``: the state at ``b``, if known."""
     Mr = row @ M
     for _ in range(levels):
         sub = (b - a) / n_sub
@@ -179,11 +182,13 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0):
         if not hit.size:               # only the end point is beyond (round-off)
             return b
         i = int(hit[0]) + 1
-        a, b, za, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Gs[i]
-    a0, z0 = a, za
+        a, b, za, zb, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Zs[:, i], Gs[i]
+    fl = Flow(M, a, za) if flow is None else flow.add(a, za)
+    if zb is not None:
+        fl.add(b, zb)
 
     def g(s):
-        z = expm(M * (s - a0)) @ z0
+        z = fl(s)
         return sg * float(row @ z), sg * float(Mr @ z)
 
     try:
@@ -193,7 +198,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0):
 
 
 def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limit=np.inf, early=None,
-           floor=0.0):
+           floor=0.0, flows=None):
     """First time the event function ``g = row @ z`` gets beyond its surface.
 
     Beyond means ``g > 0`` for direction +1 and ``g < 0`` for -1.  Besides
@@ -203,7 +208,9 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     has found from the dynamics that it moves inward (:func:`hybrid.side`);
     ``floor``: values up to it are the round-off of a function that starts
     on its surface, not beyond.  Returns ``(k, tau)``: the event lies ``tau``
-    after ``times[k-1]``; or None.
+    after ``times[k-1]``; or None.  ``flows``: a dict that receives the
+    :class:`~.flow.Flow` of each step looked into, by ``k`` (its points
+    include the event's, so the caller gets the state there for free).
     """
     sg = float(direction)
     Mr = row @ M
@@ -224,7 +231,10 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
             i = int(hit[0])
             a = float(taus[i - 1]) if i > 0 else 0.0
             za = Zl[:, i - 1] if i > 0 else Z[:, 0]
-            return 1, a + _crossing(M, row, sg, za, 0.0, float(taus[i]) - a, gb=float(Gl[i]), floor=floor)
+            fl = Flow(M, 0.0, Z[:, 0])
+            if flows is not None:
+                flows[1] = fl
+            return 1, _crossing(M, row, sg, za, a, float(taus[i]), gb=float(Gl[i]), floor=floor, flow=fl)
     toward = D > 0
     dts = np.diff(times)
     turn = toward[:-1] & ~toward[1:]
@@ -241,13 +251,16 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
         if times[k - 1] > t_limit:        # an earlier event is already known
             return None
         zp, dt = Z[:, k - 1], times[k] - times[k - 1]
+        fl = Flow(M, 0.0, zp).add(dt, Z[:, k])
+        if flows is not None:
+            flows[k] = fl
 
         def g(s):
-            z = expm(M * s) @ zp
+            z = fl(s)
             return sg * float(row @ z), sg * float(Mr @ z)
 
         def dg(s):
-            z = expm(M * s) @ zp
+            z = fl(s)
             return sg * float(Mr @ z), sg * float(Mr2 @ z)
 
         if beyond[j]:
@@ -260,7 +273,7 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
                     a, ga = 0.0, G[0]
                 if ga > floor:
                     return k, a
-            return k, _crossing(M, row, sg, expm(M * a) @ zp if a else zp, a, dt, floor=floor)
+            return k, _crossing(M, row, sg, fl(a), a, dt, floor=floor, flow=fl, zb=Z[:, k])
         # A possible dip and return inside this step: look closer, at 8 sub-steps.
         sub = dt / 8.0
         Zs = powers(propagator(M, sub), zp, 8)
@@ -417,8 +430,10 @@ def _critical_points(M, tf, Zf, row, select=None):
     for j in np.flatnonzero(mask):
         z0, dt = Zf[:, j], float(tf[j + 1] - tf[j])
 
-        def f(s, z0=z0):
-            z = expm(M * s) @ z0
+        fl = Flow(M, 0.0, z0).add(dt, Zf[:, j + 1])
+
+        def f(s, fl=fl):
+            z = fl(s)
             return float(rM @ z), float(rMM @ z)
 
         guess = _hermite_root(float(D[j]), float(D[j + 1]), float(DD[j]), float(DD[j + 1]), dt)
@@ -498,11 +513,10 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
         for j in ups[:_POLISH] + downs[:_POLISH]:
             s_h, v = est[j]
             kind = "max" if D[j] > 0 else "min"
-            z0 = Zf[:, j]
-            seen = {}
+            fl = Flow(M, 0.0, Zf[:, j]).add(float(dts[j]), Zf[:, j + 1])
 
-            def f(s, z0=z0, seen=seen):
-                z = seen[s] = expm(M * s) @ z0
+            def f(s, fl=fl):
+                z = fl(s)
                 return float(rM @ z), float(rMM @ z)
 
             try:
@@ -510,7 +524,7 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
                            maxiter=12, ftol=_ROUNDOFF * d_scale)
             except ValueError:
                 continue
-            z_s = seen[s] if s in seen else expm(M * s) @ z0      # the last Newton point, usually
+            z_s = fl(s)                 # the last Newton point, usually: known already
             y = float(row @ z_s)
             t_c = float(tf[j] + s)
             if kind == "max" and y > best["max"][1]:
@@ -560,8 +574,10 @@ def crossings(M, times, Z, row, level: float, h_max: float = math.inf, refined=N
             if ga * gb >= 0 or b <= a:
                 continue
 
-            def f(s, z_a=z_a):
-                z = expm(M * s) @ z_a
+            fl = Flow(M, 0.0, z_a).add(b - a, z_b)
+
+            def f(s, fl=fl):
+                z = fl(s)
                 return float(row @ z) - level, float(rM @ z)
 
             try:
