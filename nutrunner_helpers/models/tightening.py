@@ -9,12 +9,12 @@ The motor and the gears sit in the body, so they act on the *relative* angles
 
     T_t   = k_t (theta1/n - theta2) + d_t (theta1'/n - theta2')        transmission torque
     J1 phi1''  = k_M i - C_v theta1' - T_t/n
-    J2 phi2''  = T_t - T_j(phi2, phi2') - d_j phi2'
+    J2 phi2''  = T_t - T_j(phi2, phi2')           (T_j includes the joint's own damping, data/joints.yaml)
     J_b phi_b'' = -k_M i + C_v theta1' - T_t (1 - 1/n) - k_h phi_b - c_h phi_b'
     L i'  = u_a - R i - k_E theta1'                                     (the armature, with L)
     T_sigma u_a' = u_sat - u_a                                          (the small delays as one lag)
 
-The sum of the three torque equations is ``-T_j - d_j phi2' - k_h phi_b - c_h phi_b'``:
+The sum of the three torque equations is ``-T_j - k_h phi_b - c_h phi_b'``:
 the reaction of the joint goes through the body into the hand.
 
 The cascade (:mod:`cascade`): a prefilter ``T_pf r_f' = omega_step - r_f``; the speed PI
@@ -245,7 +245,7 @@ class TighteningModel:
         M[_I["omega1"]] = (m.kM * _e("i") - m.Cv * self.w1r - self.row_tt / n) / d.J1
         if mode.s != 0:
             tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
-            M[_I["omega2"]] = (self.row_tt - tj - d.d_j * 0.0) / d.J2
+            M[_I["omega2"]] = (self.row_tt - tj) / d.J2
         reaction = self._reaction_row()
         if b.fixed:                     # the fixture takes the reaction: the body stays at rest
             M[_I["omega_b"]] = (-b.k * _e("phi_b") - b.c * _e("omega_b")) / b.J
@@ -296,7 +296,7 @@ class TighteningModel:
             "handle_torque": (-self._reaction_row() if b.fixed
                               else -(b.k * _e("phi_b") + b.c * _e("omega_b"))),
             "reference_out": _e("r_f"),
-            "battery_current": _e("i") * 0.0 if self.r_b == 0 else _e("i"),
+            "battery_current": np.zeros(N) if self.r_b == 0 else _e("i"),
         }
 
     def rows_of(self, mode: Mode) -> dict:
@@ -546,7 +546,7 @@ class TighteningModel:
                 rhs.append(0.0)
                 continue
             rows.append(M[_I[name], :NX])
-            rhs.append(-(M[_I[name], IT] * 0.0 + M[_I[name], I1]))
+            rhs.append(-M[_I[name], I1])          # steady: the time column does not enter
         rows.append((_e("omega1") - self.tun.n * _e("omega2"))[:NX])
         rhs.append(0.0)
         rows.append(_e("phi2")[:NX])
