@@ -5,6 +5,8 @@ diagram), so they are real figures, not text.
 """
 from __future__ import annotations
 
+from .plots import NOK_COLOUR
+
 __all__ = ["motor_circuit", "motor_block_diagram", "drivetrain_free_body"]
 
 
@@ -162,7 +164,7 @@ def drivetrain_free_body(ax=None):
     ax.set_ylim(-1.35, 4.6)
     ax.set_aspect("equal")
     ax.axis("off")
-    blue, red = "#1f5fa8", "#b42318"
+    blue, red = "#1f5fa8", NOK_COLOUR
     y = 2.3                                               # shaft axis
 
     # ground: motor housing under J_1, bearing and workpiece under J_2

@@ -12,11 +12,21 @@ import numpy as np
 from ..loading.units import convert
 
 __all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits",
-           "fit_pane", "PANE_PX", "SIGNALS"]
+           "fit_pane", "PANE_PX", "SIGNALS", "OK_COLOUR", "NOK_COLOUR", "status_colour"]
 
 #: Width [px] of a JupyterLab notebook pane that every figure must fit (ipympl draws a
 #: canvas at its full pixel size, figsize × dpi, and cuts what is wider at the right edge).
 PANE_PX = 880
+
+#: The workbook's status colours, the one place they are written: green for a run that passes,
+#: red for one that does not, for the limit lines it must not cross and for what opposes a motion.
+OK_COLOUR = "#1a7f37"
+NOK_COLOUR = "#b42318"
+
+
+def status_colour(ok: bool) -> str:
+    """:data:`OK_COLOUR` when ``ok``, else :data:`NOK_COLOUR`."""
+    return OK_COLOUR if ok else NOK_COLOUR
 
 # signal name -> (quantity, SI unit, default display unit)
 SIGNALS = {
@@ -134,7 +144,7 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
         for value, _text in panel.upper + panel.lower:
             # limits: dashed red lines, named in the readout (not in a legend: text is
             # most of the cost of a redraw)
-            ax.axhline(display(value, panel.si_unit, panel.shown_unit), color="#b42318",
+            ax.axhline(display(value, panel.si_unit, panel.shown_unit), color=NOK_COLOUR,
                        ls="--", lw=0.9, alpha=0.7)
         ax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=fontsize)
         ax.grid(alpha=0.3, axis="y")

@@ -26,13 +26,14 @@ import time
 import numpy as np
 
 from ..studies import tasks as T
+from .plots import NOK_COLOUR
 
 __all__ = ["speed_pi_map", "clamping_map", "plot_tuning_map", "tuning_figure", "MASKS",
            "VIOLATIONS", "robust_limits"]
 
 #: mask -> (hatch, colour, legend text, short legend text); drawn in this order.
 MASKS = {
-    "unstable": ("xx", "#b42318", "unstable (a closed-loop pole in the right half-plane)", "unstable"),
+    "unstable": ("xx", NOK_COLOUR, "unstable (a closed-loop pole in the right half-plane)", "unstable"),
     "chattering": ("++", "#6b21a8", "solver chattering at a switching surface", "chattering"),
     "not_reached": ("\\\\\\", "#1d4ed8", "target torque not reached within t_max", "target not reached"),
     "over_current": ("///", "#111111", "peak current above 500 % of rated", "current > 500 % rated"),
