@@ -220,15 +220,16 @@ def test_heat_view_moves_its_lines(params):
     panel = HeatPanel(params)
     fig = panel.fig
     before = panel.lines["report"].get_ydata().copy()
-    heat, _ = panel.update(rate=1.0)
+    panel.set(rate=1.0)
+    heat = panel.last["heat"]
     after = panel.lines["report"].get_ydata()
     assert panel.fig is fig and not np.array_equal(before, after)
     assert "highest rate" in panel.readout.value
     # a hotter workshop lowers the highest rate
-    hot, _ = panel.update(ambient=40.0)
-    assert hot["report"][2] < heat["report"][2]
-    _, runs = panel.update(resistance=0.0)
-    assert runs["report"].loss == 0.0
+    panel.set(ambient=40.0)
+    assert panel.last["heat"]["report"][2] < heat["report"][2]
+    panel.set(resistance=0.0)
+    assert panel.last["runs"]["report"].loss == 0.0
 
 
 def test_heat_view_says_when_no_rate_is_too_high():
@@ -240,6 +241,7 @@ def test_heat_view_says_when_no_rate_is_too_high():
     second = load_parameters("3564K-036B")
     assert not ws.failure(ws.cascade_tightening(second)), "the cascade tightening must end normally"
     panel = HeatPanel(second)
-    heat, _ = panel.update(rate=2.0)
+    panel.set(rate=2.0)
+    heat = panel.last["heat"]
     assert np.isinf(heat["cascade"][2]) and np.isfinite(heat["report"][2])
     assert "no rate limit" in panel.readout.value and "inf" not in panel.readout.value

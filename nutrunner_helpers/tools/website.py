@@ -12,7 +12,7 @@ What a page holds
 * ipympl figures (``%matplotlib widget``): the canvas widget also carries a PNG
   of the figure as drawn at the end of its cell; the page shows that PNG.
 * Slider panels: the live panel is a widget, which a static page cannot run;
-  the page shows the static figure that :meth:`widgets.SliderPanel.show`
+  the page shows the static figure that :meth:`panel.LivePanel.show`
   emits beside it, at the sliders' default values.
 * No widget state and no JavaScript from a CDN, except MathJax, which renders
   the LaTeX (without a network the formulas show as their TeX source).

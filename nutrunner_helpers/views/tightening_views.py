@@ -1,6 +1,6 @@
 """Views of notebooks 13 (the cascade) and 14 (the tightening program).
 
-Two slider panels built on :class:`~nutrunner_helpers.views.widgets.SliderPanel`:
+Two slider panels built on :class:`~nutrunner_helpers.views.widgets.SliderPanel` (a\n:class:`~nutrunner_helpers.views.panel.LivePanel`):
 
 * :func:`cascade_view` (notebook 13): the report's clamping task (hold the
   output speed until the target torque) run by the current-controlled
@@ -20,13 +20,13 @@ display only.
 """
 from __future__ import annotations
 
-import html
 import math
 
 import numpy as np
 
-from .plots import Panel, Trace, display, fit_pane, label
-from .widgets import Slider, SliderPanel, metrics_html
+from .panel import Choice, Slider
+from .plots import NOK_COLOUR, Panel, Trace, display, fit_pane, label
+from .widgets import SliderPanel
 
 __all__ = ["STEP_COLORS", "cascade_run", "cascade_view", "current_slider", "target_slider_max", "program_run", "program_view",
            "TighteningPanel", "shade_steps", "signature_figure", "overshoot_figure",
@@ -134,105 +134,46 @@ class TighteningPanel(SliderPanel):
 
     Notes
     -----
-    The shaded spans move with every run; they are animated artists drawn
-    under the lines, so a slider step still only blits.
+    The shaded spans move with every run; they are moving artists drawn under
+    the lines, so a slider step still only blits.
     """
 
     def __init__(self, run, sliders, panels, time_unit="s", title=None, rows=(), choice=None, n_spans=3):
-        import ipywidgets as W
-
         self._rows = list(rows)
-        self._spans, self._live = [], True
-        self._choice_name, self._choice = None, None
-        if choice is not None:
-            name, text, options, value = choice
-            self._choice_name, self._choice_default = name, value
-            self._choice = W.ToggleButtons(options=list(options), value=value, description=text,
-                                           style={"description_width": "64px", "button_width": "64px"})
-        self._user_run = run
-        super().__init__(self._run_and_shade, sliders, panels, time_unit, title)
-        if self._choice is not None:
-            self._choice.observe(self._on_change, names="value")
-            column = self.widget.children[0]
-            column.children = (column.children[0], self._choice) + tuple(column.children[1:])
-        blank = [{"t_start": 0.0, "t_end": 0.0, "name": ""}] * n_spans
-        self._spans = [shade_steps(ax, blank, time_unit) for ax in self.axes]
-        if self._ipympl:
-            for p in self._all_spans():
-                p.set_animated(True)
-        self._animated[:0] = list(self._all_spans())
-        self.update(full_draw=True)
-
-    def _all_spans(self):
-        return [p for spans in self._spans for p in spans]
-
-    def _run_and_shade(self, **values):
-        res, met = self._user_run(**values)
-        if self._live:
-            steps = list(getattr(res, "steps", ()))
-            for spans in self._spans:
-                for k, p in enumerate(spans):
-                    st = steps[k] if k < len(steps) else None
-                    x0 = float(display(st["t_start"], "s", self.time_unit)) if st else 0.0
-                    x1 = float(display(st["t_end"], "s", self.time_unit)) if st else 0.0
-                    p.set_x(x0)
-                    p.set_width(x1 - x0)
-        self._last_steps = list(getattr(res, "steps", ()))
-        return res, met
-
-    def static_figure(self, values: dict | None = None):
-        """The static figure of :class:`SliderPanel`, with the steps shaded."""
-        self._live = False
-        try:
-            fig, lines = super().static_figure(values)
-        finally:
-            self._live = True
-        for ax in fig.axes:
-            shade_steps(ax, self._last_steps, self.time_unit)
-        ax = fig.axes[-1]
-        for st in self._last_steps:
-            x0, x1 = (float(display(st[k], "s", self.time_unit)) for k in ("t_start", "t_end"))
-            ax.text(0.5 * (x0 + x1), 0.97, st["name"], transform=ax.get_xaxis_transform(), fontsize=7,
-                    ha="center", va="top", color="0.3")
-        return fig, lines
+        self._n_spans = n_spans
+        controls = ([Choice(*choice)] if choice is not None else []) + list(sliders)
+        super().__init__(run, controls, panels, time_unit, title)
 
     @property
-    def values(self) -> dict:
-        v = super().values
-        if self._choice is not None:
-            v[self._choice_name] = self._choice.value
-        return v
+    def _spans(self):
+        """The live figure's shaded spans: one list per axes, one patch per step."""
+        return self.art["spans"]
 
-    @property
-    def defaults(self) -> dict:
-        v = super().defaults
-        if self._choice is not None:
-            v[self._choice_name] = self._choice_default
-        return v
+    def _build(self, static: bool):
+        fig, art, moving = super()._build(static)
+        blank = [{"t_start": 0.0, "t_end": 0.0, "name": ""}] * self._n_spans
+        art["spans"] = [shade_steps(ax, blank, self.time_unit) for ax in art["axes"]]
+        return fig, art, [p for spans in art["spans"] for p in spans] + moving
 
-    def set(self, **values):
-        """Set slider values (and the choice) from code; fires the same callback a click does."""
-        if self._choice_name in values:
-            self._choice.value = values.pop(self._choice_name)
-        super().set(**values)
-
-    def update(self, full_draw: bool = False):
-        with self.readout.hold_sync():
-            super().update(full_draw)
-            met = self.last_metrics or {}
-            if self.last_result is None or met.get("status") == "error":
-                return
-            rows = []
-            for key, text, unit in self._rows:
-                v = met.get(key)
-                if v is None:
-                    continue
-                shown = "n/a" if not math.isfinite(v) else f"{v:.4g}"
-                rows.append(f"<tr><td>{html.escape(text)}</td><td style='text-align:right;padding-left:6px'>"
-                            f"<b>{shown}</b>&nbsp;{html.escape(unit)}</td></tr>")
-            if rows:
-                self.readout.value = metrics_html(met, self.last_result.status, self.last_violations).replace(
-                    "</table>", "".join(rows) + "</table>", 1)
+    def _show(self, result, art: dict, static: bool):
+        res, met = result
+        steps = list(getattr(res, "steps", ()))
+        for spans in art["spans"]:
+            for k, p in enumerate(spans):
+                st = steps[k] if k < len(steps) else None
+                x0 = float(display(st["t_start"], "s", self.time_unit)) if st else 0.0
+                x1 = float(display(st["t_end"], "s", self.time_unit)) if st else 0.0
+                p.set_x(x0)
+                p.set_width(x1 - x0)
+        readout = super()._show(result, art, static)
+        if static:
+            ax = art["axes"][-1]
+            for st in steps:
+                x0, x1 = (float(display(st[k], "s", self.time_unit)) for k in ("t_start", "t_end"))
+                ax.text(0.5 * (x0 + x1), 0.97, st["name"], transform=ax.get_xaxis_transform(), fontsize=7,
+                        ha="center", va="top", color="0.3")
+        readout.rows += [(text, met[key], unit) for key, text, unit in self._rows if met.get(key) is not None]
+        return readout
 
 
 def current_slider(rated_current: float, value: float) -> Slider:
@@ -277,7 +218,7 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
                Trace("torque_measured", "measured", {"ls": ":"})], "Output torque", "N*m",
               upper=[(target, f"target {target:g} N·m")]),
         Panel([Trace("current", "current"), Trace("current_reference", "reference", {"ls": ":"}),
-               Trace("i_limit", "I_max", {"ls": "--", "color": "#b42318", "lw": 0.9})], "Current", "A"),
+               Trace("i_limit", "I_max", {"ls": "--", "color": NOK_COLOUR, "lw": 0.9})], "Current", "A"),
         Panel([Trace("voltage")], "Voltage", "V", upper=[(u_max, f"{u_max:g} V supply")]),
         Panel([Trace("speed_out", "output speed")], "Output speed", "rad/s"),
     ]
@@ -359,7 +300,7 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
 
     panels = [
         Panel([Trace("torque_transmission", "output torque"), Trace("torque_measured", "measured", {"ls": ":"}),
-               Trace("target_line", "target", {"ls": "--", "color": "#b42318", "lw": 0.9})], "Output torque", "N*m"),
+               Trace("target_line", "target", {"ls": "--", "color": NOK_COLOUR, "lw": 0.9})], "Output torque", "N*m"),
         Panel([Trace("speed_out", "output speed")], "Output speed", "rad/s", RPM),
         Panel([Trace("handle_torque", "at the handle")], "Reaction torque", "N*m"),
     ]
@@ -441,7 +382,7 @@ def overshoot_figure(speeds_rpm, curves, target: float, band: float = 0.02):
         ax[1].plot(speeds_rpm, 100 * (np.asarray(c["peak"]) / target - 1), "o-", ms=3.5, color=col, lw=0.8,
                    label=name)
     ax[0].axhline(target, color="0.4", ls="--", lw=0.8)
-    ax[1].axhline(100 * band, color="#b42318", ls="--", lw=0.9, label=f"{100 * band:g} % limit")
+    ax[1].axhline(100 * band, color=NOK_COLOUR, ls="--", lw=0.9, label=f"{100 * band:g} % limit")
     ax[0].set_ylabel(label("Peak torque after shut-off", "N*m"))
     ax[1].set_ylabel(label("Overshoot over the target", "%"))
     for a in ax:
@@ -480,7 +421,7 @@ def voltage_vs_cascade_figure(res_voltage, cascades: dict, target: float, u_max:
     for k, res in enumerate(cascades.values()):
         ax[0, 0].axhline(res.tuning.i_max, color=f"C{k}", ls="--", lw=0.9)
     ax[0, 1].axhline(u_max, color="0.4", ls="--", lw=0.8)
-    ax[1, 1].axhline(target, color="#b42318", ls=":", lw=0.9)
+    ax[1, 1].axhline(target, color=NOK_COLOUR, ls=":", lw=0.9)
     ax[0, 0].legend(fontsize=7, loc="upper right")
     ax[0, 0].text(0.02, 0.03, "dashed: each cascade's I_max", transform=ax[0, 0].transAxes, fontsize=7)
     ax[1, 1].text(0.02, 0.9, "dotted: the target", transform=ax[1, 1].transAxes, fontsize=7)

@@ -1,11 +1,11 @@
-"""One slider panel for every interactive notebook (03, 07, 09, 10).
+"""The slider panel of the time responses, and the views of notebooks 03, 07, 09 and 10.
 
-The figure is drawn once; a slider change re-simulates (the exact solver
-takes a few ms), updates the lines with ``set_data`` and, while the axes'
-limits hold, redraws only the lines (blitting).  With ``%matplotlib widget``
-(ipympl) the canvas sits beside the sliders; with the inline backend the
-panel falls back to redrawing into an Output widget.  :meth:`SliderPanel.show`
-also emits a static figure at the default values for HTML and PDF exports.
+:class:`SliderPanel` is the :class:`~nutrunner_helpers.views.panel.LivePanel` of a
+simulation: a slider change re-simulates (the exact solver takes a few ms), puts the
+signals into stacked time axes with ``set_data`` and, while the axes' limits hold
+(:func:`~nutrunner_helpers.views.plots.settle_limits` keeps them with some
+hysteresis), the panel redraws only the lines.  The views of notebooks 13 and 14
+(:mod:`.tightening_views`) are subclasses of it.
 
 Example
 -------
@@ -16,30 +16,13 @@ Example
 from __future__ import annotations
 
 import html
-import math
-import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from .panel import COLUMN_PX, Choice, LivePanel, Readout, Slider, readout_html
 from .plots import Panel, Trace, response_figure, settle_limits, update_figure
 
-__all__ = ["Slider", "SliderPanel", "metrics_html", "Panel", "Trace"]
-
-
-@dataclass(frozen=True)
-class Slider:
-    """A bounded slider: ``name`` is the keyword passed to the run function."""
-
-    name: str
-    label: str
-    unit: str
-    min: float
-    max: float
-    step: float
-    value: float
-    fmt: str = ".3g"
-
+__all__ = ["Slider", "Choice", "SliderPanel", "metrics_html", "metrics_readout", "Panel", "Trace", "COLUMN_PX"]
 
 _METRIC_LABELS = [
     ("peak_current", "peak current", "A", 1.0),
@@ -53,14 +36,12 @@ _METRIC_LABELS = [
     ("stress_MPa", "screw stress at the end", "MPa", 1.0),
 ]
 
-
-def _is_ok(status: str, flags) -> bool:
-    """Green only when the run ended normally and nothing is flagged."""
-    return status in ("ok", "target reached") and not flags
+#: Statuses of a run that ended normally.
+_PLAIN = ("ok", "target reached")
 
 
-def metrics_html(metrics: dict, status: str, violations) -> str:
-    """A compact HTML readout: the status line, the flags in red, then the key metrics.
+def metrics_readout(metrics: dict, status: str, violations) -> Readout:
+    """The readout of a run: its status, the flags and limit violations, then the key metrics.
 
     Parameters
     ----------
@@ -73,59 +54,30 @@ def metrics_html(metrics: dict, status: str, violations) -> str:
 
     Returns
     -------
-    str
-        HTML, about 12 lines high, so that it fits beside the figure.
+    Readout
+        Green only when the run ended normally and nothing is flagged.
     """
-    rows = []
-    for key, text, unit, scale in _METRIC_LABELS:
-        v = metrics.get(key)
-        if v is None:
-            continue
-        shown = "n/a" if (isinstance(v, float) and math.isnan(v)) else f"{v * scale:.4g}"
-        rows.append(f"<tr><td>{text}</td><td style='text-align:right;padding-left:6px'>"
-                    f"<b>{shown}</b>&nbsp;{unit}</td></tr>")
+    rows = [(text, v * scale, unit) for key, text, unit, scale in _METRIC_LABELS if (v := metrics.get(key)) is not None]
     flags = list(dict.fromkeys(list(metrics.get("flags", [])) + list(violations)))
     limits = metrics.get("_limits")
-    ok = _is_ok(status, flags)
-    color = "#1a7f37" if ok else "#b42318"
-    head = f"<div class='nutrunner-status' style='color:{color}'><b>status: {html.escape(status)}</b>"
-    if flags:
-        head += "<br>" + "<br>".join(html.escape(f) for f in flags)
-    head += "</div>"
-    foot = (f"<div style='color:#555'>red dashed lines: {html.escape(limits)}</div>"
-            if limits else "")
-    return ("<div style='font-size:12px;line-height:1.25'>" + head
-            + "<table class='nutrunner-metrics' style='border-collapse:collapse'>" + "".join(rows)
-            + "</table>" + foot + "</div>")
+    return Readout(status, status in _PLAIN and not flags, flags, rows,
+                   f"red dashed lines: {limits}" if limits else "")
 
 
-def _in_kernel() -> bool:
-    try:
-        from IPython import get_ipython
-    except ImportError:
-        return False
-    ip = get_ipython()
-    return ip is not None and getattr(ip, "kernel", None) is not None
+def metrics_html(metrics: dict, status: str, violations) -> str:
+    """:func:`metrics_readout` as HTML (:func:`~nutrunner_helpers.views.panel.readout_html`)."""
+    return readout_html(metrics_readout(metrics, status, violations))
 
 
-#: Hides the export-only static image wherever the live panel is rendered (JupyterLab with
-#: a kernel); an exported HTML page, a PDF or a notebook reopened without a kernel shows it.
-_STATIC_CSS = ("<style>.nutrunner-static{display:none}"
-               ".jp-OutputArea-child:has(.nutrunner-static){display:none}</style>")
-
-#: Width [px] of the sliders-and-readout column beside the figure.
-COLUMN_PX = 320
-
-
-class SliderPanel:
-    """Sliders and a compact readout in a column beside a figure drawn once.
+class SliderPanel(LivePanel):
+    """Sliders and a readout beside the stacked time responses of a simulation.
 
     Parameters
     ----------
     run : callable
-        ``run(**values) -> (SimResult, metrics dict)``; values are the slider
+        ``run(**values) -> (SimResult, metrics dict)``; values are the controls'
         values in the units shown (SI unless a slider says otherwise).
-    sliders : list of Slider
+    sliders : list of Slider or Choice
     panels : list of Panel
         What to plot; ``upper``/``lower`` limits are drawn and flagged.
     time_unit : str
@@ -134,157 +86,45 @@ class SliderPanel:
 
     Notes
     -----
-    A slider step re-simulates and moves the lines.  While the data stay inside
-    the axes' limits (:func:`~nutrunner_helpers.views.plots.settle_limits` keeps them
-    with some hysteresis) only the lines are redrawn onto a cached background
-    (blitting) and sent at once; a change of limits redraws the whole figure.
-    With ipympl the frame is pushed from the callback, without waiting for the
-    browser to ask for it.
+    The live figure has no legends (its key is HTML in the column: text is most of
+    the cost of a redraw); the static figure has them.
     """
 
     def __init__(self, run, sliders, panels, time_unit: str = "ms", title: str | None = None):
-        import ipywidgets as W
-        import matplotlib.pyplot as plt
-
         self.run = run
-        self.specs = list(sliders)
         self.panels = list(panels)
         self.time_unit = time_unit
-        self.title = title
-        self.sliders = {}
-        for s in self.specs:
-            self.sliders[s.name] = W.FloatSlider(
-                value=s.value, min=s.min, max=s.max, step=s.step, description=s.label,
-                readout_format=s.fmt, continuous_update=True,
-                style={"description_width": "64px"}, layout=W.Layout(width=f"{COLUMN_PX - 62}px"))
-            self.sliders[s.name].observe(self._on_change, names="value")
-        self.units = [W.HTML(f"<span style='padding-left:2px;font-size:12px'>{html.escape(s.unit)}</span>",
-                             layout=W.Layout(width="58px"))
-                      for s in self.specs]
-        self.readout = W.HTML(layout=W.Layout(width=f"{COLUMN_PX}px"))
-        with plt.ioff():
-            # The title goes into the panel's HTML header, not the figure, and so do the
-            # legends: text is most of the cost of a redraw.
-            self.fig, self.axes, self.lines = response_figure(self.panels, time_unit, dpi=96, legends=False)
-        self._ipympl = hasattr(self.fig.canvas, "layout") and hasattr(self.fig.canvas, "comm")
-        self._background = None
-        self._status_text = self.axes[0].text(0.99, 0.04, "", transform=self.axes[0].transAxes,
-                                              ha="right", va="bottom", fontsize=9)
-        self._animated = [*self.lines.values(), self._status_text]
-        if self._ipympl:
-            self.fig.canvas.header_visible = False      # the panel has its own title
-            self.fig.canvas.footer_visible = False
-            self.fig.canvas.toolbar_visible = False
-            self.fig.canvas.resizable = False
-            for artist in self._animated:
-                artist.set_animated(True)
-            self.fig.canvas.mpl_connect("draw_event", self._on_draw)
-        self.header = W.HTML(_STATIC_CSS + (f"<b>{html.escape(title)}</b><br>" if title else "")
-                             + self._key_html(), layout=W.Layout(width=f"{COLUMN_PX}px"))
-        self.output = None if self._ipympl else W.Output()
-        self.timings = []          # (simulation s, update+draw s) per change
-        self.updates = 0
-        self.blits = 0
-        self.last_result, self.last_metrics, self.last_violations = None, None, []
-        self.update(full_draw=True)
-        rows = [W.HBox([self.sliders[s.name], u]) for s, u in zip(self.specs, self.units)]
-        canvas = self.fig.canvas if self._ipympl else self.output
-        column = W.VBox([self.header, W.VBox(rows), self.readout],
-                        layout=W.Layout(width=f"{COLUMN_PX + 8}px", margin="0 8px 0 0"))
-        self.widget = W.HBox([column, canvas], layout=W.Layout(flex_flow="row wrap",
-                                                               align_items="flex-start"))
-        self.widget.add_class("nutrunner-panel")       # a handle for the browser tests
-        self.readout.add_class("nutrunner-readout")
+        self.last_metrics, self.last_violations = None, []
+        super().__init__(sliders, title)
 
-    # -- public ------------------------------------------------------------
-    @property
-    def values(self) -> dict:
-        return {name: float(w.value) for name, w in self.sliders.items()}
+    # -- the hooks ------------------------------------------------------------------------
+    def _build(self, static: bool):
+        fig, axes, lines = response_figure(self.panels, self.time_unit, dpi=96, legends=static, pyplot=not static)
+        return fig, {"axes": axes, "lines": lines}, list(lines.values())
 
-    @property
-    def defaults(self) -> dict:
-        """The sliders' starting values (the task's settings)."""
-        return {s.name: float(s.value) for s in self.specs}
+    def _compute(self, values: dict):
+        return self.run(**values)
 
-    def set(self, **values):
-        """Set slider values from code (this fires the same callback a drag does)."""
-        for name, value in values.items():
-            if name not in self.sliders:
-                raise KeyError(f"no slider named {name!r}; sliders: {', '.join(self.sliders)}")
-            self.sliders[name].value = value
+    def _show(self, result, art: dict, static: bool) -> Readout:
+        res, met = result
+        violations = update_figure(res, self.panels, art["axes"], art["lines"], self.time_unit, autoscale=static)
+        if not static:
+            settle_limits(art["axes"])
+        met = dict(met)
+        met["_limits"] = "; ".join(t for p in self.panels for _, t in p.upper + p.lower)
+        if not static:
+            self.last_metrics, self.last_violations = met, violations
+        return metrics_readout(met, res.status, violations)
 
-    def show(self):
-        """Display the live panel, then the static figure at the default values.
+    def _failed(self, exc: Exception) -> None:
+        self.last_metrics, self.last_violations = {"status": "error", "flags": [str(exc)]}, []
 
-        The static figure is an HTML ``<img>`` (with a PNG beside it for PDF
-        export) that the live panel's style sheet hides, so JupyterLab shows one
-        figure, while nbconvert's HTML and PDF, which cannot run the widget, show
-        the static one.
-        """
-        from IPython.display import display
-
-        display(self.widget)
-        display(self.static_bundle(), raw=True)
-        return None
-
-    def line_data(self, panel: int = 0, trace: int = 0):
-        """``(x, y)`` arrays currently drawn by one line (for tests)."""
-        line = self.lines[(panel, trace)]
-        return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
-
-    def static_figure(self, values: dict | None = None):
-        """A bare (non-pyplot) figure of the panel at ``values`` (default: the defaults).
-
-        Returns
-        -------
-        fig, lines
-            The figure, with legends and a title that names the values, and its lines.
-        """
-        values = self.defaults if values is None else dict(values)
-        res, met = self.run(**values)
-        shown = ", ".join(f"{s.label} = {values[s.name]:{s.fmt}} {s.unit}".rstrip(" -") for s in self.specs)
-        import textwrap
-
-        title = "\n".join(([self.title] if self.title else [])
-                          + textwrap.wrap(f"static figure at {shown}", 70))
-        fig, axes, lines = response_figure(self.panels, self.time_unit, dpi=96, legends=True,
-                                           pyplot=False, title=title)
-        violations = update_figure(res, self.panels, axes, lines, self.time_unit)
-        flags = list(met.get("flags", [])) + list(violations)
-        ok = _is_ok(res.status, flags)
-        axes[0].text(0.99, 0.04, f"status: {res.status}" + ("" if not flags else f" | {len(flags)} flag(s)"),
-                     transform=axes[0].transAxes, ha="right", va="bottom", fontsize=9,
-                     color="#1a7f37" if ok else "#b42318")
-        fig.tight_layout(pad=0.4)
-        return fig, lines
-
-    def static_png(self, values: dict | None = None) -> bytes:
-        """PNG bytes of :meth:`static_figure`."""
-        import io
-
-        fig, _ = self.static_figure(values)
-        with io.BytesIO() as buf:
-            fig.savefig(buf, format="png")
-            return buf.getvalue()
-
-    def static_bundle(self) -> dict:
-        """The display bundle of the static figure: ``text/html`` (an ``<img>``), ``image/png``, text."""
-        import base64
-
-        b64 = base64.b64encode(self.static_png()).decode("ascii")
-        alt = html.escape(f"{self.title or 'slider figure'} at the default slider values")
-        return {"text/html": f"<div class='nutrunner-static'><img src='data:image/png;base64,{b64}' "
-                             f"alt='{alt}' style='max-width:100%'></div>",
-                "image/png": b64,
-                "text/plain": f"<static figure: {alt}>"}
-
-    # -- internals -----------------------------------------------------------
     def _key_html(self) -> str:
         """The figure's legend as HTML: a coloured dash per trace."""
-        dash = {"-": "&#9472;&#9472;", "--": "&#9472; &#9472;", ":": "&middot;&middot;&middot;&middot;",
-                "-.": "&#9472;&middot;&#9472;"}
         from matplotlib.colors import to_hex
 
+        dash = {"-": "&#9472;&#9472;", "--": "&#9472; &#9472;", ":": "&middot;&middot;&middot;&middot;",
+                "-.": "&#9472;&middot;&#9472;"}
         groups = []
         for i, panel in enumerate(self.panels):
             if sum(bool(t.legend) for t in panel.traces) < 2:
@@ -298,74 +138,37 @@ class SliderPanel:
             groups.append(f"<i>{html.escape(panel.quantity)}:</i> " + " &nbsp; ".join(items))
         return "<div style='font-size:12px'>" + "<br>".join(groups) + "</div>" if groups else ""
 
-    def _on_change(self, change):
-        self.update()
+    # -- public ----------------------------------------------------------------------------
+    @property
+    def axes(self):
+        """The live figure's axes, one per :class:`Panel`."""
+        return self.art["axes"]
 
-    def _on_draw(self, event):
-        """After a full draw: keep the background without the lines, then draw the lines."""
-        canvas = self.fig.canvas
-        self._background = canvas.copy_from_bbox(self.fig.bbox)
-        for artist in self._animated:
-            self.fig.draw_artist(artist)
+    @property
+    def lines(self) -> dict:
+        """The live figure's lines: ``lines[(i, j)]`` is trace ``j`` of panel ``i``."""
+        return self.art["lines"]
 
-    def _redraw(self, limits_moved: bool, full_draw: bool):
-        """Send the new frame: blit the lines when the limits held, else draw everything."""
-        canvas = self.fig.canvas
-        if getattr(canvas, "syncing_data_url", False):
-            # No browser has shown the canvas yet (the panel is being built, or nbval /
-            # nbconvert runs it): ask for a draw instead of pushing a frame.  A pushed frame
-            # would be stored in the widget state as a data URL without its "data:" prefix
-            # (ipympl 0.10), which the browser cannot load.
-            canvas.draw_idle()
-            return
-        if full_draw or limits_moved or self._background is None:
-            canvas.draw()                      # pushes the frame; _on_draw caches the background
-            return
-        canvas.restore_region(self._background)
-        for artist in self._animated:
-            self.fig.draw_artist(artist)
-        canvas.blit(self.fig.bbox)
-        self.blits += 1
+    @property
+    def last_result(self):
+        """The SimResult of the last update (None after a failed one)."""
+        return None if self.last is None else self.last[0]
 
-    def update(self, full_draw: bool = False):
-        """Re-simulate with the current values and refresh the figure and readout."""
-        t0 = time.perf_counter()
-        try:
-            res, met = self.run(**self.values)
-        except Exception as exc:  # a slider must never show a traceback
-            self.readout.value = (f"<div style='color:#b42318'><b>status: could not simulate</b>"
-                                  f" &mdash; {html.escape(type(exc).__name__)}: {html.escape(str(exc))}</div>")
-            self.last_result, self.last_metrics = None, {"status": "error", "flags": [str(exc)]}
-            return
-        t1 = time.perf_counter()
-        violations = update_figure(res, self.panels, self.axes, self.lines, self.time_unit, autoscale=False)
-        limits_moved = settle_limits(self.axes)
-        status = res.status
-        met = dict(met)
-        met["_limits"] = "; ".join(t for p in self.panels for _, t in p.upper + p.lower)
-        self.last_result, self.last_metrics, self.last_violations = res, met, violations
-        self._title_status(status, met, violations)
-        if self._ipympl:
-            self._redraw(limits_moved, full_draw)
-        elif self.output is not None and _in_kernel():
-            from IPython.display import display
+    def line_data(self, panel: int = 0, trace: int = 0):
+        """``(x, y)`` arrays currently drawn by one line (for tests)."""
+        line = self.lines[(panel, trace)]
+        return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
 
-            self.fig.canvas.draw()
-            with self.output:
-                self.output.clear_output(wait=True)
-                display(self.fig)
-        else:
-            self.fig.canvas.draw()
-        self.readout.value = metrics_html(met, status, violations)
-        self.updates += 1
-        self.timings.append((t1 - t0, time.perf_counter() - t0))
+    def static_figure(self, values: dict | None = None):
+        """A bare figure of the panel at ``values`` (default: the defaults), with legends.
 
-    def _title_status(self, status, met, violations):
-        flags = list(met.get("flags", [])) + list(violations)
-        ok = _is_ok(status, flags)
-        text = f"status: {status}" + ("" if not flags else f" | {len(flags)} flag(s)")
-        self._status_text.set_text(text)
-        self._status_text.set_color("#1a7f37" if ok else "#b42318")
+        Returns
+        -------
+        fig, lines
+            The figure, titled with the values it shows, and its lines (as :attr:`lines`).
+        """
+        fig, art = super().static_figure(values)
+        return fig, art["lines"]
 
 
 # -- the four views the notebooks use -----------------------------------------

@@ -1,0 +1,159 @@
+"""The one live panel: every notebook's slider view is a LivePanel, with one interface and one redraw.
+
+test_widgets and test_tightening_views exercise the time-response panels (notebooks 03-14);
+this module checks what the base class promises to every subclass, on the two views that are
+not time responses (notebook 15's bolt, notebook 17's heat), and the blitting itself.
+"""
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_widgets import test_show_emits_a_static_image_for_exports  # noqa: F401  (run here on these views)
+
+from nutrunner_helpers.loading.parameters import load_bolt
+from nutrunner_helpers.views import bolt_view, heat_view, panel as LP, tightening_views, widgets
+from nutrunner_helpers.views.plots import NOK_COLOUR, OK_COLOUR
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The constructor each notebook's ``panel = ...`` cell calls, and the module that holds it.
+VIEWS = {"speed_pi_view": widgets, "rundown_pi_view": widgets, "clamping_view": widgets, "stress_view": widgets,
+         "cascade_view": tightening_views, "program_view": tightening_views, "bolt_view": bolt_view,
+         "HeatPanel": heat_view}
+
+
+def _panel_constructors():
+    """(notebook, name) of every call assigned to ``panel`` in a notebook's code cells."""
+    for path in sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")):
+        for cell in json.loads(path.read_text(encoding="utf-8"))["cells"]:
+            if cell["cell_type"] != "code":
+                continue
+            src = "".join(cell["source"])
+            if "panel" not in src:
+                continue
+            tree = ast.parse("\n".join(ln for ln in src.splitlines() if not ln.lstrip().startswith("%")))
+            for node in ast.walk(tree):
+                if (isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "panel" for t in node.targets)
+                        and isinstance(node.value, ast.Call)):
+                    f = node.value.func
+                    yield path.name, f.attr if isinstance(f, ast.Attribute) else f.id
+
+
+def test_every_notebook_panel_is_a_live_panel():
+    found = list(_panel_constructors())
+    names = {n for _, n in found}
+    assert {nb[:2] for nb, _ in found} == {"03", "07", "09", "10", "13", "14", "15", "17"}, found
+    assert names <= set(VIEWS), f"a notebook builds a panel this test does not know: {names - set(VIEWS)}"
+    classes = {widgets.SliderPanel, tightening_views.TighteningPanel, bolt_view.BoltPanel, heat_view.HeatPanel}
+    assert all(issubclass(c, LP.LivePanel) for c in classes)
+    for name in names:
+        ret = getattr(VIEWS[name], name)
+        ret = ret if isinstance(ret, type) else ret.__annotations__["return"]
+        ret = getattr(VIEWS[name], ret) if isinstance(ret, str) else ret
+        assert issubclass(ret, LP.LivePanel), name
+
+
+def test_status_colours_are_written_in_one_place():
+    """The two hex codes appear in views/plots.py and in no other module of the package."""
+    where = {}
+    for path in (ROOT / "nutrunner_helpers").rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        for code in (OK_COLOUR, NOK_COLOUR):
+            if code.lower() in text.lower():
+                where.setdefault(code, []).append(path.relative_to(ROOT).as_posix())
+    assert where == {OK_COLOUR: ["nutrunner_helpers/views/plots.py"], NOK_COLOUR: ["nutrunner_helpers/views/plots.py"]}
+
+
+def test_readout_colours_and_formats():
+    ok = LP.readout_html(LP.Readout("ok", True, rows=[("peak", 1.23456, "A"), ("n", float("nan"), "-")]))
+    bad = LP.readout_html(LP.Readout("NOK", False, ["a <flag>", "a <flag>"], [("text", "no limit", "")]))
+    assert f"color:{OK_COLOUR}" in ok and NOK_COLOUR not in ok
+    assert "<b>1.235</b>" in ok and "<b>n/a</b>" in ok
+    assert f"color:{NOK_COLOUR}" in bad and bad.count("a &lt;flag&gt;") == 1, "flags are escaped, once each"
+    assert LP.Readout("NOK", False, ["x", "y"]).line == "status: NOK | 2 flag(s)"
+
+
+# -- the views of notebooks 15 and 17 through the base class -----------------------------------
+@pytest.fixture(scope="module", params=["bolt", "heat"])
+def panel(request, params):
+    import matplotlib.pyplot as plt
+
+    p = bolt_view.bolt_view(load_bolt(), 25.0, 0.10) if request.param == "bolt" else heat_view.HeatPanel(params)
+    yield p
+    plt.close(p.fig)
+
+
+def test_set_updates_once_and_names_the_controls(panel):
+    n = panel.updates
+    moved = {s.name: s.value + 0.25 * (s.max - s.min) for s in panel.specs[:2]}
+    moved = {k: v if v <= panel.sliders[k].max else panel.sliders[k].min for k, v in moved.items()}
+    before = panel.readout.value
+    panel.set(**moved)
+    assert panel.updates == n + 1, "two values, one update"
+    assert {k: panel.values[k] for k in moved} == pytest.approx(moved)
+    assert panel.readout.value != before and "status:" in panel.readout.value
+    with pytest.raises(KeyError, match="no control named 'nope'"):
+        panel.set(nope=1.0)
+    panel.set(**panel.defaults)
+
+
+def test_the_status_line_on_the_figure_follows_the_readout(panel):
+    r = panel.last_readout
+    assert panel._status_text.get_text() == r.line
+    assert panel._status_text.get_color() == (OK_COLOUR if r.ok else NOK_COLOUR)
+
+
+def test_heat_static_figure_shows_the_defaults(params):
+    import matplotlib.pyplot as plt
+
+    p = heat_view.HeatPanel(params)
+    try:
+        p.set(rate=p.sliders["rate"].max)
+        moved = p.lines["report"].get_ydata().copy()
+        fig, art = p.static_figure()
+        static = np.asarray(art["lines"]["report"].get_ydata())
+        p.set(**p.defaults)                           # the live route, back at the defaults
+        live = p.lines["report"].get_ydata()
+        assert np.array_equal(static, live) and not np.array_equal(static, moved)
+        assert "static figure at rate = " in fig.get_suptitle()
+    finally:
+        plt.close(p.fig)
+
+
+# -- the one copy of the blitting, under ipympl -------------------------------------------------
+BLIT = """
+import numpy as np
+from nutrunner_helpers import load_parameters
+from nutrunner_helpers.loading.parameters import load_bolt
+from nutrunner_helpers.views.bolt_view import bolt_view
+from nutrunner_helpers.views.widgets import speed_pi_view
+
+for p, step in ((bolt_view(load_bolt(), 25.0, 0.10), {"mu_G": 0.105}),
+                (speed_pi_view(load_parameters()), {"ki": 7.0})):
+    assert p._ipympl, type(p.fig.canvas)
+    p.fig.canvas.syncing_data_url = False      # as once a browser has shown the canvas
+    p.update(full_draw=True)
+    n = p.blits
+    p.set(**step)
+    blitted = np.asarray(p.fig.canvas.buffer_rgba()).copy()
+    p.fig.canvas.draw()
+    full = np.asarray(p.fig.canvas.buffer_rgba())
+    print(type(p).__name__, p.blits - n, int((blitted != full).any(axis=-1).sum()))
+"""
+
+
+def test_a_small_step_blits_the_same_pixels_as_a_full_draw(tmp_path):
+    env = {"MPLBACKEND": "module://ipympl.backend_nbagg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
+           "HOME": str(tmp_path)}
+    run = subprocess.run([sys.executable, "-c", BLIT], capture_output=True, text=True, env=env, cwd=tmp_path,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = [ln.split() for ln in run.stdout.split("\n") if ln.strip()]
+    assert [r[0] for r in rows] == ["BoltPanel", "SliderPanel"]
+    for name, blits, differing in rows:
+        assert int(blits) == 1, f"{name}: a small step did not blit"
+        assert int(differing) == 0, f"{name}: the blitted frame differs from a full draw in {differing} pixels"
