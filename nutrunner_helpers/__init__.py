@@ -32,11 +32,11 @@ _LAYER_OF = {
     **dict.fromkeys(["units", "schema", "parameters"], "loading"),
     **dict.fromkeys(["piecewise", "hybrid"], "solver"),
     **dict.fromkeys(["motor", "drivetrain", "screw", "pi", "cascade", "tightening", "vdi2230", "battery",
-                     "energy", "symbolic", "program", "simulation"], "models"),
+                     "energy", "symbolic", "program", "simulation", "winding"], "models"),
     **dict.fromkeys(["tasks", "report", "capability", "workshift", "metrics", "thermal"], "studies"),
     **dict.fromkeys(["plots", "panel", "widgets", "bolt_view", "heat_view", "tightening_views", "tuning_maps",
                      "diagrams"], "views"),
-    **dict.fromkeys(["checks", "exercises", "exercises_bolt", "exercises_capability", "exercises_cascade",
+    **dict.fromkeys(["checks", "core", "exercises", "exercises_bolt", "exercises_capability", "exercises_cascade",
                      "exercises_heat"], "course"),
     **dict.fromkeys(["edition", "website"], "tools"),
 }

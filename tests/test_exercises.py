@@ -33,7 +33,7 @@ def passed(answer):
 
 
 def test_checks_reexports_every_exercise():
-    for name in X.__all__:
+    for name in [n for n in X.__all__ if n.startswith("exercise_")]:
         assert getattr(checks, name) is getattr(X, name)
 
 
@@ -360,9 +360,11 @@ def test_05_undercut_limit_follows_the_pressure_angle(params):
     """The limit is 2/sin²(alpha_n) from data/, not a typed 17: at 25° a 12-tooth sun is fine."""
     import dataclasses
 
-    assert X.undercut_min_teeth(params) == round(2 / math.sin(math.radians(20)) ** 2)
+    from nutrunner_helpers.models.drivetrain import undercut_min_teeth
+
+    assert undercut_min_teeth(params.drivetrain) == round(2 / math.sin(math.radians(20)) ** 2)
     p25 = dataclasses.replace(params, drivetrain=dataclasses.replace(params.drivetrain,
                                                                      pressure_angle=math.radians(25)))
-    assert X.undercut_min_teeth(p25) == 11
+    assert undercut_min_teeth(p25.drivetrain) == 11
     rejected(X.exercise_05_gear_set(params, 12, 48, 12, 48), "undercut")
     assert "undercut" not in X.exercise_05_gear_set(p25, 12, 48, 12, 48).message

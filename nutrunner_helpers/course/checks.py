@@ -6,16 +6,40 @@ what was compared.  ``report_check`` puts the report's value beside the
 workbook's, within the report's printed precision, and says whether it is
 reproduced; only the row's own computation runs for its explanation.  The ``exercise_*`` functions check a student's answer and
 explain what is wrong; they return True or False and never raise for a
-wrong answer.
+wrong answer.  Every check is imported here by name, so that ``checks.exercise_NN_*``
+is the one call a notebook makes; :func:`~.core.registry` lists the same checks with
+their notebooks.
 """
 from __future__ import annotations
 
 import math
 
 from ..studies.report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
+from .core import Answer
+from .exercises import (
+    exercise_01_dc_gain,
+    exercise_02_no_load_current,
+    exercise_03_gains,
+    exercise_04_reduction_error,
+    exercise_05_gear_set,
+    exercise_06_time_constant,
+    exercise_07_gains,
+    exercise_08_angle,
+    exercise_09_gains,
+    exercise_10_aim_torque,
+    exercise_11_nuts,
+)
+from .exercises_bolt import exercise_15_torque
+from .exercises_capability import exercise_16_capability
+from .exercises_cascade import exercise_13_cascade_gains, exercise_14_final_speed
+from .exercises_heat import exercise_17_derated_current
 
 __all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "said",
-           "report_note", "Answer"]
+           "report_note", "Answer",
+           "exercise_01_dc_gain", "exercise_02_no_load_current", "exercise_03_gains", "exercise_04_reduction_error",
+           "exercise_05_gear_set", "exercise_06_time_constant", "exercise_07_gains", "exercise_08_angle",
+           "exercise_09_gains", "exercise_10_aim_torque", "exercise_11_nuts", "exercise_13_cascade_gains",
+           "exercise_14_final_speed", "exercise_15_torque", "exercise_16_capability", "exercise_17_derated_current"]
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
@@ -78,10 +102,3 @@ def report_check(params, key: str, value_si: float) -> dict:
     if row["status"] != "reproduced" and row["note"]:
         print("    why: " + row["note"])
     return {k: row[k] for k in ("key", "workbook", "report", "rel_diff", "status")}
-
-
-from .exercises import *  # noqa: E402,F401,F403
-from .exercises_bolt import *  # noqa: E402,F401,F403
-from .exercises_capability import *  # noqa: E402,F401,F403
-from .exercises_cascade import *  # noqa: E402,F401,F403
-from .exercises_heat import *  # noqa: E402,F401,F403

@@ -1,6 +1,6 @@
-"""The exercises' check functions: one per notebook, each speaks to a student.
+"""The exercises' check functions of notebooks 01-11: each speaks to a student.
 
-Every ``exercise_NN_*`` function returns an :class:`Answer` (truthy when the
+Every ``exercise_NN_*`` function returns an :class:`~.core.Answer` (truthy when the
 answer passes) with a one-line message, and never raises, whatever it is
 given: ``None``, text such as ``"41.3"``, a bool, a list, NaN, inf or a
 negative number each get a message that says what is wrong.
@@ -8,25 +8,21 @@ negative number each get a message that says what is wrong.
 Each check validates the physics of the answer (signs, whole teeth, the
 supply's limits) and names the common mistakes (a unit slip, friction left
 out, the report's value typed in ...) when an answer matches one of them.
-
-Tolerances of the numeric answers
----------------------------------
-The answers are deterministic computations, so the tolerance is the
-precision of the answer as a student writes it: half a unit in its third
-significant digit (:func:`_rounding_tol`).  Where a common mistake lies
-closer than four times that, the tolerance shrinks to a quarter of the gap
-between the right answer and the mistake (:func:`_tolerance`), so that the
-mistake is always rejected.  The message says which rule applied.
+The answers, the mistakes, the tolerances and the registry are the exercise
+core's (:mod:`.core`); the physics is the models'.
 """
 from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..models.drivetrain import max_ratio_at_speed, undercut_min_teeth
+from ..models.motor import reduction_deviation
+from ..models.screw import aim_torque_estimate
 from ..studies.metrics import saturated_fraction
+from .core import Answer, Mistake, exercise, first_missing, match, missing, numeric
 
 __all__ = [
     "Answer", "GAIN_MAX",
@@ -39,98 +35,6 @@ __all__ = [
 #: Largest controller gain a check simulates [V s/rad or V/rad]: far above any
 #: gain a 24 V, 0.22 ohm drive can use, it only keeps the solver from absurd runs.
 GAIN_MAX = 1e6
-_SIG_DIGITS = 3          # an answer is expected to at least three significant digits
-_CLOSE = 10              # "close" = within 10 tolerances: the message asks for more digits
-
-
-class Answer:
-    """Result of an exercise check: truthy when passed, with a message.
-
-    ``answered`` is False while an answer is still ``None`` (the exercise as a
-    student receives it): the check then shows "NOT ANSWERED YET" and fails nothing.
-    """
-
-    def __init__(self, passed: bool, message: str, answered: bool = True):
-        self.passed, self.message = bool(passed), message
-        self.answered = bool(answered) or self.passed
-
-    def __bool__(self):
-        return self.passed
-
-    def __repr__(self):
-        if not self.answered:
-            return "NOT ANSWERED YET: " + self.message
-        return ("PASS: " if self.passed else "NOT YET: ") + self.message
-
-
-@dataclass(frozen=True)
-class _Mistake:
-    """A common wrong answer: its value, a short name, and what to tell the student.
-
-    ``tight`` mistakes set the tolerance (a quarter of their gap to the right
-    answer); the others are only named when they match.  ``window`` is the
-    relative half width within which an answer counts as this mistake
-    (default: half the gap to the right answer, at most 2 %); ``abs_window``
-    an absolute one, for a mistake whose value is about zero.
-    """
-
-    value: float
-    name: str
-    message: str
-    tight: bool = True
-    window: float | None = None
-    abs_window: float | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "value", float(self.value))   # numpy scalars warn where floats give inf
-
-
-# -- input validation -----------------------------------------------------------
-def _missing(answer, what: str = "your answer") -> Answer | None:
-    """The message for an answer that is not one finite real number, else None."""
-    if answer is None:
-        return Answer(False, f"no answer in {what} yet: replace None with your value.", answered=False)
-    if isinstance(answer, (bool, np.bool_)):
-        return Answer(False, f"{what} is {answer!r}, a truth value: put a number.")
-    if isinstance(answer, (str, bytes)):
-        text = answer.decode(errors="replace") if isinstance(answer, bytes) else answer
-        try:
-            float(text)
-            how = f" (write {text.strip()} without the quotes)"
-        except ValueError:
-            how = ""
-        return Answer(False, f"{what} {text!r} is text: put a number, not text{how}.")
-    if hasattr(answer, "magnitude") and hasattr(answer, "units"):
-        return Answer(False, f"{what} is a pint quantity ({answer}): put a plain number in the "
-                             "unit the exercise asks for, e.g. q.to('rad/s').magnitude.")
-    if isinstance(answer, np.ndarray) and answer.ndim == 0:
-        answer = answer[()]
-    if isinstance(answer, (list, tuple, set, dict, np.ndarray)):
-        return Answer(False, f"{what} holds {len(answer)} values: put one number, not a "
-                             f"{type(answer).__name__}.")
-    if isinstance(answer, numbers.Complex) and not isinstance(answer, numbers.Real):
-        return Answer(False, f"{what} {answer!r} is complex: put a real number "
-                             "(the real part or the magnitude, as the exercise asks).")
-    if not isinstance(answer, numbers.Real):
-        return Answer(False, f"{what} is a {type(answer).__name__}, not a number.")
-    try:
-        value = float(answer)
-    except (TypeError, ValueError, OverflowError):
-        return Answer(False, f"{what} {answer!r} is not a number.")
-    if not math.isfinite(value):
-        return Answer(False, f"{what} is {value}, not a finite number: look for a division by "
-                             "zero or an overflow.")
-    return None
-
-
-def _first_missing(*answers, names=None) -> Answer | None:
-    """The message for the first answer that is not a usable number, if any."""
-    names = names or [f"value {k + 1}" for k in range(len(answers))]
-    for a, name in zip(answers, names):
-        miss = _missing(a, name)
-        if miss is not None:
-            return miss
-    return None
 
 
 def _gain_problem(name: str, value: float) -> str | None:
@@ -142,114 +46,6 @@ def _gain_problem(name: str, value: float) -> str | None:
         return (f"{name} = {value:g} is absurdly large (above {GAIN_MAX:g}): no drive has such a "
                 "gain, and the voltage would only switch between its limits")
     return None
-
-
-# -- tolerances and messages ----------------------------------------------------
-def _rounding_tol(expected: float, digits: int = _SIG_DIGITS) -> float:
-    """Half a unit in the ``digits``-th significant digit of ``expected``, relative."""
-    if expected == 0 or not math.isfinite(expected):
-        return 0.0
-    unit = 10.0 ** (math.floor(math.log10(abs(expected))) - (digits - 1))
-    return 0.5 * unit / abs(expected)
-
-
-def _tolerance(expected: float, mistakes=()) -> tuple[float, str]:
-    """Relative tolerance and the sentence that says where it comes from.
-
-    Half a unit in the third significant digit, unless a ``tight`` mistake
-    lies within four times that: then a quarter of the gap to it.
-    """
-    tol = _rounding_tol(expected)
-    why = f"half a unit in the {_ordinal(_SIG_DIGITS)} significant digit"
-    for mk in mistakes:
-        if not mk.tight or expected == 0:
-            continue
-        gap = abs(mk.value / expected - 1)
-        if gap / 4 < tol:
-            tol = gap / 4
-            why = f"a quarter of the {100 * gap:.2g} % between the right answer and {mk.name}"
-    return tol, why
-
-
-def _ordinal(k: int) -> str:
-    return {1: "first", 2: "second", 3: "third", 4: "fourth"}.get(k, f"{k}th")
-
-
-def _unit_slips(expected: float) -> list:
-    """Mistakes by a unit factor; each a :class:`_Mistake` that never sets the tolerance."""
-    slips = []
-    for factor, cause in ((2 * math.pi, "a factor 2π: rad/s against rev/s, or rad against turns?"),
-                          (60 / (2 * math.pi), "a factor 60/2π: rpm against rad/s?"),
-                          (180 / math.pi, "a factor 180/π: degrees against rad?"),
-                          (1e3, "a factor 1000: a milli prefix (ms, mA, N·mm)?"),
-                          (3.6, "a factor 3.6: Wh against kJ?"),
-                          (3.6e3, "a factor 3600: Wh against J, or A·h against A·s?"),
-                          (100, "a factor 100: a percentage against a fraction?")):
-        for f in (factor, 1 / factor):
-            slips.append(_Mistake(expected * f, cause, f"your value is off by {cause}",
-                                  tight=False, window=0.02))
-    return slips
-
-
-def _match(a: float, expected: float, mistakes) -> _Mistake | None:
-    """The mistake ``a`` matches best, if it matches one."""
-    best, best_d = None, math.inf
-    for mk in mistakes:
-        if mk.abs_window is not None:
-            d = abs(a - mk.value)
-            ok = d <= mk.abs_window
-            d = d / mk.abs_window
-        else:
-            if mk.value == 0:
-                continue
-            gap = abs(mk.value / expected - 1) if expected else math.inf
-            window = mk.window if mk.window is not None else min(0.5 * gap, 0.02)
-            d = abs(a / mk.value - 1)
-            ok = d <= window
-            d = d / window if window else math.inf
-        if ok and d < best_d:
-            best, best_d = mk, d
-    return best
-
-
-def _numeric(answer, expected: float, what: str, unit: str, hint: str, mistakes=(),
-             positive: str | None = None, tol: tuple[float, str] | None = None) -> Answer:
-    """Check one number against ``expected`` and name the mistake it matches.
-
-    Parameters
-    ----------
-    answer : object
-        What the student gave.
-    expected : float
-        The check's own value, in the unit ``unit``.
-    what, unit, hint : str
-        The quantity's name, its unit (for the message) and a hint for a wrong answer.
-    mistakes : sequence of _Mistake
-        Common wrong answers; unit slips are added.
-    positive : str, optional
-        If given, an answer <= 0 is rejected with this reason.
-    tol : (float, str), optional
-        Relative tolerance and its reason; default :func:`_tolerance`.
-    """
-    miss = _missing(answer)
-    if miss is not None:
-        return miss
-    a = float(answer)
-    tol, why = _tolerance(expected, mistakes) if tol is None else tol
-    shown = f" {unit}" if unit else ""
-    if abs(a - expected) <= tol * abs(expected):
-        return Answer(True, f"{what} = {a:.5g}{shown} is right (within {100 * tol:.2g} %: {why}).")
-    mk = _match(a, expected, list(mistakes) + _unit_slips(expected))
-    if mk is not None:
-        return Answer(False, f"{what} = {a:.5g}{shown} is not it: {mk.message}. Hint: {hint}")
-    if positive is not None and a <= 0:
-        return Answer(False, f"{what} = {a:.5g}{shown} cannot be right: it must be positive, {positive}.")
-    off = abs(a / expected - 1) if expected else math.inf
-    if off <= _CLOSE * tol:
-        return Answer(False, f"{what} = {a:.5g}{shown} is close but {100 * off:.2g} % off; the "
-                             f"tolerance is {100 * tol:.2g} % ({why}): compute it rather than read "
-                             "it off a plot, and keep at least three significant digits.")
-    return Answer(False, f"{what} = {a:.5g}{shown} is not it. Hint: {hint}")
 
 
 def _current_problem(params, met) -> list:
@@ -270,7 +66,7 @@ def _verdict(problems, hint, success) -> Answer:
 
 def _gains(names, values) -> tuple[list | None, Answer | None]:
     """Validated float gains, or the message for the first unusable one."""
-    miss = _first_missing(*values, names=names)
+    miss = first_missing(*values, names=names)
     if miss is not None:
         return None, miss
     out = [float(v) for v in values]
@@ -322,22 +118,8 @@ def _same(a: float, b: float, rel: float = 1e-3) -> bool:
     return abs(a - b) <= rel * max(abs(b), 1e-12)
 
 
-def _guard(check):
-    """A check never raises: an unexpected error becomes a NOT YET that says so."""
-    import functools
-
-    @functools.wraps(check)
-    def wrapper(*args, **kwargs):
-        try:
-            return check(*args, **kwargs)
-        except Exception as exc:  # noqa: BLE001 - a check speaks, it does not raise
-            return Answer(False, f"the check could not evaluate this answer ({type(exc).__name__}: "
-                                 f"{exc}); check its type and size.")
-    return wrapper
-
-
 # -- 01 --------------------------------------------------------------------------
-@_guard
+@exercise("01_motor_model")
 def exercise_01_dc_gain(params, answer) -> Answer:
     """01: the steady rotor speed per volt, Omega/V at s = 0 [rad/s per V].
 
@@ -348,35 +130,35 @@ def exercise_01_dc_gain(params, answer) -> Answer:
     """
     from ..loading.units import convert
 
-    miss = _missing(answer)
+    miss = missing(answer)
     if miss is not None:
         return miss
     m = params.motor
     expected = m.kM / (m.kM * m.kE + m.R * m.Cv)
     friction = "you left out the friction C_v (1/k_{} is the speed per volt of a friction-free motor)"
     mistakes = [
-        _Mistake(1 / m.kE, "leaving out the friction C_v", friction.format("E")),
-        _Mistake(1 / m.kM, "leaving out the friction C_v", friction.format("M"), tight=False),
-        _Mistake(expected * 60 / (2 * math.pi), "rpm per volt",
+        Mistake(1 / m.kE, "leaving out the friction C_v", friction.format("E")),
+        Mistake(1 / m.kM, "leaving out the friction C_v", friction.format("M"), tight=False),
+        Mistake(expected * 60 / (2 * math.pi), "rpm per volt",
                  "that is rpm per volt: the answer is in (rad/s)/V", tight=False),
-        _Mistake(float(convert(m.k_n, "rad/s/V", "rpm/V")), "the datasheet's speed constant",
+        Mistake(float(convert(m.k_n, "rad/s/V", "rpm/V")), "the datasheet's speed constant",
                  "that is the datasheet's speed constant k_n in min⁻¹/V: compute the model's value "
                  "in (rad/s)/V", tight=False, window=0.002),
-        _Mistake(expected / (2 * math.pi), "rev/s per volt",
+        Mistake(expected / (2 * math.pi), "rev/s per volt",
                  "that is rev/s per volt: multiply by 2π for rad/s", tight=False),
-        _Mistake(1 / expected, "the inverse", "that is volts per rad/s, the inverse of Ω/V",
+        Mistake(1 / expected, "the inverse", "that is volts per rad/s, the inverse of Ω/V",
                  tight=False),
-        _Mistake(m.n0 / m.U_N, "the datasheet's n_0/U_N",
+        Mistake(m.n0 / m.U_N, "the datasheet's n_0/U_N",
                  "that is the datasheet's no-load speed over U_N: it includes the static friction "
                  "C_0 that the model has not; set s = 0 in the model's transfer function", tight=False),
     ]
-    return _numeric(answer, expected, "Ω/V at s = 0", "(rad/s)/V",
+    return numeric(answer, expected, "Ω/V at s = 0", "(rad/s)/V",
                     "set s = 0 in eq. (11): k_M / (k_M k_E + R C_v).", mistakes,
                     positive="a positive voltage turns the motor forward")
 
 
 # -- 02 --------------------------------------------------------------------------
-@_guard
+@exercise("02_motor_verification")
 def exercise_02_no_load_current(params, answer) -> Answer:
     """02: no-load current at the model's no-load speed when static friction C0 is added [A].
 
@@ -387,31 +169,31 @@ def exercise_02_no_load_current(params, answer) -> Answer:
     """
     from ..models.motor import steady_state_speed
 
-    miss = _missing(answer)
+    miss = missing(answer)
     if miss is not None:
         return miss
     m = params.motor
     w = steady_state_speed(m, m.U_N)
     expected = (m.C0 + m.Cv * w) / m.kM
     mistakes = [
-        _Mistake(m.I0, "the datasheet's I_0",
+        Mistake(m.I0, "the datasheet's I_0",
                  "that is the datasheet's I_0 typed in: compute the model's current at its own ω∞"),
-        _Mistake(m.Cv * w / m.kM, "forgetting C_0",
+        Mistake(m.Cv * w / m.kM, "forgetting C_0",
                  "you forgot C_0: that is the model's viscous-only no-load current"),
-        _Mistake(m.C0 / m.kM, "forgetting C_v", "you forgot the viscous friction C_v ω∞"),
-        _Mistake((m.C0 + m.Cv * w * 60 / (2 * math.pi)) / m.kM, "ω in rpm",
+        Mistake(m.C0 / m.kM, "forgetting C_v", "you forgot the viscous friction C_v ω∞"),
+        Mistake((m.C0 + m.Cv * w * 60 / (2 * math.pi)) / m.kM, "ω in rpm",
                  "you put ω in rpm: C_v is per rad/s, so use ω in rad/s"),
-        _Mistake((m.C0 + m.Cv * m.n0) / m.kM, "the datasheet's n_0",
+        Mistake((m.C0 + m.Cv * m.n0) / m.kM, "the datasheet's n_0",
                  "you used the datasheet's no-load speed n_0 (Faulhaber's formula): the exercise "
                  "asks for the model's no-load speed ω∞"),
     ]
-    return _numeric(answer, expected, "I_0 with C_0", "A",
+    return numeric(answer, expected, "I_0 with C_0", "A",
                     "the motor must supply C_0 + C_v ω∞ at the model's ω∞; divide by k_M "
                     "(ω in rad/s).", mistakes, positive="the current that overcomes friction")
 
 
 # -- 03 --------------------------------------------------------------------------
-@_guard
+@exercise("03_speed_pi")
 def exercise_03_gains(params, kp, ki) -> Answer:
     """03: gains that settle the 12 rad/s step within 20 ms, overshoot <= 2 %, inside the limits.
 
@@ -452,52 +234,14 @@ def exercise_03_gains(params, kp, ki) -> Answer:
 
 # -- 04 --------------------------------------------------------------------------
 
-def _step_speeds(params, t):
-    """Closed-form step responses [rad/s] of the full and the reduced motor at times ``t``.
-
-    Full model, poles ``p1``, ``p2`` of eq. (13) and DC gain ``G0``::
-
-        omega(t) = V G0 (1 + (p2 exp(p1 t) - p1 exp(p2 t)) / (p1 - p2))
-
-    reduced model ``V G0 (1 - exp(-t/tau))`` with ``tau`` of eq. (16).
-    """
-    from ..models.motor import model_time_constant, motor_poles, steady_state_speed
-
-    m = params.motor
-    v = params.tasks["motor_step"]["voltage"]
-    p1, p2 = np.asarray(motor_poles(m), dtype=complex)[:2]
-    w_inf = steady_state_speed(m, v)
-    t = np.asarray(t, dtype=float)
-    full = w_inf * (1 + (p2 * np.exp(p1 * t) - p1 * np.exp(p2 * t)) / (p1 - p2)).real
-    red = w_inf * (1 - np.exp(-t / model_time_constant(m)))
-    return full, red
-
 
 def _reduction_deviation(params):
-    """Where and how large the largest |full - reduced| of the 24 V step is (closed form).
-
-    Returns ``(t_k, dev_k, omega_full(t_k), omega_full(t_end), dev(t_end))``
-    in s and rad/s; the maximum is located on a 20 001-point grid, then
-    refined by a bounded scalar search.
-    """
-    from scipy.optimize import minimize_scalar
-
-    t_end = params.tasks["motor_step"]["t_end"]
-    t = np.linspace(0.0, t_end, 20001)
-    full, red = _step_speeds(params, t)
-    k = int(np.argmax(np.abs(full - red)))
-    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
-
-    def neg_dev(x):
-        f, r = _step_speeds(params, np.array([x]))
-        return -abs(float(f[0] - r[0]))
-
-    t_k = float(minimize_scalar(neg_dev, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}).x)
-    f_k, _ = _step_speeds(params, np.array([t_k]))
-    return t_k, -neg_dev(t_k), float(f_k[0]), float(full[-1]), float(abs(full[-1] - red[-1]))
+    """:func:`~nutrunner_helpers.models.motor.reduction_deviation` of the 24 V step of ``tasks.yaml``."""
+    task = params.tasks["motor_step"]
+    return reduction_deviation(params.motor, task["voltage"], task["t_end"])
 
 
-@_guard
+@exercise("04_model_reduction")
 def exercise_04_reduction_error(params, answer) -> Answer:
     """04: largest |omega_full - omega_reduced| over the 24 V step, as % of the final speed.
 
@@ -506,56 +250,36 @@ def exercise_04_reduction_error(params, answer) -> Answer:
     uses.  Named mistakes: the deviation in rad/s, as a fraction, at the end of the
     step (about 0), and relative to the local speed instead of the final one.
     """
-    miss = _missing(answer)
+    miss = missing(answer)
     if miss is not None:
         return miss
     t_k, dev_k, w_k, w_end, dev_end = _reduction_deviation(params)
     expected = 100 * dev_k / w_end
     mistakes = [
-        _Mistake(dev_k, "the deviation in rad/s",
+        Mistake(dev_k, "the deviation in rad/s",
                  "that is the deviation in rad/s: divide by the final speed and multiply by 100",
                  tight=False),
-        _Mistake(expected / 100, "a fraction", "that is a fraction: multiply by 100 for %", tight=False),
-        _Mistake(100 * dev_end / w_end, "the deviation at the end",
+        Mistake(expected / 100, "a fraction", "that is a fraction: multiply by 100 for %", tight=False),
+        Mistake(100 * dev_end / w_end, "the deviation at the end",
                  "that is the deviation at the end of the step (about 0): take the largest, "
                  f"which comes at t = {1e3 * t_k:.2f} ms", tight=False, abs_window=0.01 * expected),
-        _Mistake(100 * dev_k / w_k, "relative to the local speed",
+        Mistake(100 * dev_k / w_k, "relative to the local speed",
                  "you divided by the local speed at that instant: divide by the final speed",
                  tight=False),
     ]
-    return _numeric(answer, expected, "largest deviation", "% of the final speed",
+    return numeric(answer, expected, "largest deviation", "% of the final speed",
                     "subtract the two step responses on one time grid, take the largest |difference|, "
                     "divide by the final speed.", mistakes, positive="it is the size of a difference")
 
 
 # -- 05 --------------------------------------------------------------------------
-def undercut_min_teeth(params) -> int:
-    """Fewest teeth without undercut for the gears' pressure angle, no profile shift:
-    ``2 / sin^2(alpha_n)``, rounded to a whole tooth (17.1 -> 17 at 20°)."""
-    return int(round(2.0 / math.sin(params.drivetrain.pressure_angle) ** 2))
-
-
 def _planetary_ratio_max(params) -> float:
-    """Largest total ratio at which 24 V still drives the output at the rundown's flat speed.
-
-    Steady state of the reduced motor against the joint damping ``d_j`` at
-    output speed ``w2``::
-
-        k_M U/R = n w2 (k_M k_E/R + C_v) + d_j w2 / n
-
-    a quadratic in ``n``; the larger root is the limit (a larger ``n`` asks
-    for more motor speed than ``U`` gives).
-    """
+    """Largest total ratio at which 24 V still drives the output at the rundown's flat speed
+    (:func:`~nutrunner_helpers.models.drivetrain.max_ratio_at_speed`)."""
     from ..studies.tasks import limits
 
-    m, d = params.motor, params.drivetrain
     w2 = max(params.tasks["rundown_pi"]["profile_speed"])
-    u = limits(params)[1]
-    a = w2 * (m.kM * m.kE / m.R + m.Cv)
-    b = m.kM * u / m.R
-    c = d.d_j * w2
-    disc = b * b - 4 * a * c
-    return (b + math.sqrt(disc)) / (2 * a) if disc >= 0 else 0.0
+    return max_ratio_at_speed(params.motor, params.drivetrain, w2, limits(params)[1])
 
 
 def _whole(v):
@@ -591,7 +315,7 @@ def _stage_problems(zs: int, zr: int, planets: int, stage, z_min: int, alpha_deg
     return problems
 
 
-@_guard
+@exercise("05_gear_ratio")
 def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int = 3) -> Answer:
     """05: a two-stage planetary set with n <= ratio <= n_max that assembles with 3 planets.
 
@@ -619,7 +343,7 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     if n_planets is None or n_planets < 2:
         return Answer(False, f"planets = {planets!r}: give a whole number of planets, at least 2.")
     zs1, zr1, zs2, zr2 = whole
-    gear = (undercut_min_teeth(params), math.degrees(params.drivetrain.pressure_angle))
+    gear = (undercut_min_teeth(params.drivetrain), math.degrees(params.drivetrain.pressure_angle))
     if (zs1, zr1) == (zs2, zr2):
         problems = _stage_problems(zs1, zr1, n_planets, "1 and 2", *gear)
     else:
@@ -650,7 +374,7 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
 
 
 # -- 06 --------------------------------------------------------------------------
-@_guard
+@exercise("06_rundown_model")
 def exercise_06_time_constant(params, answer) -> Answer:
     """06: time constant from the slowest non-zero eigenvalue pair of eq. (35), -1/Re(lambda) [s].
 
@@ -660,7 +384,7 @@ def exercise_06_time_constant(params, answer) -> Answer:
     from ..models.drivetrain import drivetrain_model, gear_ratio
     from ..models.motor import mechanical_time_constant, model_time_constant
 
-    miss = _missing(answer)
+    miss = missing(answer)
     if miss is not None:
         return miss
     m = params.motor
@@ -671,25 +395,25 @@ def exercise_06_time_constant(params, answer) -> Answer:
     expected = -1.0 / slow.real
     bare = "that is the bare motor's time constant: the gears' elasticity and damping change it"
     mistakes = [
-        _Mistake(m.tau_m, "the datasheet's τ_m", bare, tight=False, window=0.005),
-        _Mistake(mechanical_time_constant(m), "R J / k_M²", bare, tight=False, window=0.001),
-        _Mistake(model_time_constant(m), "the bare motor model", bare, tight=False, window=0.001),
-        _Mistake(1 / abs(slow), "1/|λ|", "you took 1/|λ|: use the real part only, -1/Re(λ)"),
-        _Mistake(1 / abs(slow.imag), "the imaginary part",
+        Mistake(m.tau_m, "the datasheet's τ_m", bare, tight=False, window=0.005),
+        Mistake(mechanical_time_constant(m), "R J / k_M²", bare, tight=False, window=0.001),
+        Mistake(model_time_constant(m), "the bare motor model", bare, tight=False, window=0.001),
+        Mistake(1 / abs(slow), "1/|λ|", "you took 1/|λ|: use the real part only, -1/Re(λ)"),
+        Mistake(1 / abs(slow.imag), "the imaginary part",
                  "you used the imaginary part (the oscillation): use -1/Re(λ)") if slow.imag else None,
-        _Mistake(-1 / fast.real, "the fastest eigenvalue",
+        Mistake(-1 / fast.real, "the fastest eigenvalue",
                  "that is the fastest eigenvalue (J_2 against its dampers): take the one nearest the origin"),
-        _Mistake(1e3 * expected, "milliseconds", "that is in ms: the answer is in s", tight=False),
-        _Mistake(-expected, "the sign", "you lost the minus sign: -1/Re(λ) of a stable pole is positive",
+        Mistake(1e3 * expected, "milliseconds", "that is in ms: the answer is in s", tight=False),
+        Mistake(-expected, "the sign", "you lost the minus sign: -1/Re(λ) of a stable pole is positive",
                  tight=False),
     ]
-    return _numeric(answer, expected, "-1/Re(λ_slow)", "s",
+    return numeric(answer, expected, "-1/Re(λ_slow)", "s",
                     "np.linalg.eigvals(A), drop the zero eigenvalue, take the one nearest the origin.",
                     [mk for mk in mistakes if mk is not None], positive="a stable mode decays")
 
 
 # -- 07 --------------------------------------------------------------------------
-@_guard
+@exercise("07_rundown_speed_control")
 def exercise_07_gains(params, kp, ki) -> Answer:
     """07: gains with ramp error <= 1.25 % of the flat speed, inside 0-24 V and the current limit.
 
@@ -725,7 +449,7 @@ def exercise_07_gains(params, kp, ki) -> Answer:
 
 
 # -- 08 --------------------------------------------------------------------------
-@_guard
+@exercise("08_clamping_model")
 def exercise_08_angle(params, voltage, answer) -> Answer:
     """08: clamping angle phi2 at rest for a given voltage [rad].
 
@@ -738,7 +462,7 @@ def exercise_08_angle(params, voltage, answer) -> Answer:
     from ..models.screw import joint_stiffness
     from ..studies.tasks import limits
 
-    miss = _missing(voltage, "the voltage")
+    miss = missing(voltage, "the voltage")
     if miss is not None:
         return miss
     v = float(voltage)
@@ -750,29 +474,29 @@ def exercise_08_angle(params, voltage, answer) -> Answer:
     m, n, k_j = params.motor, gear_ratio(params), joint_stiffness(params.screw)
     expected = n * m.kM * v / m.R / k_j
     mistakes = [
-        _Mistake(n * m.kM * v / m.R / round(k_j), "k_j rounded",
+        Mistake(n * m.kM * v / m.R / round(k_j), "k_j rounded",
                  f"you rounded k_j to {round(k_j)} N·m/rad, as the report does (its 13.75 rad at 24 V): "
                  f"use k_j = {k_j:.4g} N·m/rad"),
-        _Mistake(expected * 180 / math.pi, "degrees", "that is in degrees: the answer is in rad", tight=False),
-        _Mistake(expected / (2 * math.pi), "turns", "that is in turns: multiply by 2π for rad", tight=False),
-        _Mistake(n * expected * (1 + k_j / params.drivetrain.k_t), "the motor angle",
+        Mistake(expected * 180 / math.pi, "degrees", "that is in degrees: the answer is in rad", tight=False),
+        Mistake(expected / (2 * math.pi), "turns", "that is in turns: multiply by 2π for rad", tight=False),
+        Mistake(n * expected * (1 + k_j / params.drivetrain.k_t), "the motor angle",
                  "that is the motor-side angle φ_1: the exercise asks for the output angle φ_2",
                  tight=False),
-        _Mistake(n * m.M_H * (v / m.U_N) / k_j, "the datasheet's M_H",
+        Mistake(n * m.M_H * (v / m.U_N) / k_j, "the datasheet's M_H",
                  "you scaled the datasheet's stall torque M_H, which subtracts C_0: the model has no "
                  "C_0, its torque at rest is n k_M V / R", tight=False),
     ]
     if not _same(v, u_max, 1e-9):
-        mistakes.append(_Mistake(expected * u_max / v, f"the {u_max:g} V angle",
+        mistakes.append(Mistake(expected * u_max / v, f"the {u_max:g} V angle",
                                  f"that is the angle at {u_max:g} V: the steady state is linear in V",
                                  tight=False))
-    return _numeric(answer, expected, f"φ_2 at {v:g} V", "rad",
+    return numeric(answer, expected, f"φ_2 at {v:g} V", "rad",
                     "at rest the output torque is n k_M V / R; divide by k_j.", mistakes,
                     positive="a positive voltage turns the nut forward")
 
 
 # -- 09 --------------------------------------------------------------------------
-@_guard
+@exercise("09_clamping_control")
 def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     """09: reach the 25 N m target with |speed error| <= 0.1 % at the stop.
 
@@ -822,20 +546,13 @@ _NEAR_YIELD = 0.97      # exercise 10 passes from 97 % of the yield strength up 
 
 
 def _aim_estimate(params, mu: float, sigma: float) -> float:
-    """Closed-form aim torque [N m]: ``(k_j + g_f(mu)) phi(sigma) + d_j omega_ref``.
-
-    The transmission torque at the stop, with the output turning at the
-    reference speed and its inertia's torque neglected.
-    """
-    from ..models.screw import angle_for_stress, friction_gain, joint_stiffness
-
-    s = params.screw
-    phi = angle_for_stress(s, sigma)
+    """Closed-form aim torque [N m] (:func:`~nutrunner_helpers.models.screw.aim_torque_estimate`) at the
+    clamping task's reference speed."""
     w = params.tasks["clamping_control"]["reference"]
-    return (joint_stiffness(s) + friction_gain(s, mu)) * phi + params.drivetrain.d_j * w
+    return aim_torque_estimate(params.screw, mu, sigma, params.drivetrain.d_j, w)
 
 
-@_guard
+@exercise("10_stress_friction")
 def exercise_10_aim_torque(params, mu, answer) -> Answer:
     """10: the aim torque [N m] that gives 97-100 % of the yield stress at the stop for ``mu``.
 
@@ -847,7 +564,7 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
     """
     from ..studies import tasks as T
 
-    miss = _first_missing(mu, answer, names=("μ", "your answer"))
+    miss = first_missing(mu, answer, names=("μ", "your answer"))
     if miss is not None:
         return miss
     mu, a = float(mu), float(answer)
@@ -859,28 +576,28 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
     window = 0.5 * (yield_ - low) / mid          # the pass band, relative
     w = params.tasks["clamping_control"]["reference"]
     mistakes = [
-        _Mistake(params.tasks["stress_friction"]["target_torque_final"], "the report's aim torque",
+        Mistake(params.tasks["stress_friction"]["target_torque_final"], "the report's aim torque",
                  f"that is the report's aim torque, for μ = {s.mu:g}", window=window),
-        _Mistake(_aim_estimate(params, 0.0, mid), "no friction",
+        Mistake(_aim_estimate(params, 0.0, mid), "no friction",
                  "you left out the thread friction (that is about the aim for μ = 0)", window=window),
-        _Mistake(_aim_estimate(params, mu, mid) - params.drivetrain.d_j * w, "no damping",
+        Mistake(_aim_estimate(params, mu, mid) - params.drivetrain.d_j * w, "no damping",
                  f"you left out the joint damping d_j φ̇_2 (about {params.drivetrain.d_j * w:.1f} N·m "
                  "at the reference speed)", window=window),
-        _Mistake(yield_ / 1e6, "a stress", "that is a stress in MPa: the answer is a torque in N·m",
+        Mistake(yield_ / 1e6, "a stress", "that is a stress in MPa: the answer is a torque in N·m",
                  window=0.05),
-        _Mistake(mid / 1e6, "a stress", "that is a stress in MPa: the answer is a torque in N·m",
+        Mistake(mid / 1e6, "a stress", "that is a stress in MPa: the answer is a torque in N·m",
                  window=0.05),
-        _Mistake(1e3 * _aim_estimate(params, mu, mid), "N·mm", "that is in N·mm: the answer is in N·m",
+        Mistake(1e3 * _aim_estimate(params, mu, mid), "N·mm", "that is in N·mm: the answer is in N·m",
                  window=0.05),
     ]
     if not _same(mu, s.mu, 1e-9):
-        mistakes.append(_Mistake(_aim_estimate(params, s.mu, mid), f"μ = {s.mu:g}",
+        mistakes.append(Mistake(_aim_estimate(params, s.mu, mid), f"μ = {s.mu:g}",
                                  f"that is about the aim for μ = {s.mu:g} (the screw data's): use μ = {mu:g}",
                                  window=window))
     shown = f"{a:.4g} N·m"
     if a <= 0:
         return Answer(False, f"{shown}: an aim torque must be positive.")
-    near = _match(a, _aim_estimate(params, mu, mid), mistakes)
+    near = match(a, _aim_estimate(params, mu, mid), mistakes)
     if a > t_max:
         why = f": {near.message}" if near is not None else ""
         return Answer(False, f"{shown} is above the tool's {t_max:g} N·m{why}.")
@@ -902,7 +619,7 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
 
 
 # -- 11 --------------------------------------------------------------------------
-@_guard
+@exercise("11_energy")
 def exercise_11_nuts(params, answer) -> Answer:
     """11: nuts per charge if the clamping energy were halved (eq. 55).
 
@@ -911,7 +628,7 @@ def exercise_11_nuts(params, answer) -> Answer:
     """
     from ..studies import tasks as T
 
-    miss = _missing(answer)
+    miss = missing(answer)
     if miss is not None:
         return miss
     en = T.clamping_energy(params, n_samples=4000)
@@ -922,11 +639,11 @@ def exercise_11_nuts(params, answer) -> Answer:
     nuts = en["nuts"]
     expected = 2 * nuts
     mistakes = [
-        _Mistake(nuts, "the unhalved count", "that is the count at the full clamping energy: halve the energy"),
-        _Mistake(4 * nuts, "four times", "that is four times the count: halving the energy only doubles it "
+        Mistake(nuts, "the unhalved count", "that is the count at the full clamping energy: halve the energy"),
+        Mistake(4 * nuts, "four times", "that is four times the count: halving the energy only doubles it "
                  "(did you drop the factor 2 of eq. (55), the rundown's share, as well?)"),
-        _Mistake(nuts / 2, "the count halved", "you halved the count: halving the energy doubles it"),
+        Mistake(nuts / 2, "the count halved", "you halved the count: halving the energy doubles it"),
     ]
-    return _numeric(answer, expected, "nuts per charge", "",
+    return numeric(answer, expected, "nuts per charge", "",
                     "eq. (55) is inversely proportional to the clamping energy.", mistakes,
                     positive="a charge tightens some nuts")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exercises import Answer, _first_missing, _guard, _Mistake, _numeric
+from .core import Answer, Mistake, exercise, first_missing, numeric
 
 __all__ = ["exercise_16_capability"]
 
@@ -36,7 +36,7 @@ def _distinct(mistakes, expected: float, rel: float = 1e-6):
     return [m for m in mistakes if abs(m.value - expected) > rel * abs(expected)]
 
 
-@_guard
+@exercise("16_capability")
 def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     """16: Cm and Cmk [-] of the torque sample ``torques`` [N m] for the limits ``lsl``, ``usl`` [N m].
 
@@ -47,7 +47,7 @@ def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     from ..loading.parameters import load_capability
     from ..studies.capability import capability
 
-    miss = _first_missing(lsl, usl, cm, cmk, names=("LSL", "USL", "your Cm", "your Cmk"))
+    miss = first_missing(lsl, usl, cm, cmk, names=("LSL", "USL", "your Cm", "your Cmk"))
     if miss is not None:
         return miss
     problem = _sample_problem(torques)
@@ -62,30 +62,30 @@ def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     s0 = float(np.std(a))                                 # population sigma, ddof = 0
     up, low = (usl - c.mean) / (3 * c.std), (c.mean - lsl) / (3 * c.std)
     cm_mistakes = _distinct([
-        _Mistake((usl - lsl) / c.std, "sigma instead of 6 sigma",
+        Mistake((usl - lsl) / c.std, "sigma instead of 6 sigma",
                  "you divided by sigma: Cm divides the tolerance width by the 6 sigma scatter"),
-        _Mistake((usl - lsl) / (3 * c.std), "3 sigma instead of 6 sigma",
+        Mistake((usl - lsl) / (3 * c.std), "3 sigma instead of 6 sigma",
                  "you divided by 3 sigma: Cm compares the whole width USL - LSL with 6 sigma"),
-        _Mistake((usl - lsl) / (6 * s0), "the population sigma",
+        Mistake((usl - lsl) / (6 * s0), "the population sigma",
                  "that uses the population standard deviation (ddof = 0); a sample of N tightenings "
                  "estimates sigma with N - 1: np.std(x, ddof=1)"),
-        _Mistake(c.cmk, "Cmk", "that is Cmk, not Cm"),
+        Mistake(c.cmk, "Cmk", "that is Cmk, not Cm"),
     ], c.cm)
-    ok = _numeric(cm, c.cm, "Cm", "", "Cm = (USL - LSL)/(6 s), s the sample standard deviation.",
+    ok = numeric(cm, c.cm, "Cm", "", "Cm = (USL - LSL)/(6 s), s the sample standard deviation.",
                   cm_mistakes, positive="a width over a scatter")
     if not ok:
         return ok
     cmk_mistakes = _distinct([
-        _Mistake(up, "the upper side alone",
+        Mistake(up, "the upper side alone",
                  "that is the upper side (USL - mean)/(3 s) alone: Cmk takes the smaller of the two sides"),
-        _Mistake(low, "the lower side alone",
+        Mistake(low, "the lower side alone",
                  "that is the lower side (mean - LSL)/(3 s) alone: Cmk takes the smaller of the two sides"),
-        _Mistake(c.cmk / 2, "6 sigma in Cmk", "you divided by 6 s: Cmk divides one side by 3 s"),
-        _Mistake(min(usl - c.mean, c.mean - lsl) / (3 * s0), "the population sigma",
+        Mistake(c.cmk / 2, "6 sigma in Cmk", "you divided by 6 s: Cmk divides one side by 3 s"),
+        Mistake(min(usl - c.mean, c.mean - lsl) / (3 * s0), "the population sigma",
                  "that uses the population standard deviation (ddof = 0): use ddof = 1"),
-        _Mistake(c.cm, "Cm", "that is Cm: Cmk also counts how far the mean sits off the middle"),
+        Mistake(c.cm, "Cm", "that is Cm: Cmk also counts how far the mean sits off the middle"),
     ], c.cmk)
-    ok_k = _numeric(cmk, c.cmk, "Cmk", "", "Cmk = min(USL - mean, mean - LSL)/(3 s).", cmk_mistakes)
+    ok_k = numeric(cmk, c.cmk, "Cmk", "", "Cmk = min(USL - mean, mean - LSL)/(3 s).", cmk_mistakes)
     if not ok_k:
         return ok_k
     return Answer(True, f"Cm = {c.cm:.4g} and Cmk = {c.cmk:.4g} are right: the tool "

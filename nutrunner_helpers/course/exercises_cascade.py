@@ -1,17 +1,17 @@
 """The exercise checks of notebooks 13 (the cascade) and 14 (the tightening program).
 
 They follow :mod:`nutrunner_helpers.course.exercises`: each returns an
-:class:`~nutrunner_helpers.course.exercises.Answer` (truthy when it passes) with a
+:class:`~nutrunner_helpers.course.core.Answer` (truthy when it passes) with a
 one-line message, never raises, and names the common mistakes when an answer
 matches one.  The tolerance is the precision of an answer written to three
 significant digits, shrunk to a quarter of the gap to a mistake that lies
-closer (:func:`~nutrunner_helpers.course.exercises._tolerance`).
+closer (:func:`~nutrunner_helpers.course.core.tolerance`).
 """
 from __future__ import annotations
 
 import math
 
-from .exercises import Answer, _first_missing, _guard, _Mistake, _numeric
+from .core import Answer, Mistake, exercise, first_missing, numeric
 
 __all__ = ["exercise_13_cascade_gains", "exercise_14_final_speed"]
 
@@ -22,12 +22,12 @@ def _grouped(expected: float, items) -> list:
     for factor, name, message in items:
         key = round(float(factor), 12)
         out.setdefault(key, []).append((name, message))
-    return [_Mistake(expected * f, " or ".join(n for n, _ in v), "; or ".join(msg for _, msg in v))
+    return [Mistake(expected * f, " or ".join(n for n, _ in v), "; or ".join(msg for _, msg in v))
             for f, v in out.items()]
 
 
 # -- 13 --------------------------------------------------------------------------
-@_guard
+@exercise("13_current_cascade")
 def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     """13: both proportional gains of the cascade for a PWM frequency ``f_switch`` [Hz].
 
@@ -46,7 +46,7 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     from ..models import cascade
     from ..models.drivetrain import gear_ratio
 
-    miss = _first_missing(f_switch, kp_current, kp_speed, names=("f_S", "k_p (current)", "k_p (speed)"))
+    miss = first_missing(f_switch, kp_current, kp_speed, names=("f_S", "k_p (current)", "k_p (speed)"))
     if miss is not None:
         return miss
     f_s = float(f_switch)
@@ -67,7 +67,7 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
         (data_ratio, "the data's f_S", f"that is the gain at the data's f_S = {f_data / 1e3:g} kHz: "
                                        f"use the exercise's {f_s / 1e3:g} kHz"),
     ])
-    current_mistakes.append(_Mistake(m.R / (2 * tun.t_sigma), "R/(2T_σ)",
+    current_mistakes.append(Mistake(m.R / (2 * tun.t_sigma), "R/(2T_σ)",
                                      "that is R/(2 T_σ): the rule is R·T_a/(2 T_σ) = L/(2 T_σ)", tight=False))
     jj = d.J1 + d.J2
     speed_mistakes = _grouped(tun.kp_w, [
@@ -82,16 +82,16 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
         (data_ratio, "the data's f_S", f"that is the gain at the data's f_S = {f_data / 1e3:g} kHz: "
                                        f"use the exercise's {f_s / 1e3:g} kHz"),
     ])
-    speed_mistakes.append(_Mistake(d.J1 / n ** 2 / (a * tun.t_sub * m.kM), "J_1/n²",
+    speed_mistakes.append(Mistake(d.J1 / n ** 2 / (a * tun.t_sub * m.kM), "J_1/n²",
                                    "you reflected the motor side instead: J_eq = J_1 + J_2/n² at the motor",
                                    tight=False))
-    speed_mistakes.append(_Mistake((d.J1 * n ** 2 + d.J2) / (a * tun.t_sub * m.kM), "J at the output",
+    speed_mistakes.append(Mistake((d.J1 * n ** 2 + d.J2) / (a * tun.t_sub * m.kM), "J at the output",
                                    "that uses the inertia at the output, J_1 n² + J_2: the speed loop runs "
                                    "on the motor speed", tight=False))
-    ci = _numeric(kp_current, tun.kp_i, "k_p (current)", "V/A",
+    ci = numeric(kp_current, tun.kp_i, "k_p (current)", "V/A",
                   "the modulus optimum cancels T_a and sets the damping to 1/√2.", current_mistakes,
                   positive="a negative gain drives the current away")
-    cw = _numeric(kp_speed, tun.kp_w, "k_p (speed)", "A·s/rad",
+    cw = numeric(kp_speed, tun.kp_w, "k_p (speed)", "A·s/rad",
                   "the symmetrical optimum puts the crossover at 1/(a T_sub) on k_M/(s J_eq).", speed_mistakes,
                   positive="a negative gain drives the speed away")
     return Answer(bool(ci) and bool(cw), f"{ci.message} | {cw.message}")
@@ -104,24 +104,16 @@ OVERSHOOT_14 = 0.05
 
 def _largest_speed(params, joint, target: float, limit: float, delay: float, inertia_scale: float = 1.0,
                    inertia: float | None = None) -> float:
-    """Largest final speed [rad/s at the output] whose energy closed form stays within ``limit``.
-
-    Solves ``sqrt((T + k w t_d)^2 + k J w^2) = (1 + limit) T`` for ``w`` (the
-    positive root of a quadratic); ``J`` is the reflected inertia
-    ``J1 n^2 + J2`` (times ``inertia_scale``) or ``inertia``.
-    """
+    """:func:`~nutrunner_helpers.models.tightening.largest_final_speed` [rad/s at the output] on ``joint``;
+    ``J`` is the reflected inertia ``J1 n^2 + J2`` (times ``inertia_scale``) or ``inertia`` (a mistake's)."""
     from ..models.drivetrain import gear_ratio
-    from ..models.tightening import reflected_inertia
+    from ..models.tightening import largest_final_speed, reflected_inertia
 
-    k = joint.rate
     J = (reflected_inertia(params, gear_ratio(params)) if inertia is None else inertia) * inertia_scale
-    tp = (1 + limit) * target
-    # (T + k d w)^2 + k J w^2 = tp^2  ->  (k^2 d^2 + k J) w^2 + 2 T k d w + T^2 - tp^2 = 0
-    qa, qb, qc = k * k * delay * delay + k * J, 2 * target * k * delay, target * target - tp * tp
-    return (-qb + math.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
+    return largest_final_speed(joint.rate, J, target, limit, delay)
 
 
-@_guard
+@exercise("14_tightening_program")
 def exercise_14_final_speed(params, answer) -> Answer:
     """14: the largest final speed [rpm at the output] for a 5 % overshoot on the hard joint.
 
@@ -138,7 +130,7 @@ def exercise_14_final_speed(params, answer) -> Answer:
     from ..models.drivetrain import gear_ratio
     from ..models.tightening import energy_overshoot
 
-    miss = _first_missing(answer, names=("your answer",))
+    miss = first_missing(answer, names=("your answer",))
     if miss is not None:
         return miss
     prog = P.load_program()
@@ -153,19 +145,19 @@ def exercise_14_final_speed(params, answer) -> Answer:
         return Answer(False, "the check's own closed form is inconsistent; please report this.")
     d = params.drivetrain
     mistakes = [
-        _Mistake(rpm * w * n, "the motor speed", "that is the speed at the motor: the program's speeds are at the output "
+        Mistake(rpm * w * n, "the motor speed", "that is the speed at the motor: the program's speeds are at the output "
                                                   f"(divide by n = {n:.4g})"),
-        _Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, 0.0), "no delay",
+        Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, 0.0), "no delay",
                  f"you left out the shut-off delay t_d = {1e3 * delay:g} ms: the torque still rises by k ω t_d "
                  "before the drive lets go"),
-        _Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia=d.J1 + d.J2),
+        Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia=d.J1 + d.J2),
                  "n² forgotten", "you used J1 + J2: at the output the rotor side weighs J1 n², E = (J1 n² + J2) ω²/2",
                  tight=False),
-        _Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia_scale=2.0), "E = J ω²",
+        Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia_scale=2.0), "E = J ω²",
                  "your kinetic energy is twice too large: E = J ω²/2, and the closed form has 2 k E"),
-        _Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia_scale=0.5), "E = J ω²/4",
+        Mistake(rpm * _largest_speed(params, joint, target, OVERSHOOT_14, delay, inertia_scale=0.5), "E = J ω²/4",
                  "your kinetic energy is half of it: the closed form is T_s² + 2 k E with E = J ω²/2"),
     ]
-    return _numeric(answer, rpm * w, "largest final speed", "rpm",
+    return numeric(answer, rpm * w, "largest final speed", "rpm",
                     "solve sqrt((T_s + k ω t_d)² + k J ω²) = 1.05 T_s for ω at the output, then convert to rpm.",
                     mistakes, positive="a tightening turns forward")

@@ -5,9 +5,8 @@ raises, and names the common mistakes.
 """
 from __future__ import annotations
 
-import math
-
-from .exercises import Answer, _guard, _Mistake, _numeric
+from ..models.winding import continuous_current_at_limit
+from .core import Answer, Mistake, exercise, numeric
 
 __all__ = ["exercise_17_derated_current", "derated_current"]
 
@@ -22,25 +21,21 @@ def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction
                     friction: bool = True) -> float:
     """Continuous current [A] that holds the winding at its maximum at ambient ``T_amb`` [K].
 
-    In steady state the whole loss crosses ``R_th2`` and the copper loss
-    also ``R_th1``; with ``R(T)`` the balance at ``T_w = T_max`` reads
-    ``I^2 R(T_max) (R_th1 + R_th2) + P_f R_th2 = T_max - T_amb``, with the
-    friction loss ``P_f`` at the rated speed (0 when the sheet prints no
-    rated speed: the loss is then unknown and left out, as the notebook says).
-    The flags switch off one ingredient each (the common mistakes).
+    The balance is :func:`~nutrunner_helpers.models.winding.continuous_current_at_limit`; this
+    function only gathers its ingredients from the data: the network with the rated
+    values' ``R_th2`` reduction, the friction loss ``P_f`` at the rated speed (0 when the
+    sheet prints no rated speed: the loss is then unknown and left out, as the notebook
+    says).  The flags switch off one ingredient each (the common mistakes).
     """
     from ..studies import thermal as th
 
     heat = params.tasks["heat"]
     net = th.network(params, heat["rated_r_th2_reduction"] if reduction else 0.0, T_amb)
-    m = params.motor
-    p_f = (th.rated_friction_loss(m) or 0.0) if friction else 0.0
-    r = float(net.resistance(net.T_max)) if hot_resistance else net.R0
-    head = net.T_max - net.T_amb - p_f * net.R2
-    return math.sqrt(head / (r * (net.R1 + net.R2))) if head > 0 else 0.0
+    p_f = (th.rated_friction_loss(params.motor) or 0.0) if friction else 0.0
+    return continuous_current_at_limit(net, p_f, hot_resistance)
 
 
-@_guard
+@exercise("17_heat_battery")
 def exercise_17_derated_current(params, answer) -> Answer:
     """17: the continuous current [A] that keeps the winding at its maximum in a hot workshop.
 
@@ -56,19 +51,19 @@ def exercise_17_derated_current(params, answer) -> Answer:
     t_amb, t_max = _celsius(m.T_amb), _celsius(m.T_w_max)
     expected = derated_current(params, T_hot)
     mistakes = [
-        _Mistake(derated_current(params, T_hot, hot_resistance=False), "the cold resistance",
+        Mistake(derated_current(params, T_hot, hot_resistance=False), "the cold resistance",
                  f"you used the winding's resistance at {t_amb:g} °C: at the limit the winding is at {t_max:g} °C, "
                  "and copper's resistance grows by alpha per kelvin"),
-        _Mistake(derated_current(params, T_hot, reduction=False), "R_th2 as printed",
+        Mistake(derated_current(params, T_hot, reduction=False), "R_th2 as printed",
                  f"you used R_th2 as printed: the rated values, and this exercise, reduce it by "
                  f"{100 * heat['rated_r_th2_reduction']:g} %"),
     ]
     if th.rated_friction_loss(m) is not None:
-        mistakes.append(_Mistake(derated_current(params, T_hot, friction=False), "no friction loss",
+        mistakes.append(Mistake(derated_current(params, T_hot, friction=False), "no friction loss",
                                  "you left out the friction loss at the rated speed, which heats the housing"))
-    mistakes.append(_Mistake(derated_current(params, m.T_amb), f"the {t_amb:g} °C ambient",
+    mistakes.append(Mistake(derated_current(params, m.T_amb), f"the {t_amb:g} °C ambient",
                              f"that is the current at the datasheet's {t_amb:g} °C: the workshop is hotter"))
-    return _numeric(answer, expected, "continuous current", "A",
+    return numeric(answer, expected, "continuous current", "A",
                     "set T_w = T_max in the steady state of the two resistances in series: "
                     "I² R(T_max) (R_th1 + R_th2) + P_f R_th2 = T_max − T_amb.", mistakes,
                     positive="a current that heats")

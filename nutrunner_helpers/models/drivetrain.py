@@ -25,7 +25,8 @@ import numpy as np
 from ..loading.parameters import DrivetrainParams, MotorParams, Parameters
 
 __all__ = ["STATE_NAMES", "DrivetrainModel", "gear_ratio", "stage_ratio", "drivetrain_model",
-           "drivetrain_ss", "planetary_candidates", "reflected_torque_speed"]
+           "drivetrain_ss", "planetary_candidates", "reflected_torque_speed", "undercut_min_teeth",
+           "max_ratio_at_speed"]
 
 STATE_NAMES = ("phi1", "phi2", "omega1", "omega2")
 
@@ -198,3 +199,45 @@ def reflected_torque_speed(motor: MotorParams, n: float, voltage: float, omega_o
     from .motor import torque_speed_line
 
     return n * torque_speed_line(motor, voltage, n * np.asarray(omega_out, dtype=float))
+
+
+def undercut_min_teeth(dt: DrivetrainParams) -> int:
+    """Fewest teeth [-] without undercut for the gears' pressure angle, no profile shift.
+
+    ``2 / sin^2(alpha_n)``, rounded to a whole tooth (17.1 -> 17 at 20°).
+
+    Parameters
+    ----------
+    dt : DrivetrainParams
+        Uses ``pressure_angle`` [rad].
+    """
+    return int(round(2.0 / math.sin(dt.pressure_angle) ** 2))
+
+
+def max_ratio_at_speed(motor: MotorParams, dt: DrivetrainParams, omega_out: float, voltage: float) -> float:
+    """Largest total ratio [-] at which ``voltage`` still drives the output at ``omega_out`` in steady state.
+
+    Steady state of the reduced motor against the joint damping ``d_j`` at output
+    speed ``w2``::
+
+        k_M U/R = n w2 (k_M k_E/R + C_v) + d_j w2 / n
+
+    a quadratic in ``n``; the larger root is the limit (a larger ``n`` asks for more
+    motor speed than ``U`` gives).  0 when no ratio reaches the speed.
+
+    Parameters
+    ----------
+    motor : MotorParams
+    dt : DrivetrainParams
+        Uses ``d_j`` [N m s/rad].
+    omega_out : float
+        Output speed [rad/s].
+    voltage : float
+        Supply voltage [V].
+    """
+    m, w2 = motor, omega_out
+    a = w2 * (m.kM * m.kE / m.R + m.Cv)
+    b = m.kM * voltage / m.R
+    c = dt.d_j * w2
+    disc = b * b - 4 * a * c
+    return (b + math.sqrt(disc)) / (2 * a) if disc >= 0 else 0.0

@@ -19,7 +19,7 @@ __all__ = [
     "motor_matrices", "motor_ss", "motor_tf", "motor_poles", "mechanical_time_constant",
     "model_time_constant", "steady_state_speed", "steady_state_current",
     "datasheet_no_load_current", "datasheet_no_load_speed", "datasheet_stall_torque",
-    "datasheet_alpha_max", "model_stall_torque", "torque_speed_line",
+    "datasheet_alpha_max", "model_stall_torque", "torque_speed_line", "step_speeds", "reduction_deviation",
 ]
 
 
@@ -176,3 +176,67 @@ def reduced_block_diagram(m: MotorParams):
         gain(m.Cv, "omega", "T_f"),
     ]
     return control.interconnect(blocks, inputs="V", outputs=["omega", "i"], name="motor_reduced_blocks")
+
+
+def step_speeds(m: MotorParams, voltage: float, t):
+    """Closed-form step responses [rad/s] of the full and the reduced motor at times ``t`` [s].
+
+    Full model, poles ``p1``, ``p2`` of eq. (13) and the steady speed ``w_inf``::
+
+        omega(t) = w_inf (1 + (p2 exp(p1 t) - p1 exp(p2 t)) / (p1 - p2))
+
+    reduced model ``w_inf (1 - exp(-t/tau))`` with ``tau`` of eq. (16).
+
+    Parameters
+    ----------
+    m : MotorParams
+    voltage : float
+        Step height [V].
+    t : array_like
+        Times [s] after the step.
+
+    Returns
+    -------
+    full, reduced : ndarray
+    """
+    p1, p2 = np.asarray(motor_poles(m), dtype=complex)[:2]
+    w_inf = steady_state_speed(m, voltage)
+    t = np.asarray(t, dtype=float)
+    full = w_inf * (1 + (p2 * np.exp(p1 * t) - p1 * np.exp(p2 * t)) / (p1 - p2)).real
+    red = w_inf * (1 - np.exp(-t / model_time_constant(m)))
+    return full, red
+
+
+def reduction_deviation(m: MotorParams, voltage: float, t_end: float):
+    """Where and how large the largest ``|full - reduced|`` of a voltage step is (closed form).
+
+    The maximum is located on a 20 001-point grid over ``[0, t_end]``, then refined by a
+    bounded scalar search.
+
+    Parameters
+    ----------
+    m : MotorParams
+    voltage : float
+        Step height [V].
+    t_end : float
+        End of the step [s].
+
+    Returns
+    -------
+    tuple of float
+        ``(t_k, dev_k, omega_full(t_k), omega_full(t_end), dev(t_end))`` in s and rad/s.
+    """
+    from scipy.optimize import minimize_scalar
+
+    t = np.linspace(0.0, t_end, 20001)
+    full, red = step_speeds(m, voltage, t)
+    k = int(np.argmax(np.abs(full - red)))
+    lo, hi = t[max(k - 1, 0)], t[min(k + 1, len(t) - 1)]
+
+    def neg_dev(x):
+        f, r = step_speeds(m, voltage, np.array([x]))
+        return -abs(float(f[0] - r[0]))
+
+    t_k = float(minimize_scalar(neg_dev, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}).x)
+    f_k, _ = step_speeds(m, voltage, np.array([t_k]))
+    return t_k, -neg_dev(t_k), float(f_k[0]), float(full[-1]), float(abs(full[-1] - red[-1]))

@@ -13,7 +13,7 @@ import numpy as np
 from ..loading.parameters import ScrewParams
 
 __all__ = ["area", "axial_stiffness", "lead", "joint_stiffness", "axial_force", "stress",
-           "friction_gain", "screw_torque", "angle_for_stress"]
+           "friction_gain", "screw_torque", "angle_for_stress", "aim_torque_estimate"]
 
 
 def area(s: ScrewParams) -> float:
@@ -70,3 +70,24 @@ def screw_torque(s: ScrewParams, phi2, omega2=None, mu: float = 0.0):
     phi2 = np.asarray(phi2, dtype=float)
     direction = 1.0 if omega2 is None else np.sign(omega2)
     return joint_stiffness(s) * phi2 + friction_gain(s, mu) * phi2 * direction
+
+
+def aim_torque_estimate(s: ScrewParams, mu: float, sigma: float, d_j: float, omega: float) -> float:
+    """Closed-form aim torque [N m] for the stress ``sigma`` at the stop: ``(k_j + g_f(mu)) phi(sigma) + d_j omega``.
+
+    The transmission torque at the stop, with the output turning at ``omega`` and its
+    inertia's torque neglected.
+
+    Parameters
+    ----------
+    s : ScrewParams
+    mu : float
+        Thread friction [-].
+    sigma : float
+        Screw stress at the stop [Pa].
+    d_j : float
+        Joint damping [N m s/rad].
+    omega : float
+        Output speed at the stop [rad/s].
+    """
+    return (joint_stiffness(s) + friction_gain(s, mu)) * angle_for_stress(s, sigma) + d_j * omega

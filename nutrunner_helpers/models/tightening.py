@@ -59,7 +59,7 @@ from .program import (
 )
 
 __all__ = ["STATE_NAMES", "ToolBody", "tool_body", "Mode", "TighteningModel", "TighteningResult",
-           "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade"]
+           "tighten", "energy_overshoot", "reflected_inertia", "clamping_cascade", "largest_final_speed"]
 
 STATE_NAMES = ("phi1", "phi2", "phi_b", "omega1", "omega2", "omega_b", "i", "u_a", "x_i", "x_w",
                "r_f", "tf")
@@ -849,3 +849,28 @@ def clamping_cascade(params: Parameters, target_torque: float | None = None, mu:
                    measurement=Measurement(sample_rate=1e9, filter_time=0.0, delay=0.0),
                    brake=Brake(mode="short_circuit", duration=0.02))
     return tighten(params, prog, report_joint(params, mu), i_max=i_max, dt=dt, method=method)
+
+
+def largest_final_speed(rate: float, inertia: float, target: float, limit: float, delay: float) -> float:
+    """Largest final speed [rad/s at the output] whose energy closed form overshoots ``target`` by at most ``limit``.
+
+    Solves ``sqrt((T + k w t_d)^2 + k J w^2) = (1 + limit) T`` for ``w``, the positive
+    root of ``(k^2 t_d^2 + k J) w^2 + 2 T k t_d w + T^2 - ((1 + limit) T)^2 = 0``.
+
+    Parameters
+    ----------
+    rate : float
+        The joint's torque rate ``k`` [N m/rad].
+    inertia : float
+        Inertia at the output ``J`` [kg m^2] (``J1 n^2 + J2``: :func:`reflected_inertia`).
+    target : float
+        Shut-off torque ``T`` [N m].
+    limit : float
+        Allowed overshoot [-] (0.05 for 5 %).
+    delay : float
+        Shut-off delay ``t_d`` [s].
+    """
+    k, J = rate, inertia
+    tp = (1 + limit) * target
+    qa, qb, qc = k * k * delay * delay + k * J, 2 * target * k * delay, target * target - tp * tp
+    return (-qb + math.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
