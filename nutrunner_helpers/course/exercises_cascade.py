@@ -94,7 +94,8 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     cw = numeric(kp_speed, tun.kp_w, "k_p (speed)", "A·s/rad",
                   "the symmetrical optimum puts the crossover at 1/(a T_sub) on k_M/(s J_eq).", speed_mistakes,
                   positive="a negative gain drives the speed away")
-    return Answer(bool(ci) and bool(cw), f"{ci.message} | {cw.message}")
+    return Answer(bool(ci) and bool(cw), f"{ci.message} | {cw.message}", answered=ci.answered or cw.answered,
+                  mistake=ci.mistake or cw.mistake)
 
 
 # -- 14 --------------------------------------------------------------------------
