@@ -243,3 +243,21 @@ def test_heat_view_says_when_no_rate_is_too_high():
     heat, _ = panel.update(rate=2.0)
     assert np.isinf(heat["cascade"][2]) and np.isfinite(heat["report"][2])
     assert "no rate limit" in panel.readout.value and "inf" not in panel.readout.value
+
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["forward", "braking backwards"])
+def test_pulse_heats_the_housing_as_the_rated_point_does(params, sign):
+    """Held at the rated speed, the pulse's housing loss is rated_point's ``(C_0 + C_v n_N) n_N``.
+
+    Both friction rows, not C_v alone: ``C_v w^2`` would miss the sheet's ``C_0 n_N`` (for the 4490 H
+    024 B, 4.96 of the 12.4 mN m at 9650 min^-1).  A backwards turn is a loss too.
+    """
+    m = params.motor
+    t = np.linspace(0.0, 0.2, 21)
+    sig = {"current": np.zeros_like(t), "speed_motor": np.full_like(t, sign * m.n_N)}
+    run = type("R", (), {"status": "ok", "flags": [], "t": t, "__getitem__": lambda self, k: sig[k]})()
+    pulse = th.pulse_from_runs(params, [run])
+    p_rated = th.rated_point(params)["p_friction"]
+    assert pulse.p_housing == pytest.approx(p_rated, rel=1e-12)
+    assert abs(pulse.p_housing - m.Cv * m.n_N ** 2) > 0.3 * p_rated      # the viscous term alone fails

@@ -291,11 +291,14 @@ def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: floa
 def pulse_from_runs(params, runs) -> Pulse:
     """Lump the losses of one tightening (its phases as simulation results).
 
-    ``int i^2 dt`` and the motor's friction loss ``int (C_v w1) w1 dt`` are
+    ``int i^2 dt`` and the motor's friction loss ``int (C_0 + C_v |w1|) |w1| dt`` are
     trapezoid integrals over each run's samples (use a fine grid); the pulse
     lasts the runs' total duration.  Replacing ``i^2(t)`` by its mean over
     the pulse changes the winding's rise within the pulse by a fraction of
-    order ``duration / tau_w1`` of that rise; the tests bound it.
+    order ``duration / tau_w1`` of that rise; the tests bound it.  The housing
+    loss is the one :func:`rated_point` puts at the rated speed, ``(C_0 + C_v n) n``
+    with both friction rows (the sheet's no-load loss), so that the rated-point
+    check and the duty cycle heat the housing alike.
 
     Every run must have ended normally (:func:`tasks.run_failure`; a
     tightening that missed its target still heats the motor): a failed run's
@@ -313,8 +316,8 @@ def pulse_from_runs(params, runs) -> Pulse:
             raise SearchError(f"pulse_from_runs: run {k + 1} of the tightening ended '{why}'; its heat is no result")
         dur += float(res.t[-1] - res.t[0])
         q2 += float(trapezoid(res["current"] ** 2, res.t))
-        w = res["speed_motor"]
-        e_f += float(trapezoid(m.Cv * w * w, res.t))
+        w = np.abs(res["speed_motor"])
+        e_f += float(trapezoid((m.C0 + m.Cv * w) * w, res.t))
     if dur <= 0.0:
         raise ValueError("pulse_from_runs: the runs have no duration")
     return Pulse(duration=dur, i_sq=q2 / dur, p_housing=e_f / dur)
