@@ -8,7 +8,7 @@ source: >-
   2020: mean m = 2.31 kg, c = 103.45 kg/s, k = 2314.84 N/m (1-DOF mass-spring-damper,
   field data of an angled nutrunner).
 values:
-  battery_mass:   {value: 0.6,     unit: "kg",   note: "ASSUMPTION (the report gives no share): a 24 V, 2.5 Ah Li-ion pack of 7 cells with its case, plausible 0.4-0.8 kg"}
+  battery_mass:   {value: 0.6,     unit: "kg",   note: "ASSUMPTION (the report gives no share): the 24 V, 2.5 Ah pack of data/battery.yaml, 6 Li-ion 18650 cells in series (its cells_in_series, 6S1P), with its case, plausible 0.4-0.8 kg"}
   battery_radius: {value: 500,     unit: "mm",   note: "report: the battery's mass centre from the spindle"}
   rest_radius:    {value: 250,     unit: "mm",   note: "report: the rest of the tool's mass centre from the spindle"}
   grip_radius:    {value: 250,     unit: "mm",   note: "ASSUMPTION: the hand grips the tool at the rest's mass centre; the thesis' linear values act there"}

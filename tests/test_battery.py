@@ -152,3 +152,16 @@ def test_exercise_17_on_a_sheet_without_rated_speed():
                         (derated_current(p, p.motor.T_amb), "hotter")):
         ans = checks.exercise_17_derated_current(p, wrong)
         assert not ans and word.lower() in ans.message.lower(), (wrong, ans)
+
+
+def test_the_operator_file_describes_the_battery_file_s_pack():
+    """operator.yaml's battery mass is for the pack of battery.yaml: its note names that cell count (it said 7 for a 6S pack)."""
+    import re
+
+    import yaml
+
+    from nutrunner_helpers.loading.parameters import DATA_DIR
+    cells = yaml.safe_load((DATA_DIR / "battery.yaml").read_text(encoding="utf-8"))["values"]["cells_in_series"]["value"]
+    note = yaml.safe_load((DATA_DIR / "operator.yaml").read_text(encoding="utf-8"))["values"]["battery_mass"]["note"]
+    counts = {int(c) for c in re.findall(r"(\d+) (?:Li-ion |18650 )*cells", note)} | {int(c) for c in re.findall(r"(\d+)S\d*P", note)}
+    assert counts == {cells}, f"operator.yaml battery_mass note names {counts} cells, battery.yaml has {cells}"
