@@ -79,3 +79,17 @@ def test_every_notebook_runs_with_the_template_motor(template_data, tmp_path):
     assert run.returncode == 0, run.stdout[-4000:]
     cells = sum(c.cell_type == "code" for p in notebooks for c in nbformat.read(p, 4).cells)
     assert f"{cells} passed" in tail, f"expected every code cell of {len(notebooks)} notebooks with {MOTOR}: {tail}"
+
+
+def test_the_heat_model_names_the_rows_it_misses(template_data):
+    from nutrunner_helpers import workshift
+
+    assert workshift.missing_heat_rows(load_parameters()) == ()
+    assert workshift.heat_not_applicable(load_parameters()) is None
+    params = load_parameters(MOTOR, template_data)
+    missing = workshift.missing_heat_rows(params)
+    assert missing == ("thermal_resistance_winding_housing", "thermal_resistance_housing_ambient",
+                       "thermal_time_constant_winding", "thermal_time_constant_motor",
+                       "winding_temperature_max", "ambient_temperature")
+    line = workshift.heat_not_applicable(params)
+    assert line.startswith("not applicable to this motor") and all(k in line for k in missing) and "\n" not in line

@@ -18,7 +18,8 @@ from . import thermal as _th
 from .tasks import SearchError, final_tightening, run_failure, rundown_pi
 
 __all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",
-           "failure", "soc_target_lost", "soc_inrush_cutoff", "energy_balance"]
+           "failure", "soc_target_lost", "soc_inrush_cutoff", "energy_balance", "HEAT_ROWS", "missing_heat_rows",
+           "heat_not_applicable"]
 
 
 @dataclass
@@ -158,6 +159,32 @@ def report_pulse(params, t: Tightening | None = None) -> "_th.Pulse":
     """The heat pulse of one report tightening (ideal supply unless ``t`` is given)."""
     t = tightening(params) if t is None else t
     return _th.pulse_from_runs(params, t.runs)
+
+
+#: The motor's attributes the heat network needs (optional rows of a datasheet: TEMPLATE.yaml).
+HEAT_ROWS = ("R_th1", "R_th2", "tau_w1", "tau_w2", "T_w_max", "T_amb")
+
+
+def missing_heat_rows(params) -> tuple[str, ...]:
+    """The datasheet rows the heat model needs that the motor's sheet does not give.
+
+    Returns the rows' keys as ``data/motors/SERIES.yaml`` names them (e.g.
+    ``"thermal_resistance_winding_housing"``), in the template's order; ``()``
+    when the heat model (notebook 17) applies.
+    """
+    from ..loading.schema import MOTOR_FILE, QUANTITIES
+
+    key = {q.attr: k for k, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
+    return tuple(key[a] for a in HEAT_ROWS if getattr(params.motor, a) is None)
+
+
+def heat_not_applicable(params) -> str | None:
+    """One line for a student when the heat model cannot run for this motor (rows named), else ``None``."""
+    missing = missing_heat_rows(params)
+    if not missing:
+        return None
+    return (f"not applicable to this motor: the datasheet of {params.motor.name} gives no {', '.join(missing)}"
+            " (optional rows of data/motors/TEMPLATE.yaml, which the heat model needs)")
 
 
 def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th.ThermalNetwork":
