@@ -400,3 +400,26 @@ def test_drive_torque_limit_is_where_the_cascade_stalls(params):
     assert not r.ok
     held = r.sim.at("torque_transmission", r.steps[0]["t_end"])
     assert held == pytest.approx(t_drive, rel=1e-4)
+
+
+def test_a_systematic_gain_moves_the_mean_by_the_threshold_it_sets(params, cap):
+    """One gain g for the whole test (a tool's calibration) shuts off at target/g: the mean moves by target (1/g - 1).
+
+    Route 1: the exact solver on the same draws with g fixed; route 2: the threshold's closed form.  They part by
+    at most one sample's torque rise on the hard joint at the final speed, k w/f_s (the moved threshold falls at
+    another phase of the sampling), and the scatter stays the friction's and the delay's: far below a random gain's.
+    """
+    from nutrunner_helpers import program
+    from nutrunner_helpers.loading.parameters import load_bolt
+
+    bolt, prog = load_bolt(), program.load_program()
+    target, sg = prog.final.target_torque, cap.tool["transducer_std"]
+    res = {g: C.iso_capability(params, cap, bolt, "hard", n=8, seed=3, gain=g)["capability"] for g in (None, 1.0, 1 + 2 * sg)}
+    joint = program.load_joint(params, "hard", target_torque=target)
+    one_sample = joint.rate * prog.final.speed / prog.measurement.sample_rate
+    shift = res[1 + 2 * sg].mean - res[1.0].mean
+    assert shift == pytest.approx(target * (1 / (1 + 2 * sg) - 1), abs=one_sample)
+    assert abs(shift) > 3 * one_sample                              # the check sees a shift of this size
+    assert res[1.0].std < 0.5 * res[None].std and res[1 + 2 * sg].std < 0.5 * res[None].std
+    with pytest.raises(ValueError, match="gain must be a positive number"):
+        C.iso_capability(params, cap, bolt, "hard", n=2, gain=0.0)

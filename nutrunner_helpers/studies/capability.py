@@ -531,7 +531,7 @@ def iso_joint_of(params, cap, bolt, name: str, target_torque: float):
 
 
 def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None, seed: int = 1,
-                   program=None, progress=None, workers: int = 1) -> dict:
+                   program=None, progress=None, workers: int = 1, gain: float | None = None) -> dict:
     """The capability test on an ISO 5393 joint: ``n`` tightenings with the default program's final step.
 
     Started at head contact (``from_snug``), to the final step's target.
@@ -540,6 +540,12 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     (1 +/- tolerance).  Returns ``joint``, ``n``, ``seed``, ``target``,
     ``capability`` (:class:`Capability`), ``runs`` (arrays, :func:`run`) and
     ``nok`` (number of NOK verdicts).
+
+    ``gain`` [-] is the transducer's measured/true torque.  ``None`` draws it
+    for every tightening (a random error, ``transducer_std``); a number gives
+    every tightening of the test that one gain: a systematic error of one
+    tool's calibration, which moves the mean and leaves the scatter to the
+    friction and the delay.  The other inputs are the same draws either way.
     """
     if joint not in ("hard", "soft"):
         raise ValueError(f"joint must be 'hard' or 'soft' (an ISO 5393 test joint), got {joint!r}"
@@ -547,6 +553,10 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     prog = load_program() if program is None else program
     n = cap.study["tightenings_per_joint"] if n is None else n
     draws = draw(cap, n, seed)
+    if gain is not None:
+        if not (math.isfinite(gain) and gain > 0):
+            raise ValueError(f"iso_capability: the transducer gain must be a positive number, got {gain!r}")
+        draws = replace(draws, gain=np.full(len(draws), float(gain)))
     target = prog.final.target_torque
     runner = TighteningRun(params, prog, iso_joint_of(params, cap, bolt, joint, target), from_snug=True)
     runs = run(runner, draws, progress=progress, workers=workers)
