@@ -39,8 +39,13 @@ out["zeno"] = [status, len(events), repr(events[-1][0])]
 loop = S.drivetrain_loop(p, None, None, k_j=None, mu=0.6, open_loop_voltage=2.0)
 r = S.simulate(loop, 2.0, n_samples=400)
 out["self_locking"] = [r.status, repr(r.t[-1])]
+# a limit cycle of about 120 switchings per second: 3600 in 30 s, judged with a cap of 500
+# (the engine's cap is a work bound far above any case of the workbook)
+H._MAX_EVENTS, cap = 500, H._MAX_EVENTS
 r, _ = T.speed_pi(p, kp=0.0, ki=500.0, t_end=30.0)
 out["cap"] = [r.status, len(r.events), repr(r.t[-1])]
+out["cap_text"] = H._guard_texts()["cap"]
+H._MAX_EVENTS = cap
 H._MAX_RATE = 100.0      # the same limit cycle switches about 120 times per second
 r, _ = T.speed_pi(p, kp=0.0, ki=500.0, t_end=30.0)
 out["rate"] = [r.status, len(r.events), repr(r.t[-1])]
@@ -69,7 +74,7 @@ def test_each_guard_names_itself(two_runs):
     # the bounces of a ball dropped from 1 m with restitution 0.5 end at 3 sqrt(2 h/g) = 1.355 s
     assert float(first["zeno"][2].split("(")[-1].rstrip(")")) == pytest.approx(3 * (2 / 9.81) ** 0.5, rel=1e-6)
     assert first["self_locking"] == ["ok", repr(np.float64(2.0))], "a self-locking thread is no chatter"
-    assert first["cap"][0] == S.GUARDS["cap"]
+    assert first["cap"][0] == first["cap_text"] and first["cap"][1] == 501
     assert first["rate"][0].startswith("chattering: more than 100 switching events per simulated second")
     assert first["idle"][0].startswith("controller idle")
     assert first["rest_on_limit"] == ["ok", 3], "a loop resting on 0 V is not chattering"

@@ -15,6 +15,7 @@ from nutrunner_helpers import cascade, tightening
 from nutrunner_helpers.loading.parameters import ParameterError, load_parameters
 from nutrunner_helpers.models.drivetrain import gear_ratio
 from nutrunner_helpers.models.program import Joint, load_joint, load_program
+from nutrunner_helpers.solver import hybrid as H
 
 
 @pytest.fixture(scope="module")
@@ -268,11 +269,18 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys):
         assert out.err.startswith("error:") and what in out.err, (args, out.err)
 
 
-def test_a_badly_damped_speed_loop_is_named_a_limit_cycle(params):
-    """a = 1.2 (phase margin 10 degrees): the loops swing between +-I_max; a flagged NOK, no hang."""
+def test_a_badly_damped_speed_loop_swings_between_its_limits_and_still_finishes(params):
+    """a = 1.2 (phase margin 10 degrees): the current reference swings between +-I_max
+    through the whole final step, hundreds of limit events, but the run reaches its
+    shut-off and brake: a guard that stopped it (the old cap of 500 events did, and
+    called it NOK) would decide a verdict the physics does not."""
     r = tightening.tighten(params, joint="hard", a=1.2)
-    assert not r.ok and any(x.startswith("limit cycle") for x in r.nok)
-    assert tightening.tighten(params, joint="hard", a=1.5).ok
+    limits = [e for e in r.sim.events if e[1] in ("ihi", "ilo")]
+    assert r.sim.status == "ok" and len(r.sim.events) < H._MAX_EVENTS
+    assert len(limits) > 100 and limits[-1][0] > r.snug_time, "it swings on into the final step"
+    assert r.shutoff_time is not None and r.ok
+    calm = tightening.tighten(params, joint="hard", a=1.5)
+    assert calm.ok and len([e for e in calm.sim.events if e[1] in ("ihi", "ilo")]) < len(limits) / 10
 
 
 def test_a_long_quiet_step_costs_nothing(params):

@@ -803,8 +803,8 @@ def _early_end(status: str, events: list, model: "TighteningModel | None" = None
             sum(name in _SATURATION_EVENTS for name in recent) >= 0.9 * len(recent):
         span = events[-1][0] - events[-len(recent)][0]
         return (f"limit cycle: the loops swing between their limits ({len(recent)} saturation events in "
-                f"{1e3 * span:.3g} ms of the run); the speed loop has too little phase margin "
-                "(raise a, or lower the speed)")
+                f"{1e3 * span:.3g} ms of the run) and the run stopped at the event cap, so whether they "
+                "settle is not known; the speed loop has too little phase margin (raise a, or lower the speed)")
     return f"run ended early: {status}"
 
 

@@ -65,7 +65,8 @@ from .flow import expm
 __all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "GUARDS", "run", "rows_of",
            "WINDOW"]
 
-_MAX_EVENTS = 500       # cap: switching events in one run (a clean run has fewer than 100)
+_MAX_EVENTS = 5000      # cap: switching events in one run (a loop that swings between its limits for
+                        # its whole final step, a = 1.2 in test_tightening, has 1195; a clean run fewer than 100)
 _ZENO_COUNT = 12        # Zeno: this many events ...
 _ZENO_SPAN = 1e-9       # ... within this fraction of the horizon
 _RATE_WINDOW = 60       # rate: this many events ...
