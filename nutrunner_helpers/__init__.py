@@ -29,7 +29,7 @@ __version__ = "0.1.0"
 #: Each module's subpackage: ``from nutrunner_helpers import tasks`` imports ``studies.tasks`` on first use
 #: (lazily: ``import nutrunner_helpers`` stays cheap, and no layer is imported before it is needed).
 _LAYER_OF = {
-    **dict.fromkeys(["units", "schema", "parameters"], "loading"),
+    **dict.fromkeys(["units", "schema", "parameters", "precision", "programs"], "loading"),
     **dict.fromkeys(["piecewise", "hybrid"], "solver"),
     **dict.fromkeys(["motor", "drivetrain", "screw", "pi", "cascade", "tightening", "vdi2230", "battery",
                      "energy", "symbolic", "program", "simulation"], "models"),

@@ -24,6 +24,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from . import schema
+from .precision import printed_half_unit
 from .schema import (
     MOTOR_FILE,
     MOTOR_REQUIRED_ROWS,
@@ -32,7 +33,7 @@ from .schema import (
     ParameterError,
     Quantity,
     display_name,
-    read_yaml,
+    read_yaml_printed,
     short,
     shown,
 )
@@ -132,6 +133,11 @@ class MotorParams:
     T_amb: float | None = None
     R_th2_rated_reduction: float | None = None
     series: str = "4490H"
+    half_units: Mapping[str, float] = field(default_factory=dict, compare=False, repr=False)
+    """Half a unit of the last digit each row prints, in SI, by attribute (``{"R": 0.005, ...}``
+    for 0.22 Ω): the tolerance a check against the sheet may take from its own digits.  Read from
+    the file's text, so a printed trailing zero counts (``1.10`` mNm) and every digit of a whole
+    number does (``9650`` min⁻¹ is good to 0.5 min⁻¹).  Rows the sheet does not print are absent."""
 
     @property
     def name(self) -> str:
@@ -269,6 +275,15 @@ class Parameters:
     derived: Mapping[str, str] = field(compare=False, default_factory=dict)
     """Task values taken from another file, e.g. ``{"limits.voltage_max": "motor.nominal_voltage"}``."""
     materials: MaterialParams | None = None
+    drive: ValuesFile | None = None
+    """``drive.yaml``: the inverter's switching frequency and the cascade's tuning ratios (notebook 13)."""
+    operator: ValuesFile | None = None
+    """``operator.yaml``: the tool body's masses and radii and the hand's spring and damper (notebook 14)."""
+    joints: ValuesFile | None = None
+    """``joints.yaml``: the M8 joint and the ISO 5393 hard and soft joints (notebook 14)."""
+    program: Any = field(compare=False, default=None)
+    """The default tightening program (``programs/two_step.yaml``, a :class:`.programs.Program`), for no
+    motor yet: ``models.program.load_program(params=params)`` sets its speeds for this motor."""
 
     @property
     def report_applies(self) -> bool:
@@ -305,21 +320,49 @@ class _File:
     name: str
     raw: dict
     model: Any
+    printed: dict = field(default_factory=dict)
+    """The document with every scalar as its printed text (:func:`schema.read_yaml_printed`)."""
 
 
-def _read(data_dir: Path, fname: str) -> _File:
+def _read(data_dir: Path, fname: str, schema_key: str | None = None) -> _File:
+    """Read ``data_dir / fname`` once, and check it against the schema of ``schema_key`` (default ``fname``)."""
     path = data_dir / fname
     name = display_name(path)
-    raw = read_yaml(path)
-    return _File(name=name, raw=raw, model=schema.validate(fname, raw, name))
+    raw, printed = read_yaml_printed(path)
+    return _File(name=name, raw=raw, model=schema.validate(schema_key or fname, raw, name), printed=printed)
 
 
 # -- one value: unit, dimension, angle, finiteness, range ------------------------
-def _to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
-    """Convert ``value`` in ``unit`` to the SI unit of ``q`` and check its range.
+def quantity_to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
+    """Convert ``value`` in ``unit`` to the SI unit of ``q`` and check its dimension, angle and range.
 
-    Messages read ``name: where: ...`` (``name: ...`` when ``where`` is empty,
-    as for a command-line option).
+    The one conversion of a ``{value, unit}`` entry of any data file (and
+    of a command-line option, :func:`option_value`).
+
+    Parameters
+    ----------
+    value : float
+        The number as written [in ``unit``].
+    unit : str
+        Its unit as written (``"mNm"``, ``"min⁻¹"``, ``"%"``).
+    q : Quantity
+        What it must be: its SI unit and physical range (:data:`schema.QUANTITIES`).
+    name : str
+        How messages name the file (or the option).
+    where : str
+        The key path in the file (``"values.pitch"``); empty for an option.
+
+    Returns
+    -------
+    float
+        The value in ``q.si_unit`` [SI].
+
+    Raises
+    ------
+    ParameterError
+        One line ``name: where: ...`` (``name: ...`` when ``where`` is empty):
+        an unknown unit, another dimension, a missing or extra angle, not
+        finite, or outside the physical range.
     """
     at = f"{name}: {where}" if where else name
     if q.absolute:
@@ -389,7 +432,7 @@ def option_value(text: Any, option: str, unit: str, q: Quantity) -> float:
         One line naming ``option``.
     """
     value = plain_number(text, option, f"a number of {unit}")
-    return _to_si(value, unit, q, option, "")
+    return quantity_to_si(value, unit, q, option, "")
 
 
 def _absolute_to_si(value: float, unit: str, q: Quantity, name: str, where: str) -> float:
@@ -434,10 +477,10 @@ def _values(f: _File, section: str, spec: dict[str, Quantity]) -> dict[str, floa
     for key, q in spec.items():
         entry, where = getattr(block, key), f"{section}.{key}"
         if q.series:
-            out[q.attr] = tuple(_to_si(v, entry.unit, q, f.name, f"{where}[{i}]")
+            out[q.attr] = tuple(quantity_to_si(v, entry.unit, q, f.name, f"{where}[{i}]")
                                 for i, v in enumerate(entry.value))
         else:
-            out[q.attr] = _to_si(entry.value, entry.unit, q, f.name, where)
+            out[q.attr] = quantity_to_si(entry.value, entry.unit, q, f.name, where)
     return out
 
 
@@ -480,7 +523,7 @@ def _motor(f: _File, variant: str, series: str = "") -> MotorParams:
     if want not in variants:
         raise ParameterError(
             f"{f.name}: unknown motor variant {short(variant)}; choose one of {', '.join(variants)}")
-    values = {}
+    values, half = {}, {}
     for key, q in QUANTITIES[MOTOR_FILE]["rows"].items():
         row = getattr(f.model.rows, key)
         where = f"rows.{key}.values.{want}"
@@ -492,9 +535,18 @@ def _motor(f: _File, variant: str, series: str = "") -> MotorParams:
             raise ParameterError(f"{f.name}: {where}: missing key"
                                  + (f" (the workbook needs it: {use})" if use else
                                     " (an optional row: give it for every winding, or leave the row out)"))
-        values[q.attr] = _to_si(row.values[want], row.unit, q, f.name, where)
+        values[q.attr] = quantity_to_si(row.values[want], row.unit, q, f.name, where)
+        half[q.attr] = _half_unit_si(f.printed["rows"][key]["values"][want], row.unit, q)
     _check_km_ke(f.name, want, values["kM"], values["kE"])
-    return MotorParams(variant=want, series=series or _series_id(f), **values)
+    return MotorParams(variant=want, series=series or _series_id(f), half_units=MappingProxyType(half), **values)
+
+
+def _half_unit_si(printed: str, unit: str, q: Quantity) -> float:
+    """Half a unit of a datasheet row's last printed digit, in SI (a datasheet prints every digit it means)."""
+    half = printed_half_unit(printed, whole_zeros_significant=True)
+    if q.absolute:                    # a temperature: the half unit is a difference, without the offset
+        return float(absolute_temperature_to_kelvin(half, unit) - absolute_temperature_to_kelvin(0.0, unit))
+    return half * conversion_factor(parse_unit(unit), parse_unit(q.si_unit or "dimensionless"))
 
 
 #: Largest relative difference of a datasheet's torque constant k_M [N m/A] and back-EMF
@@ -542,10 +594,7 @@ def motor_series(data_dir: Path | str | None = None) -> tuple[str, ...]:
 
 
 def _read_motor(root: Path, series: str) -> _File:
-    path = _motors_dir(root) / f"{series}.yaml"
-    name = display_name(path)
-    raw = read_yaml(path)
-    return _File(name=name, raw=raw, model=schema.validate(MOTOR_FILE, raw, name))
+    return _read(root, f"motors/{series}.yaml", MOTOR_FILE)
 
 
 def _course(root: Path):
@@ -678,10 +727,10 @@ def _task_value(f: _File, section: str, key: str, q: Quantity, motor: MotorParam
     entry = getattr(getattr(f.model, section), key)
     where = f"{section}.{key}"
     if q.series:
-        return tuple(_to_si(v, entry.unit, q, f.name, f"{where}[{i}]")
+        return tuple(quantity_to_si(v, entry.unit, q, f.name, f"{where}[{i}]")
                      for i, v in enumerate(entry.value))
     if not hasattr(entry, "from_"):
-        return _to_si(entry.value, entry.unit, q, f.name, where)
+        return quantity_to_si(entry.value, entry.unit, q, f.name, where)
     ref = entry.from_
     source = _MOTOR_BY_KEY.get(ref.split(".", 1)[1])
     if source is None:
@@ -782,28 +831,6 @@ def _check_battery(name: str, b: BatteryParams) -> None:
              f"{name}: values.cells_in_series: must be a whole number of cells, got {b.cells_in_series:g}")
 
 
-def printed_half_unit(raw) -> float:
-    """Half a unit of the last significant digit of a number as the report prints it.
-
-    ``0.456`` -> 0.0005, ``4.9`` -> 0.05, ``7`` -> 0.5.  Trailing zeros of a
-    whole number are not significant (the usual convention): ``680`` -> 5,
-    ``2000`` -> 500, ``0`` -> 0.5.  A decimal written with a trailing zero
-    (``170.0``) keeps it.
-    """
-    from decimal import Decimal
-
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-        raise TypeError(f"printed_half_unit: expected a number, got {raw!r}")
-    if isinstance(raw, int):
-        d = Decimal(raw).normalize() if raw else Decimal(0)
-    else:
-        d = Decimal(repr(float(raw)))
-    exponent = d.as_tuple().exponent
-    return 0.5 * 10.0 ** int(exponent)
-
-
-
-
 # -- report_results.yaml ------------------------------------------------------------
 _FORMAT_SPEC = r"(?:.?[<>=^])?[+\- ]?z?#?0?\d{0,3}[,_]?(?:\.\d{1,2})?[bcdeEfFgGnosxX%]?"
 
@@ -845,7 +872,6 @@ def _results(f: _File) -> Mapping[str, ReportResult]:
         display = e.display_unit if e.display_unit is not None else e.unit
         _convertible(display, e.si_unit, f.name, f"{where}.display_unit")
         value = _report_value(e.value, e.unit, e.si_unit, f.name, f"{where}.value")
-        raw = f.raw["results"][key]["value"]
         if e.tolerance is not None:
             note = e.tolerance_note
             _require(isinstance(note, str) and bool(note.strip()),
@@ -853,7 +879,7 @@ def _results(f: _File) -> Mapping[str, ReportResult]:
                      " (the default is the report's printed precision)")
             tol, tol_note = float(e.tolerance), " ".join(note.split())
         else:
-            tol, tol_note = printed_half_unit(raw), ""
+            tol, tol_note = printed_half_unit(f.printed["results"][key]["value"]), ""
         _check_template(e.explanation, f.name, f"{where}.explanation")
         out[str(key)] = ReportResult(
             key=str(key), section=e.section, figure=e.figure, quantity=e.quantity,
@@ -892,13 +918,26 @@ class ValuesFile:
         return self.values[name]
 
 
-_VALUES_CACHE: dict = {}
-
-
 def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
-    """Read one plain data file of :data:`schema.VALUE_FILES` (``drive.yaml``,
-    ``operator.yaml``, ``joints.yaml`` ...): checked against its schema,
-    converted to SI with its physical range checked, once per file version.
+    """Read one plain data file of :data:`schema.VALUE_FILES` on its own.
+
+    Checked against its schema, converted to SI with its physical range
+    checked, and its cross-file rules applied (``operator.yaml``'s battery
+    against ``tool.yaml``'s mass).  Read anew at every call: a model gets
+    these values from :func:`load_parameters` (``Parameters.drive``,
+    ``.operator``, ``.joints``), loaded once with every other file.
+
+    Parameters
+    ----------
+    fname : str
+        ``"drive.yaml"``, ``"operator.yaml"``, ``"joints.yaml"`` or ``"thread_M8.yaml"``.
+    data_dir : path, optional
+        Parameter directory (default, ``None``: the workbook's ``data/``).
+
+    Returns
+    -------
+    ValuesFile
+        The file's sections in SI floats.
 
     Raises
     ------
@@ -908,39 +947,33 @@ def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
     if fname not in VALUE_FILES:
         raise ParameterError(f"load_values: {fname!r} is not one of {', '.join(VALUE_FILES)}")
     root = _data_dir(data_dir)
-    path = root / fname
-    try:
-        stamp = path.stat().st_mtime_ns
-    except OSError:
-        stamp = None
-    key = (str(path), stamp)
-    if stamp is not None and key in _VALUES_CACHE:
-        return _VALUES_CACHE[key]
-    f = _read(root, fname)
-    values = {sec: MappingProxyType(_values(f, sec, spec)) for sec, spec in QUANTITIES[fname].items()}
+    out = _values_file(_read(root, fname), fname)
     if fname == "operator.yaml":
-        _check_operator(f.name, values["values"], root)
-    notes = {sec: MappingProxyType({q.attr: (getattr(getattr(f.model, sec), k).note or "")
-                                    for k, q in spec.items()})
-             for sec, spec in QUANTITIES[fname].items()}
-    out = ValuesFile(name=f.name, source=" ".join(f.model.source.split()),
-                     values=MappingProxyType(values), notes=MappingProxyType(notes))
-    if stamp is not None:
-        _VALUES_CACHE[key] = out
+        tool = _read(root, "tool.yaml")
+        _check_operator(out, tool.name, _values(tool, "values", QUANTITIES["tool.yaml"]["values"])["mass"])
     return out
 
 
-def _check_operator(name: str, v: Mapping[str, float], root: Path) -> None:
+def _values_file(f: _File, fname: str) -> ValuesFile:
+    """A checked plain data file ``fname`` (of :data:`schema.VALUE_FILES`) in SI, with its notes."""
+    values = {sec: MappingProxyType(_values(f, sec, spec)) for sec, spec in QUANTITIES[fname].items()}
+    notes = {sec: MappingProxyType({q.attr: (getattr(getattr(f.model, sec), k).note or "")
+                                    for k, q in spec.items()})
+             for sec, spec in QUANTITIES[fname].items()}
+    return ValuesFile(name=f.name, source=" ".join(f.model.source.split()),
+                      values=MappingProxyType(values), notes=MappingProxyType(notes))
+
+
+def _check_operator(operator: ValuesFile, tool_name: str, tool_mass: float) -> None:
     """``operator.yaml``'s battery is part of the tool: its mass lies below the tool's (``tool.yaml``)."""
-    tool = _read(root, "tool.yaml")
-    mass = _values(tool, "values", QUANTITIES["tool.yaml"]["values"])["mass"]
-    _require(v["battery_mass"] < mass,
-             f"{name}: values.battery_mass: {v['battery_mass']:g} kg must lie below the tool's mass,"
-             f" {tool.name}: values.mass = {mass:g} kg (the battery is part of the tool)")
+    v = operator.section("values")
+    _require(v["battery_mass"] < tool_mass,
+             f"{operator.name}: values.battery_mass: {v['battery_mass']:g} kg must lie below the tool's mass,"
+             f" {tool_name}: values.mass = {tool_mass:g} kg (the battery is part of the tool)")
 
 
 _FILES = ("course.yaml", "drivetrain.yaml", "screw.yaml", "battery.yaml", "tool.yaml",
-          "tasks.yaml", "report_results.yaml", "materials.yaml")
+          "tasks.yaml", "report_results.yaml", "materials.yaml", "drive.yaml", "operator.yaml", "joints.yaml")
 
 
 def load_parameters(variant: str | None = None, data_dir: Path | str | None = None) -> Parameters:
@@ -988,8 +1021,11 @@ def load_parameters(variant: str | None = None, data_dir: Path | str | None = No
     battery = BatteryParams(**blocks["battery.yaml"])
     _check_battery(files["battery.yaml"].name, battery)
     tasks, derived = _load_tasks(files["tasks.yaml"], motor, tool)
+    drive, operator, joints = (_values_file(files[f], f) for f in ("drive.yaml", "operator.yaml", "joints.yaml"))
+    _check_operator(operator, files["tool.yaml"].name, tool.mass)
+    program = _default_program(root, joints)
     sources = {fname: " ".join(f.model.source.split()) for fname, f in files.items()
-               if fname not in ("report_results.yaml", "course.yaml")}
+               if fname not in ("report_results.yaml", "course.yaml", "drive.yaml", "operator.yaml", "joints.yaml")}
     sources[f"motors/{series}.yaml"] = " ".join(motor_file.model.source.split())
     return Parameters(
         motor=motor,
@@ -1004,7 +1040,26 @@ def load_parameters(variant: str | None = None, data_dir: Path | str | None = No
         derived=derived,
         report_motor=_report_motor(files["course.yaml"], root, series, motor_file),
         materials=MaterialParams(**blocks["materials.yaml"]),
+        drive=drive,
+        operator=operator,
+        joints=joints,
+        program=program,
     )
+
+
+def _default_program(root: Path, joints: ValuesFile):
+    """The default program, read and checked; the ISO joints' prevailing torque lies below its target."""
+    from .programs import DEFAULT_PROGRAM_FILE, read_program  # programs builds on this module
+
+    prog = read_program(root / DEFAULT_PROGRAM_FILE)
+    target = prog.final.target_torque
+    for key in ("hard", "soft"):
+        prevailing = joints.section(key)["prevailing_torque"]
+        _require(target is not None and prevailing < target,
+                 f"{joints.name}: {key}.prevailing_torque: {prevailing:.4g} N m must lie below the default"
+                 f" program's target torque, {prog.file}: steps[{len(prog.steps) - 1}].target_torque ="
+                 f" {target if target is None else format(target, '.4g')} N m (check both values and their units)")
+    return prog
 
 
 # -- thread_M8.yaml: the bolt of notebook 15 (VDI 2230) -------------------------------

@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, StringConstrai
 from .units import MAX_UNIT_LENGTH
 
 __all__ = ["ParameterError", "Quantity", "QUANTITIES", "VALUE_FILES", "PROGRAM_QUANTITIES", "KINDS", "MAX_FILE_BYTES", "MAX_NODES",
-           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "validate", "short",
+           "MAX_DEPTH", "MAX_TEXT", "display_name", "read_yaml", "read_yaml_printed", "validate", "validate_model", "short",
            "MOTOR_FILE", "MOTOR_REQUIRED_ROWS", "MOTOR_NAME_PATTERN", "shown"]
 
 #: Largest data file read, in bytes.
@@ -196,6 +196,16 @@ def _read_bytes(path: Path, name: str) -> bytes:
 def read_yaml(path: Path | str) -> dict:
     """Read one data file into plain Python data, within the resource limits.
 
+    Parameters
+    ----------
+    path : path
+        The YAML file.
+
+    Returns
+    -------
+    dict
+        The document's top-level mapping.
+
     Raises
     ------
     ParameterError
@@ -203,12 +213,53 @@ def read_yaml(path: Path | str) -> dict:
         YAML, a Python tag, duplicate keys, too deep, too many nodes, or not
         a mapping at the top.  The message names the file.
     """
-    path = Path(path)
+    return _read_document(Path(path), printed=False)[0]
+
+
+def read_yaml_printed(path: Path | str) -> tuple[dict, dict]:
+    """Read one data file as data and as printed text, from one read and one parse.
+
+    The second document has the shape of the first, with every scalar
+    replaced by its text as the file prints it (``1.10`` stays ``"1.10"``,
+    ``9650`` stays ``"9650"``): what the printed precision of a value is
+    read from (:func:`.precision.printed_half_unit`).  The keys are the
+    data's.  The same limits and refusals as :func:`read_yaml`.
+
+    Parameters
+    ----------
+    path : path
+        The YAML file.
+
+    Returns
+    -------
+    tuple of dict
+        ``(data, printed)``.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`read_yaml`.
+    """
+    return _read_document(Path(path), printed=True)
+
+
+def _printed(loader: _Loader, node: yaml.Node):
+    """The document of ``node`` (already constructed, so merge keys are flattened) with scalars as text."""
+    if isinstance(node, yaml.MappingNode):
+        return {loader.construct_object(k, deep=True): _printed(loader, v) for k, v in node.value}
+    if isinstance(node, yaml.SequenceNode):
+        return [_printed(loader, v) for v in node.value]
+    return node.value
+
+
+def _read_document(path: Path, printed: bool) -> tuple[dict, dict | None]:
     name = display_name(path)
     text = _decode(_read_bytes(path, name), name)
     loader = _Loader(text)
     try:
-        doc = loader.get_single_data()
+        node = loader.get_single_node()
+        doc = loader.construct_document(node) if node is not None else None
+        text_doc = _printed(loader, node) if printed and isinstance(doc, dict) else None
     except _LimitError as exc:
         raise ParameterError(f"{name}: {exc}") from None
     except yaml.constructor.ConstructorError as exc:
@@ -230,7 +281,7 @@ def read_yaml(path: Path | str) -> dict:
         loader.dispose()
     if not isinstance(doc, dict):
         raise ParameterError(f"{name}: expected a mapping at the top level, got {type(doc).__name__}")
-    return doc
+    return doc, text_doc
 
 
 # -- the one table of quantities ----------------------------------------------
@@ -554,7 +605,9 @@ PROGRAM_QUANTITIES: dict[str, dict[str, Quantity]] = {
              "yield_ratio": _pos("yield_ratio", "", hi=1.0, hi_open=True),
              "torque_limit": _pos("torque_limit", "N*m"),
              "angle_min": _zero_ok("angle_min", "rad"),
-             "angle_max": _pos("angle_max", "rad")},
+             "angle_max": _pos("angle_max", "rad"),
+             "torque_min": _pos("torque_min", "N*m"),      # the final step's torque window
+             "torque_max": _pos("torque_max", "N*m")},
 }
 
 
@@ -713,23 +766,72 @@ def _what(err: dict) -> str:
     return " ".join(f"{err['msg']}, got {short(raw)}".split())
 
 
-def validate(fname: str, doc: dict, name: str) -> BaseModel:
-    """Check ``doc`` (the contents of data file ``fname``) against its declared model.
+def validate_model(model: type[BaseModel], doc: Any, name: str, entry_value: bool = True) -> BaseModel:
+    """Check ``doc`` against a pydantic ``model``; the first problem as a one-line :class:`ParameterError`.
 
-    ``name`` is how messages name the file.  The first problem raises a
-    one-line :class:`ParameterError`.
+    The one translation of pydantic's errors into the workbook's messages
+    (``file: key.path: what is wrong``), for the declared files of
+    :data:`MODELS` (:func:`validate`) and for any other declared shape, such
+    as a tightening program's.
+
+    Parameters
+    ----------
+    model : type of pydantic.BaseModel
+        The declared shape.
+    doc : object
+        The document read (:func:`read_yaml`).
+    name : str
+        How messages name the file.
+    entry_value : bool
+        Name a ``{value, unit}`` entry by its key (``values.pitch``, not
+        ``values.pitch.value``); default ``True``.
+
+    Returns
+    -------
+    pydantic.BaseModel
+        The validated document.
+
+    Raises
+    ------
+    ParameterError
+        ``name: where: what``, for the first problem pydantic finds.
     """
     try:
-        return MODELS[fname].model_validate(doc)
+        return model.model_validate(doc)
     except ValidationError as exc:
         err = exc.errors(include_url=False)[0]
-        where = _loc(err["loc"], entry_value=fname != "report_results.yaml")
+        where = _loc(err["loc"], entry_value=entry_value)
         where = f"{where}: " if where else ""
         what = _what(err)
         loc = err["loc"]
-        if fname == MOTOR_FILE and err["type"] == "missing" and len(loc) == 2 and loc[0] == "rows":
+        if model is MODELS.get(MOTOR_FILE) and err["type"] == "missing" and len(loc) == 2 and loc[0] == "rows":
             what = f"missing row (the workbook needs it: {MOTOR_REQUIRED_ROWS.get(loc[1], 'see TEMPLATE.yaml')})"
         raise ParameterError(f"{name}: {where}{what}") from None
+
+
+def validate(fname: str, doc: dict, name: str) -> BaseModel:
+    """Check ``doc`` (the contents of data file ``fname``) against its declared model.
+
+    Parameters
+    ----------
+    fname : str
+        The file's key in :data:`MODELS` (``"tool.yaml"``, :data:`MOTOR_FILE`).
+    doc : dict
+        Its contents (:func:`read_yaml`).
+    name : str
+        How messages name the file.
+
+    Returns
+    -------
+    pydantic.BaseModel
+        The validated document.
+
+    Raises
+    ------
+    ParameterError
+        One line, for the first problem.
+    """
+    return validate_model(MODELS[fname], doc, name, entry_value=fname != "report_results.yaml")
 
 
 def is_finite(x: float) -> bool:

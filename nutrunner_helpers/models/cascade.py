@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..loading.parameters import Parameters, load_values
+from ..loading.parameters import Parameters
 from .drivetrain import gear_ratio
 
 __all__ = ["CascadeTuning", "tuning", "current_loop_tf", "speed_loop_tfs", "phase_margin_so",
@@ -95,7 +95,7 @@ def tuning(params: Parameters, n: float | None = None, t_sigma: float | None = N
     u_max : float, optional
         Supply [V] (default: the tasks' voltage limit, the winding's U_N).
     """
-    drive = load_values("drive.yaml", params.data_dir).section("values")
+    drive = params.drive.section("values")
     m, d = params.motor, params.drivetrain
     n = gear_ratio(params) if n is None else float(n)
     t_sigma = drive["small_delay_periods"] / drive["f_switch"] if t_sigma is None else float(t_sigma)

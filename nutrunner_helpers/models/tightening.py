@@ -43,7 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..loading.parameters import Parameters, load_values
+from ..loading.parameters import Parameters
 from ..solver import hybrid
 from .cascade import CascadeTuning, tuning as cascade_tuning
 from .program import (
@@ -91,15 +91,30 @@ class ToolBody:
 
 
 def tool_body(params: Parameters, rigid: bool = False) -> ToolBody:
-    """The body's inertia and the hand's spring and damper from ``data/operator.yaml``.
+    """The body's inertia and the hand's spring and damper (``data/operator.yaml``, loaded in ``params``).
 
-    ``rigid=True``: the same body held rigidly (``ToolBody.fixed``), the hand's
-    compliance taken out; the tool a fixture holds, or the limit of a very stiff grip.
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters: ``params.operator`` (the battery's and the
+        hand's masses and radii, the hand's stiffness and damping) and the
+        tool's mass; :func:`load_parameters` has checked that the battery is
+        lighter than the tool.
+    rigid : bool
+        The same body held rigidly (``ToolBody.fixed``), the hand's
+        compliance taken out: the tool a fixture holds, or the limit of a very
+        stiff grip.
+
+    Returns
+    -------
+    ToolBody
+        Inertias [kg m^2], the hand's stiffness [N m/rad] and damping [N m s/rad] at the grip.
     """
-    o = load_values("operator.yaml", params.data_dir).section("values")
+    o = params.operator.section("values")
     m_rest = params.tool.mass - o["battery_mass"]
-    if m_rest <= 0:
-        raise ValueError("operator.yaml: battery_mass must lie below the tool's mass (tool.yaml)")
+    if m_rest <= 0:                  # load_parameters refuses it; a tool changed after loading may not
+        raise ValueError(f"tool_body: the battery ({o['battery_mass']:g} kg, operator.yaml) must be lighter"
+                         f" than the tool ({params.tool.mass:g} kg, tool.yaml)")
     jb = o["battery_mass"] * o["battery_radius"] ** 2
     jr = m_rest * o["rest_radius"] ** 2
     jh = o["hand_mass"] * o["grip_radius"] ** 2
@@ -654,7 +669,12 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     method : str
         ``"exact"`` or a ``solve_ivp`` method (``"Radau"``) for the reference.
     """
-    prog = program if isinstance(program, Program) else load_program(program, params=params)
+    if isinstance(program, Program):
+        prog = program
+    elif program is None:
+        prog = load_program(params=params)                 # params.program: nothing is read
+    else:
+        prog = load_program(program, params=params)        # a program file the caller names
     changes = {}
     if final_speed is not None:
         changes["speed"] = float(final_speed)

@@ -439,7 +439,7 @@ def strategy_programs(params, cap, bolt, program=None) -> dict:
         ``cap.m8["yield_ratio"]`` of its value when armed, armed halfway to
         the nominal joint's yield angle, started at head contact.
     """
-    prog = load_program() if program is None else program
+    prog = load_program(params=params) if program is None else program
     fr = cap.friction
     t, g = bolt.thread, bolt.grade
     T_A = float(V.tightening_torque(t, g, fr["thread_min"], fr["head_min"], bolt.nu))
@@ -544,7 +544,7 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     if joint not in ("hard", "soft"):
         raise ValueError(f"joint must be 'hard' or 'soft' (an ISO 5393 test joint), got {joint!r}"
                          if joint in JOINTS else f"unknown joint {joint!r}; choose hard or soft")
-    prog = load_program() if program is None else program
+    prog = load_program(params=params) if program is None else program
     n = cap.study["tightenings_per_joint"] if n is None else n
     draws = draw(cap, n, seed)
     target = prog.final.target_torque

@@ -22,7 +22,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..loading.parameters import Parameters, load_parameters
+from ..loading.parameters import Parameters
 from ..loading.units import convert, to_si
 from ..models import motor as _motor
 from ..models.simulation import SimulationError
@@ -391,15 +391,19 @@ def row_result(params: Parameters, key: str, value_si: float | None = None,
                 note=" ".join(note.split()))
 
 
-def report_rows(params: Parameters | None = None) -> list[dict]:
+def report_rows(params: Parameters) -> list[dict]:
     """One row per report result: workbook value, report value, status, note.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`load_parameters`).
 
     Values are in each result's display unit.  ``status`` is ``reproduced``
     (within the report's printed precision or the stated tolerance),
     ``differs`` (with the physical explanation in ``note``) or ``not
     computed`` (with the reason in ``note``).
     """
-    params = params or load_parameters()
     return [row_result(params, key) for key in params.report]
 
 

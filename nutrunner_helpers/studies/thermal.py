@@ -231,34 +231,37 @@ def rated_point_premise(params) -> str | None:
 RATED_POINT_INPUTS = ("R", "R_th1", "R_th2", "I_N", "C0", "Cv", "n_N")
 
 
-def printed_half_units(motor, attrs=RATED_POINT_INPUTS, data_dir=None) -> dict:
+def printed_half_units(motor, attrs=RATED_POINT_INPUTS) -> dict:
     """Half a unit of the last printed digit of each datasheet row ``attrs`` [SI], by attribute.
 
-    The printed precision is read from the motor's file as text (``0.22`` Ω
-    gives 0.005 Ω, ``1175`` s gives 0.5 s, ``2.4e-4`` gives 0.05e-4), so a
-    trailing zero the sheet prints counts; the value is converted to SI with
-    the row's unit.  This is the tolerance a check against the sheet may take
-    from its own digits.
+    The loader reads the precision from the motor's file as text
+    (``MotorParams.half_units``: ``0.22`` Ω gives 0.005 Ω, ``1175`` s gives
+    0.5 s, ``2.4e-4`` gives 0.05e-4), so a trailing zero the sheet prints
+    counts.  This is the tolerance a check against the sheet may take from
+    its own digits.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The loaded winding (``params.motor``).
+    attrs : sequence of str
+        Attributes of ``MotorParams`` (default: the inputs of :func:`rated_point`).
+
+    Returns
+    -------
+    dict
+        ``{attr: half unit [SI unit of attr]}``.
+
+    Raises
+    ------
+    KeyError
+        A row the sheet does not print (or a motor not built by the loader), named.
     """
-    import yaml
-
-    from ..loading.parameters import DATA_DIR
-    from ..loading.schema import MOTOR_FILE, QUANTITIES
-    from ..loading.units import to_si
-
-    root = DATA_DIR if data_dir is None else data_dir
-    with open(f"{root}/motors/{motor.series}.yaml", encoding="utf-8") as f:
-        rows = yaml.load(f, Loader=yaml.BaseLoader)["rows"]      # every scalar as its printed text
-    by_attr = {q.attr: (key, q.si_unit) for key, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
-    out = {}
-    for attr in attrs:
-        key, si_unit = by_attr[attr]
-        text = rows[key]["values"][motor.variant].strip().lower()
-        mantissa, _, exponent = text.partition("e")
-        decimals = len(mantissa.partition(".")[2])
-        half = 0.5 * 10.0 ** (int(exponent or 0) - decimals)
-        out[attr] = float(to_si(half, rows[key]["unit"], si_unit))
-    return out
+    missing = [a for a in attrs if a not in motor.half_units]
+    if missing:
+        raise KeyError(f"printed_half_units: {motor.name} has no printed precision for {', '.join(missing)}"
+                       " (a row its sheet does not print, or a MotorParams not built by load_parameters)")
+    return {attr: motor.half_units[attr] for attr in attrs}
 
 
 def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: float | None = None,
