@@ -33,7 +33,7 @@ _LAYER_OF = {
     **dict.fromkeys(["piecewise", "hybrid"], "solver"),
     **dict.fromkeys(["motor", "drivetrain", "screw", "pi", "cascade", "tightening", "vdi2230", "battery",
                      "energy", "symbolic", "program", "simulation"], "models"),
-    **dict.fromkeys(["tasks", "report", "capability", "workshift", "metrics", "thermal"], "studies"),
+    **dict.fromkeys(["tasks", "report", "capability", "workshift", "metrics", "thermal", "sweep"], "studies"),
     **dict.fromkeys(["plots", "widgets", "bolt_view", "heat_view", "tightening_views", "tuning_maps",
                      "diagrams"], "views"),
     **dict.fromkeys(["checks", "exercises", "exercises_bolt", "exercises_capability", "exercises_cascade",

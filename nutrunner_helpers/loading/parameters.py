@@ -81,12 +81,41 @@ OPTIONAL_MOTOR_ROWS = frozenset({"thermal_resistance_winding_housing", "thermal_
                                  "winding_temperature_max", "ambient_temperature",
                                  "thermal_resistance_reduction_rated"})
 
+def _thaw(value: Any) -> Any:
+    """A read-only mapping (and those inside it) as plain dicts, for pickling."""
+    if isinstance(value, MappingProxyType):
+        return {k: _thaw(v) for k, v in value.items()}
+    return value
+
+
+def _freeze(value: Any) -> Any:
+    """The inverse of :func:`_thaw`: plain dicts as read-only mappings again."""
+    if isinstance(value, dict):
+        return MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    return value
+
+
+def _rebuild(cls: type, values: dict) -> Any:
+    return cls(**{k: _freeze(v) for k, v in values.items()})
+
+
+class _Pickles:
+    """A frozen dataclass whose read-only mappings (``MappingProxyType``, which does not pickle) travel
+    as dicts and are read-only again when unpickled: so that parameter objects reach a process pool or
+    a cluster's workers (:mod:`nutrunner_helpers.studies.sweep`)."""
+
+    def __reduce__(self):
+        from dataclasses import fields
+
+        return _rebuild, (type(self), {f.name: _thaw(getattr(self, f.name)) for f in fields(self)})
+
+
 # Attribute and SI unit of each datasheet row (from the one table in schema.py).
 _MOTOR_ROWS = {key: (q.attr, q.si_unit) for key, q in QUANTITIES[MOTOR_FILE]["rows"].items()}
 
 
 @dataclass(frozen=True)
-class MotorParams:
+class MotorParams(_Pickles):
     """One winding of a motor datasheet (``data/motors/SERIES.yaml``), in SI.
 
     Attributes (all floats): ``U_N`` [V], ``R`` [ohm], ``eta_max`` [-],
@@ -258,7 +287,7 @@ class ReportResult:
 
 
 @dataclass(frozen=True)
-class Parameters:
+class Parameters(_Pickles):
     """Everything ``data/`` holds, for one motor variant, in SI floats."""
 
     motor: MotorParams
@@ -901,7 +930,7 @@ def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, Repo
 
 
 @dataclass(frozen=True)
-class ValuesFile:
+class ValuesFile(_Pickles):
     """A plain data file (:data:`schema.VALUE_FILES`) in SI floats.
 
     ``values[section][attr]`` is the SI value; ``notes[section][attr]`` the
@@ -1103,7 +1132,7 @@ class BoltResilience:
 
 
 @dataclass(frozen=True)
-class BoltParams:
+class BoltParams(_Pickles):
     """Everything ``thread_M8.yaml`` holds, in SI floats; ``nu`` is the assembly
     utilisation [-]; ``published`` maps each published value's key to SI."""
 
@@ -1160,7 +1189,7 @@ __all__ += ["CapabilityParams", "load_capability"]
 
 
 @dataclass(frozen=True)
-class CapabilityParams:
+class CapabilityParams(_Pickles):
     """The Monte-Carlo capability study, in SI.
 
     ``friction``: ``thread_mean``, ``thread_std``, ``thread_min``, ``thread_max``

@@ -42,6 +42,7 @@ from scipy.special import ndtr, ndtri
 from ..models import vdi2230 as V
 from ..models.program import JOINTS, Joint, load_joint, load_program
 from ..models.tightening import tighten
+from .sweep import Executor, map_runs, process_pool
 from .tasks import SearchError
 
 __all__ = ["CLI_N_MAX", "N_MAX", "Draw", "Draws", "draw", "nominal_draw", "run", "Capability", "capability", "tightening_factor",
@@ -160,61 +161,53 @@ def draw(cap, n: int, seed: int) -> Draws:
     )
 
 
-_JOB: tuple | None = None          # (run_one, draws) of the pool being run, read by forked workers
-
-
-def _run_chunk(indices) -> list:
-    run_one, draws = _JOB
-    return [dict(run_one(draws[k])) for k in indices]
-
-
-def _fork_available() -> bool:
-    import multiprocessing as mp
-
-    return "fork" in mp.get_all_start_methods()
-
-
-def run(run_one: Callable[[Draw], Mapping], draws: Draws,
-        progress: Callable[[int], None] | None = None, workers: int = 1) -> dict[str, np.ndarray]:
+def run(run_one: Callable[[Draw], Mapping], draws: Draws, progress: Callable[[int], None] | None = None,
+        workers: int = 1, executor: Executor | None = None) -> dict[str, np.ndarray]:
     """Run ``run_one`` on every draw; the results stacked, one array per key.
 
-    ``run_one(draw)`` returns a mapping of numbers (or bools, or text); every
-    call must return the same keys.  ``progress(k)`` is called after each
-    ``k`` tightenings done: after every tightening (``k = 1``), in this
-    process or in the workers alike.  The draws' own arrays are added as ``mu_G``,
-    ``mu_K``, ``delay``, ``gain``.
+    Each draw's result depends on the draw alone, so the arrays are the same,
+    in the same order, wherever the draws run: in this process, in a process
+    pool, or on a cluster.
 
-    ``workers > 1`` runs the draws in that many forked processes (where the
-    platform forks; else in this one).  Each draw's result depends on the
-    draw alone, so the arrays are the same, in the same order, whatever
-    ``workers`` is.
+    Parameters
+    ----------
+    run_one : callable
+        ``run_one(draw)`` returns a mapping of numbers (or bools, or text);
+        every call must return the same keys.  To run in other processes it
+        must pickle (as :class:`TighteningRun` and :func:`closed_form_run_one`'s do).
+    draws : Draws
+        The random inputs (:func:`draw`); their own arrays are added to the
+        result as ``mu_G``, ``mu_K``, ``delay``, ``gain``.
+    progress : callable, optional
+        ``progress(k)`` after each ``k`` tightenings done: after every
+        tightening (``k = 1``), wherever it ran.
+    workers : int
+        Without an ``executor``: ``workers > 1`` runs the draws in a pool of
+        that many processes (:func:`sweep.process_pool`, forked where the
+        platform forks), when there are at least two draws per worker; else in
+        this process.  Ignored when an ``executor`` is given.
+    executor : concurrent.futures.Executor, optional
+        Runs one task per draw, e.g. a ``ProcessPoolExecutor``, a
+        ``ThreadPoolExecutor`` or a ``dask.distributed`` client's
+        ``client.get_executor()`` (a department's cluster).  The caller owns it
+        (it is not shut down here).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        One array per key of ``run_one``'s mapping, in the order of the draws.
     """
-    global _JOB
     n = len(draws)
     workers = check_count(workers, "workers", least=1)
-    if workers > 1 and n >= 2 * workers and _fork_available():
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        rows: list = [None] * n
-        chunks = [[k] for k in range(n)]     # one tightening per task: progress per tightening
-        _JOB = (run_one, draws)
-        try:
-            with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-                futures = {pool.submit(_run_chunk, c): c for c in chunks}
-                for f in as_completed(futures):
-                    for k, row in zip(futures[f], f.result()):
-                        rows[k] = row
-                    if progress is not None:
-                        progress(len(futures[f]))
-        finally:
-            _JOB = None
+    items = list(draws)
+    if executor is not None:
+        rows = map_runs(run_one, items, executor, progress)
+    elif workers > 1 and n >= 2 * workers:
+        with process_pool(workers) as pool:
+            rows = map_runs(run_one, items, pool, progress)
     else:
-        rows = []
-        for d in draws:
-            rows.append(dict(run_one(d)))
-            if progress is not None:
-                progress(1)
+        rows = map_runs(run_one, items, None, progress)
+    rows = [dict(row) for row in rows]
     if not rows:
         raise ValueError("no draws to run")
     keys = list(rows[0])
@@ -331,12 +324,21 @@ def closed_form_run_one(target: float, rate: float, speed: float) -> Callable[[D
     if not (target > 0 and rate > 0 and speed > 0):
         raise ValueError(f"closed form: target, rate and speed must be positive, got {target!r},"
                          f" {rate!r}, {speed!r}")
+    return _ClosedForm(float(target), float(rate), float(speed))
 
-    def run_one(d: Draw) -> dict:
-        shutoff = target / d.gain
-        return {"shutoff_torque": shutoff, "final_torque": shutoff + rate * speed * d.delay,
-                "final_angle": shutoff / rate + speed * d.delay}
-    return run_one
+
+@dataclass(frozen=True)
+class _ClosedForm:
+    """:func:`closed_form_run_one`'s tightening (a class, so that it pickles for a process pool or a cluster)."""
+
+    target: float
+    rate: float
+    speed: float
+
+    def __call__(self, d: Draw) -> dict:
+        shutoff = self.target / d.gain
+        return {"shutoff_torque": shutoff, "final_torque": shutoff + self.rate * self.speed * d.delay,
+                "final_angle": shutoff / self.rate + self.speed * d.delay}
 
 
 # -- the M8 joint from VDI 2230, and the three strategies ------------------------------
@@ -526,12 +528,35 @@ def iso_joint_of(params, cap, bolt, name: str, target_torque: float):
     factor over the mean's (:func:`_friction_scale`): the test joint's
     friction scatters as a bolt's does.
     """
-    base = load_joint(params, name, target_torque=target_torque)
-    return lambda d: replace(base, friction_rate=base.friction_rate * _friction_scale(bolt, cap, d))
+    return _IsoJointOf(load_joint(params, name, target_torque=target_torque), bolt, cap)
+
+
+@dataclass(frozen=True)
+class _IsoJointOf:
+    """:func:`iso_joint_of`'s ``joint_of`` (a class, so that it pickles for a process pool or a cluster)."""
+
+    base: Joint
+    bolt: object
+    cap: object
+
+    def __call__(self, d: Draw) -> Joint:
+        return replace(self.base, friction_rate=self.base.friction_rate * _friction_scale(self.bolt, self.cap, d))
+
+
+@dataclass(frozen=True)
+class _M8JointOf:
+    """The random M8 joint of a draw (:func:`m8_joint`), picklable."""
+
+    params: object
+    bolt: object
+    base: Joint
+
+    def __call__(self, d: Draw) -> BoltJoint:
+        return m8_joint(self.params, self.bolt, d.mu_G, d.mu_K, self.base)
 
 
 def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None, seed: int = 1,
-                   program=None, progress=None, workers: int = 1) -> dict:
+                   program=None, progress=None, workers: int = 1, executor: Executor | None = None) -> dict:
     """The capability test on an ISO 5393 joint: ``n`` tightenings with the default program's final step.
 
     Started at head contact (``from_snug``), to the final step's target.
@@ -549,7 +574,7 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     draws = draw(cap, n, seed)
     target = prog.final.target_torque
     runner = TighteningRun(params, prog, iso_joint_of(params, cap, bolt, joint, target), from_snug=True)
-    runs = run(runner, draws, progress=progress, workers=workers)
+    runs = run(runner, draws, progress=progress, workers=workers, executor=executor)
     tol, req = cap.requirement["torque_tolerance"], cap.requirement
     c = capability(runs["peak_torque"], target * (1 - tol), target * (1 + tol), req["cm_min"],
                    req["cmk_min"], what=f"{joint} joint")
@@ -558,7 +583,7 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
 
 
 def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, program=None,
-                   progress=None, workers: int = 1) -> dict:
+                   progress=None, workers: int = 1, executor: Executor | None = None) -> dict:
     """The three strategies (:func:`strategy_programs`) on the same ``n`` random M8 joints.
 
     Returns ``{"draws": Draws, name: {...}}`` where each strategy's dict has
@@ -569,13 +594,12 @@ def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, progr
     """
     n = cap.study["notebook_joints"] if n is None else n
     draws = draw(cap, n, seed)
-    base = load_joint(params, "m8")
-    joint_of = lambda d: m8_joint(params, bolt, d.mu_G, d.mu_K, base)       # noqa: E731
+    joint_of = _M8JointOf(params, bolt, load_joint(params, "m8"))
     out = {"draws": draws}
     F_min = cap.requirement["min_preload"]
     for name, (prog, from_snug) in strategy_programs(params, cap, bolt, program).items():
         runs = run(TighteningRun(params, prog, joint_of, from_snug), draws, progress=progress,
-                   workers=workers)
+                   workers=workers, executor=executor)
         F = runs["preload"]
         out[name] = {"program": prog, "runs": runs, "alpha_A": tightening_factor(F),
                      "beyond_yield": float(np.mean(runs["beyond_yield"])),

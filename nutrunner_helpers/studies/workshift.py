@@ -8,6 +8,7 @@ the final clamping of section 10.3) from an ideal supply or from the pack of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from scipy.optimize import brentq
@@ -15,6 +16,7 @@ from scipy.optimize import brentq
 from ..models import battery as _bat
 from ..models.energy import cycle_energy
 from . import thermal as _th
+from .sweep import map_runs
 from .tasks import SearchError, final_tightening, run_failure, rundown_pi
 
 __all__ = ["Tightening", "tightening", "cascade_tightening", "battery_current_of", "report_pulse", "heat_network", "per_charge",
@@ -178,7 +180,7 @@ def _runner(controller: str):
     raise ValueError(f"controller must be 'report' or 'cascade', got {controller!r}")
 
 
-def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dict:
+def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report", executor=None) -> dict:
     """Tightenings per charge three ways.
 
     ``eq55``: the report's eq. (55), ``U C / (2 E_clamping)`` (``U`` the motor's supply,
@@ -195,6 +197,20 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
 
     Returns the three counts, ``soc_stop``, ``stop_reason``, and the per-point
     arrays ``socs``, ``charge``, ``chemical``, ``loss``, ``motor``, ``reached``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    pk : battery.Pack
+        The pack (:func:`battery.pack`).
+    socs : sequence of float
+        States of charge [-] (0..1) at which a tightening is simulated.
+    controller : str
+        ``"report"`` or ``"cascade"``.
+    executor : concurrent.futures.Executor, optional
+        Runs the tightenings at the states of charge (:func:`sweep.map_runs`;
+        default ``None``: in this process).  The numbers do not depend on it.
     """
     run = _runner(controller)
     ideal = run(params)
@@ -207,7 +223,7 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report") -> dic
     else:                                         # one run: eq. (55) has no clamping phase of its own
         n55, n_ideal = np.nan, stored / ideal.motor
     socs = np.sort(np.asarray(socs, float))[::-1]
-    runs = [run(params, pk, s) for s in socs]
+    runs = map_runs(partial(run, params, pk), socs, executor)
     for s, r in zip(socs, runs):
         if failure(r):
             raise SearchError(f"per_charge ({controller}): the run at {100 * s:.4g} % charge ended '{failure(r)}';"
