@@ -32,8 +32,8 @@ def printed_half_unit(printed: str | int | float, whole_zeros_significant: bool 
     printed : str or int or float
         The number as printed: best its text (``"1.10"``), which keeps every
         digit; a number is read through ``repr`` (``1.1``: a trailing zero
-        that YAML dropped is lost; ``170.0`` keeps its ``.0``).  In the
-        source's own unit.
+        that YAML dropped is lost; ``170.0`` keeps its ``.0``)
+        [the source's own unit].
     whole_zeros_significant : bool
         Whether the trailing zeros of a whole number (no point, no exponent)
         are significant digits (default ``False``, the usual convention).
