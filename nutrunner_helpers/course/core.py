@@ -90,7 +90,15 @@ class Mistake:
 
 # -- input validation -----------------------------------------------------------
 def missing(answer, what: str = "your answer") -> Answer | None:
-    """The message for an answer that is not one finite real number, else None."""
+    """The message for an answer that is not one finite real number, else None.
+
+    Parameters
+    ----------
+    answer : object
+        What the student gave.
+    what : str
+        How the message names it.
+    """
     if answer is None:
         return Answer(False, f"no answer in {what} yet: replace None with your value.", answered=False)
     if isinstance(answer, (bool, np.bool_)):
@@ -127,7 +135,15 @@ def missing(answer, what: str = "your answer") -> Answer | None:
 
 
 def first_missing(*answers, names=None) -> Answer | None:
-    """The message for the first answer that is not a usable number, if any."""
+    """The message for the first answer that is not a usable number, if any.
+
+    Parameters
+    ----------
+    *answers : object
+        What the student gave, in order.
+    names : list of str, optional
+        How the messages name them; default "value 1", "value 2", ...
+    """
     names = names or [f"value {k + 1}" for k in range(len(answers))]
     for a, name in zip(answers, names):
         miss = missing(a, name)
@@ -138,7 +154,15 @@ def first_missing(*answers, names=None) -> Answer | None:
 
 # -- tolerances and messages ----------------------------------------------------
 def rounding_tol(expected: float, digits: int = SIG_DIGITS) -> float:
-    """Half a unit in the ``digits``-th significant digit of ``expected``, relative."""
+    """Half a unit in the ``digits``-th significant digit of ``expected``, relative.
+
+    Parameters
+    ----------
+    expected : float
+        The right value [any unit].
+    digits : int
+        Significant digits the answer is judged to.
+    """
     if expected == 0 or not math.isfinite(expected):
         return 0.0
     unit = 10.0 ** (math.floor(math.log10(abs(expected))) - (digits - 1))
@@ -150,6 +174,13 @@ def tolerance(expected: float, mistakes=()) -> tuple[float, str]:
 
     Half a unit in the third significant digit, unless a ``tight`` mistake
     lies within four times that: then a quarter of the gap to it.
+
+    Parameters
+    ----------
+    expected : float
+        The right value [any unit].
+    mistakes : sequence of Mistake
+        The named wrong answers.
     """
     tol = rounding_tol(expected)
     why = f"half a unit in the {_ordinal(SIG_DIGITS)} significant digit"
@@ -168,7 +199,13 @@ def _ordinal(k: int) -> str:
 
 
 def unit_slips(expected: float) -> list:
-    """Mistakes by a unit factor; each a :class:`Mistake` that never sets the tolerance."""
+    """Mistakes by a unit factor; each a :class:`Mistake` that never sets the tolerance.
+
+    Parameters
+    ----------
+    expected : float
+        The right value [any unit].
+    """
     slips = []
     for factor, cause in ((2 * math.pi, "a factor 2π: rad/s against rev/s, or rad against turns?"),
                           (60 / (2 * math.pi), "a factor 60/2π: rpm against rad/s?"),
@@ -184,7 +221,17 @@ def unit_slips(expected: float) -> list:
 
 
 def match(a: float, expected: float, mistakes) -> Mistake | None:
-    """The mistake ``a`` matches best, if it matches one."""
+    """The mistake ``a`` matches best, if it matches one.
+
+    Parameters
+    ----------
+    a : float
+        The answer [the unit of ``expected``].
+    expected : float
+        The right value [any unit].
+    mistakes : sequence of Mistake
+        The named wrong answers (values in the same unit).
+    """
     best, best_d = None, math.inf
     for mk in mistakes:
         if mk.abs_window is not None:
@@ -213,7 +260,7 @@ def numeric(answer, expected: float, what: str, unit: str, hint: str, mistakes=(
     answer : object
         What the student gave.
     expected : float
-        The check's own value, in the unit ``unit``.
+        The check's own value [in the unit ``unit``].
     what, unit, hint : str
         The quantity's name, its unit (for the message) and a hint for a wrong answer.
     mistakes : sequence of Mistake
@@ -221,7 +268,7 @@ def numeric(answer, expected: float, what: str, unit: str, hint: str, mistakes=(
     positive : str, optional
         If given, an answer <= 0 is rejected with this reason.
     tol : (float, str), optional
-        Relative tolerance and its reason; default :func:`tolerance`.
+        Relative tolerance [-] and its reason; default :func:`tolerance`.
     """
     miss = missing(answer)
     if miss is not None:
@@ -245,7 +292,13 @@ def numeric(answer, expected: float, what: str, unit: str, hint: str, mistakes=(
 
 
 def never_raises(check):
-    """A check never raises: an unexpected error becomes a NOT YET that says so."""
+    """A check never raises: an unexpected error becomes a NOT YET that says so.
+
+    Parameters
+    ----------
+    check : callable
+        The exercise check to wrap.
+    """
     @functools.wraps(check)
     def wrapper(*args, **kwargs):
         try:

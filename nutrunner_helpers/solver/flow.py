@@ -96,7 +96,15 @@ class Flow:
         self.z = [z0]
 
     def add(self, s: float, z) -> Flow:
-        """Make ``(s, z)`` a known point (an exact sample of the same piece)."""
+        """Make ``(s, z)`` a known point (an exact sample of the same piece).
+
+        Parameters
+        ----------
+        s : float
+            Its time [s] on the piece's axis.
+        z : (N,) ndarray
+            The state there (exact, not an estimate).
+        """
         self.s.append(float(s))
         self.z.append(z)
         return self

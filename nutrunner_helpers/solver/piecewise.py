@@ -211,6 +211,31 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     after ``times[k-1]``; or None.  ``flows``: a dict that receives the
     :class:`~.flow.Flow` of each step looked into, by ``k`` (its points
     include the event's, so the caller gets the state there for free).
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix [1/s].
+    times : (K,) ndarray
+        The samples' times [s].
+    Z : (N, K) ndarray
+        The exact samples.
+    row : (N,) ndarray
+        The event function ``g = row @ z``.
+    direction : int
+        +1: beyond means ``g > 0``; -1: ``g < 0``.
+    on_surface : bool
+        The piece starts on this surface, moving inward.
+    concave_filter : bool
+        Prune dips in every step by the tangent test (not only after the first two).
+    t_limit : float
+        An earlier event's time [s]: nothing after it is searched.
+    early : (taus, Z), optional
+        :func:`log_points` of the piece's start, if the caller has them.
+    floor : float
+        Values of ``g`` up to this [the unit of g] are round-off.
+    flows : dict, optional
+        Receives the :class:`~.flow.Flow` of each step looked into.
     """
     sg = float(direction)
     Mr = row @ M

@@ -572,6 +572,37 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     every tightening of the test that one gain: a systematic error of one
     tool's calibration, which moves the mean and leaves the scatter to the
     friction and the delay.  The other inputs are the same draws either way.
+
+    Parameters
+    ----------
+    params : Parameters
+        The tool (motor, drivetrain, drive, operator), from :func:`load_parameters`.
+    cap : Capability data
+        ``data/capability.yaml`` (:func:`load_capability`): the scatter of the draws and the requirement.
+    bolt : Bolt data or None
+        The bolt (:func:`load_bolt`) whose ISO joints are built; None for the program's joints.
+    joint : str
+        ``"hard"`` or ``"soft"`` (ISO 5393's test joints).
+    n : int, optional
+        Tightenings; default the study's ``tightenings_per_joint``.
+    seed : int
+        Seed of the draws (the same seed gives the same draws).
+    program : Program, optional
+        The tightening program; default the data's default program.
+    progress : callable, optional
+        Progress bar factory (tqdm-like), or None.
+    workers : int
+        Processes of the default pool (1: in this process); ignored with an ``executor``.
+    gain : float, optional
+        The transducer's measured/true torque [-] for every tightening (a systematic error);
+        None draws it per tightening.
+    executor : concurrent.futures.Executor, optional
+        Runs the tightenings (a process pool, a dask client's executor); the results do not depend on it.
+
+    Returns
+    -------
+    dict
+        ``joint``, ``n``, ``seed``, ``target`` [N m], ``capability``, ``runs``, ``nok``.
     """
     if joint not in ("hard", "soft"):
         raise ValueError(f"joint must be 'hard' or 'soft' (an ISO 5393 test joint), got {joint!r}"

@@ -173,6 +173,11 @@ def missing_heat_rows(params) -> tuple[str, ...]:
     Returns the rows' keys as ``data/motors/SERIES.yaml`` names them (e.g.
     ``"thermal_resistance_winding_housing"``), in the template's order; ``()``
     when the heat model (notebook 17) applies.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (their motor's datasheet rows).
     """
     from ..loading.schema import MOTOR_FILE, QUANTITIES
 
@@ -181,7 +186,13 @@ def missing_heat_rows(params) -> tuple[str, ...]:
 
 
 def heat_not_applicable(params) -> str | None:
-    """One line for a student when the heat model cannot run for this motor (rows named), else ``None``."""
+    """One line for a student when the heat model cannot run for this motor (rows named), else ``None``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (their motor's datasheet rows).
+    """
     missing = missing_heat_rows(params)
     if not missing:
         return None

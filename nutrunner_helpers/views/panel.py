@@ -357,7 +357,13 @@ class LivePanel:
         return fig, art
 
     def static_png(self, values: dict | None = None) -> bytes:
-        """PNG bytes of :meth:`static_figure`."""
+        """PNG bytes of :meth:`static_figure`.
+
+        Parameters
+        ----------
+        values : dict, optional
+            The controls' values (units as the sliders show them); the defaults if None.
+        """
         import io
 
         fig, _ = self.static_figure(values)

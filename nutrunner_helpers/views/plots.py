@@ -25,7 +25,13 @@ NOK_COLOUR = "#b42318"
 
 
 def status_colour(ok: bool) -> str:
-    """:data:`OK_COLOUR` when ``ok``, else :data:`NOK_COLOUR`."""
+    """:data:`OK_COLOUR` when ``ok``, else :data:`NOK_COLOUR`.
+
+    Parameters
+    ----------
+    ok : bool
+        Whether the status is ok.
+    """
     return OK_COLOUR if ok else NOK_COLOUR
 
 # signal name -> (quantity, SI unit, default display unit)

@@ -65,7 +65,17 @@ def metrics_readout(metrics: dict, status: str, violations) -> Readout:
 
 
 def metrics_html(metrics: dict, status: str, violations) -> str:
-    """:func:`metrics_readout` as HTML (:func:`~nutrunner_helpers.views.panel.readout_html`)."""
+    """:func:`metrics_readout` as HTML (:func:`~nutrunner_helpers.views.panel.readout_html`).
+
+    Parameters
+    ----------
+    metrics : dict
+        Metrics of a run, SI.
+    status : str
+        The run's status.
+    violations : list of str
+        Limits the traces crossed.
+    """
     return readout_html(metrics_readout(metrics, status, violations))
 
 
