@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import NamedTuple
 
 import numpy as np
@@ -128,18 +129,41 @@ def reflected_inertia(params: Parameters, n: float) -> float:
     return params.drivetrain.J1 * n ** 2 + params.drivetrain.J2
 
 
+class Phase(str, Enum):
+    """Where a tightening is: running a program step, or braking (a ``str``, so JSON-safe)."""
+
+    RUN = "run"
+    BRAKE = "brake"
+
+
 class Mode(NamedTuple):
-    """``step`` index; ``phase`` "run" | "brake"; saturations ``sw`` (current
-    reference) and ``su`` (voltage) in {-1, 0, 1}; ``c`` head contact; ``s``
-    slip of the nut (+1 forward, 0 stuck, -1 back); ``y`` yielded."""
+    """One mode of the tightening: which linear dynamics hold.
+
+    ``step`` the program step's index; ``phase`` a :class:`Phase`;
+    ``current_limit`` the current reference's saturation and ``voltage_limit``
+    the voltage's, each -1 (lower limit), 0 (free) or +1 (upper limit);
+    ``contact`` 1 once the nut's head touches the joint; ``slip`` the nut's
+    motion (+1 forward, 0 stuck, -1 back); ``yielded`` 1 past the bolt's yield
+    point.
+    """
 
     step: int
-    phase: str
-    sw: int
-    su: int
-    c: int
-    s: int
-    y: int
+    phase: Phase
+    current_limit: int
+    voltage_limit: int
+    contact: int
+    slip: int
+    yielded: int
+
+
+#: The events that only switch one flag of the mode: event -> (field, new value).
+_SWITCHES = {
+    "ihi": ("current_limit", 1), "ilo": ("current_limit", -1), "iin": ("current_limit", 0),
+    "uhi": ("voltage_limit", 1), "ulo": ("voltage_limit", -1), "uin": ("voltage_limit", 0),
+    "contact": ("contact", 1), "release": ("contact", 0),
+    "yield": ("yielded", 1), "unyield": ("yielded", 0),
+    "slip_fwd": ("slip", 1), "slip_back": ("slip", -1),
+}
 
 
 def _e(name: str) -> np.ndarray:
@@ -206,9 +230,9 @@ class TighteningModel:
 
     # -- rows of one mode ------------------------------------------------------------
     def _i_sat(self, mode: Mode) -> np.ndarray:
-        if mode.sw == 0:
+        if mode.current_limit == 0:
             return self.iref_u
-        return mode.sw * self.tun.i_max * _ONE
+        return mode.current_limit * self.tun.i_max * _ONE
 
     def _u_rows(self, mode: Mode):
         """Rows of the current PI's output and of the applied command."""
@@ -217,18 +241,18 @@ class TighteningModel:
         u_c = tun.kp_i * e_i + _e("x_i") + m.kE * self.w1r
         if self.short_circuit(mode):
             u_s = np.zeros(N)
-        elif mode.su == 0:
+        elif mode.voltage_limit == 0:
             u_s = u_c
         else:
-            u_s = self.u_top if mode.su > 0 else self.u_bot
+            u_s = self.u_top if mode.voltage_limit > 0 else self.u_bot
         return e_i, u_c, u_s
 
     def short_circuit(self, mode: Mode) -> bool:
-        return mode.phase == "brake" and self.program.brake.mode == "short_circuit"
+        return mode.phase == Phase.BRAKE and self.program.brake.mode == "short_circuit"
 
     def _elastic(self, mode: Mode) -> np.ndarray:
         j = self.joint
-        if mode.y and j.yield_angle is not None:
+        if mode.yielded and j.yield_angle is not None:
             return j.yield_angle * _ONE + j.plastic_ratio * (self.row_a - j.yield_angle * _ONE)
         return self.row_a
 
@@ -236,12 +260,12 @@ class TighteningModel:
         """Joint torque while slipping in direction ``s`` (no damping)."""
         j = self.joint
         row = s * j.prevailing_torque * _ONE
-        if mode.c:
+        if mode.contact:
             row = row + (j.spring_rate + s * j.friction_rate) * self._elastic(mode)
         return row
 
     def step_speed(self, mode: Mode) -> float:
-        if mode.phase == "brake":
+        if mode.phase == Phase.BRAKE:
             return 0.0
         return self.program.steps[mode.step].speed
 
@@ -258,8 +282,8 @@ class TighteningModel:
         M[_I["phi2"]] = _e("omega2")
         M[_I["phi_b"]] = _e("omega_b")
         M[_I["omega1"]] = (m.kM * _e("i") - m.Cv * self.w1r - self.row_tt / n) / d.J1
-        if mode.s != 0:
-            tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
+        if mode.slip != 0:
+            tj = self._joint_row(mode, mode.slip) + self.joint.damping * _e("omega2")
             M[_I["omega2"]] = (self.row_tt - tj) / d.J2
         reaction = self._reaction_row()
         if b.fixed:                     # the fixture takes the reaction: the body stays at rest
@@ -293,8 +317,8 @@ class TighteningModel:
     def _signal_rows(self, mode: Mode) -> dict:
         p, b = self.params, self.body
         e_i, u_c, u_s = self._u_rows(mode)
-        if mode.s != 0:
-            tj = self._joint_row(mode, mode.s) + self.joint.damping * _e("omega2")
+        if mode.slip != 0:
+            tj = self._joint_row(mode, mode.slip) + self.joint.damping * _e("omega2")
         else:
             tj = self.row_tt.copy()                     # stuck: the joint holds the transmission torque
         return {
@@ -322,11 +346,11 @@ class TighteningModel:
         return cache[mode]
 
     def signal_names(self) -> tuple:
-        return tuple(self.signal_rows(Mode(0, "run", 0, 0, 0, 1, 0)))
+        return tuple(self.signal_rows(Mode(0, Phase.RUN, 0, 0, 0, 1, 0)))
 
     def reference_matrix(self) -> np.ndarray:
         """A representative matrix (for the exact read-outs' sub-step)."""
-        return self.matrix(Mode(len(self.program.steps) - 1, "run", 0, 0, 1, 1, 0))
+        return self.matrix(Mode(len(self.program.steps) - 1, Phase.RUN, 0, 0, 1, 1, 0))
 
     def describe(self) -> str:
         return (f"tightening ({self.program.name}, joint {self.joint.name}, final "
@@ -343,39 +367,39 @@ class TighteningModel:
         ev = []
         if not self.short_circuit(mode):
             ei = _HYST * 2 * tun.i_max
-            if mode.sw == 0:
+            if mode.current_limit == 0:
                 ev += [E("ihi", self.iref_u - tun.i_max * _ONE, +1),
                        E("ilo", self.iref_u + tun.i_max * _ONE, -1)]
-            elif mode.sw > 0:
+            elif mode.current_limit > 0:
                 ev.append(E("iin", self.iref_u - (tun.i_max - ei) * _ONE, -1))
             else:
                 ev.append(E("iin", self.iref_u + (tun.i_max - ei) * _ONE, +1))
             _, u_c, _ = self._u_rows(mode)
             eu = _HYST * 2 * self.supply * _ONE
-            if mode.su == 0:
+            if mode.voltage_limit == 0:
                 ev += [E("uhi", u_c - self.u_top, +1), E("ulo", u_c - self.u_bot, -1)]
-            elif mode.su > 0:
+            elif mode.voltage_limit > 0:
                 ev.append(E("uin", u_c - self.u_top + eu, -1))
             else:
                 ev.append(E("uin", u_c - self.u_bot - eu, +1))
         # the joint
-        if mode.c == 0:
+        if mode.contact == 0:
             ev.append(E("contact", self.row_a, +1))
         else:
             ev.append(E("release", self.row_a, -1))
             if j.yield_angle is not None:
                 ya = self.row_a - j.yield_angle * _ONE
-                ev.append(E("yield", ya, +1) if not mode.y else E("unyield", ya, -1))
+                ev.append(E("yield", ya, +1) if not mode.yielded else E("unyield", ya, -1))
         w2 = _e("omega2")
-        if mode.s > 0:
+        if mode.slip > 0:
             ev.append(E("stick", w2, -1))
-        elif mode.s < 0:
+        elif mode.slip < 0:
             ev.append(E("stick", w2, +1))
         else:
             ev.append(E("slip_fwd", self.row_tt - self._joint_row(mode, +1), +1))
             ev.append(E("slip_back", self.row_tt - self._joint_row(mode, -1), -1))
         # the program
-        if mode.phase == "run":
+        if mode.phase == Phase.RUN:
             step = self.program.steps[mode.step]
             ev += self._program_events(mode, step)
         else:
@@ -390,7 +414,7 @@ class TighteningModel:
         """The drive holds its current limit: the current reference is saturated and the
         current loop follows it (the voltage is not saturated).  The controller knows both;
         the motor's torque is then fixed, so a falling gradient tells nothing of the joint."""
-        return mode.sw != 0 and mode.su == 0
+        return mode.current_limit != 0 and mode.voltage_limit == 0
 
     def _gradient_row(self, mode: Mode, ratio_g: float) -> np.ndarray:
         """``d(measured torque)/dt - g * d(measured angle)/dt`` as a row (mode's dynamics)."""
@@ -430,19 +454,12 @@ class TighteningModel:
         ctx = self.ctx
         ctx.last = name
         step = self.program.steps[mode.step]
-        if name in ("ihi", "ilo", "iin"):
-            return mode._replace(sw={"ihi": 1, "ilo": -1, "iin": 0}[name]), False
-        if name in ("uhi", "ulo", "uin"):
-            return mode._replace(su={"uhi": 1, "ulo": -1, "uin": 0}[name]), False
-        if name in ("contact", "release"):
-            return mode._replace(c=int(name == "contact")), False
-        if name in ("yield", "unyield"):
-            return mode._replace(y=int(name == "yield")), False
+        switch = _SWITCHES.get(name)
+        if switch is not None:
+            return mode._replace(**{switch[0]: switch[1]}), False
         if name == "stick":
             z[_I["omega2"]] = 0.0          # stuck: at rest exactly (the event lies within round-off of 0)
-            return mode._replace(s=0), False
-        if name in ("slip_fwd", "slip_back"):
-            return mode._replace(s=1 if name == "slip_fwd" else -1), False
+            return mode._replace(slip=0), False
         if name == "arm":
             ctx.armed = True
             if step.until == "yield":
@@ -511,7 +528,7 @@ class TighteningModel:
 
     def _timeout_reason(self, step, mode: Mode) -> str:
         text = f"{shown(step.name)}: not done within its {step.max_time:.4g} s"
-        if step.until == "yield" and mode.sw != 0:
+        if step.until == "yield" and mode.current_limit != 0:
             text += (f" (the drive was at its limit, the current reference at {self.tun.i_max:.4g} A: "
                      "a stall, which is not read as yield)")
         return text
@@ -538,14 +555,14 @@ class TighteningModel:
 
     def _to_brake(self, t: float, z: np.ndarray, mode: Mode, why: str, logged: bool = False) -> Mode:
         ctx = self.ctx
-        if mode.phase != "brake":
+        if mode.phase != Phase.BRAKE:
             if not logged:
                 self._log_step(self.program.steps[mode.step].name, ctx.t_step, t, why, z)
             ctx.t_brake = t
             ctx.pending = []
         if self.program.brake.mode == "short_circuit":
-            return mode._replace(phase="brake", sw=0, su=0)
-        return mode._replace(phase="brake")
+            return mode._replace(phase=Phase.BRAKE, current_limit=0, voltage_limit=0)
+        return mode._replace(phase=Phase.BRAKE)
 
     # -- a start at head contact, running steadily ------------------------------------------
     def steady_start(self, mode: Mode) -> np.ndarray:
@@ -701,12 +718,12 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     model.ctx = _Ctx()
     last = len(prog.steps) - 1
     if from_snug:
-        mode = Mode(last, "run", 0, 0, 1, 1, 0)
+        mode = Mode(last, Phase.RUN, 0, 0, 1, 1, 0)
         z0 = model.steady_start(mode)
         model.ctx.angle_snug = model.ctx.angle_step = float(model.row_angle @ z0)
         model.ctx.t_snug = 0.0
     else:
-        mode = Mode(0, "run", 0, 0, 0, 0, 0)
+        mode = Mode(0, Phase.RUN, 0, 0, 0, 0, 0)
         z0 = np.zeros(N)
         z0[I1] = 1.0
     t_end = sum(s.max_time for s in prog.steps) + prog.brake.duration + 10 * dt
@@ -814,7 +831,7 @@ def _early_end(status: str, events: list, model: "TighteningModel | None" = None
     recent = [e[1] for e in events[-100:]]
     mode = events[-1][2] if events else None
     if (model is not None and status.startswith("chattering") and isinstance(mode, Mode)
-            and mode.phase == "run" and model.current_limited(mode) and {"stick", "slip_fwd"} & set(recent)):
+            and mode.phase == Phase.RUN and model.current_limited(mode) and {"stick", "slip_fwd"} & set(recent)):
         step = model.program.steps[mode.step]
         tail = ", which is not read as yield" if step.until == "yield" else ""
         return (f"{shown(step.name)}: stalled at the current limit {model.tun.i_max:.4g} A (the nut stops "
