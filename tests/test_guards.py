@@ -83,3 +83,19 @@ def test_each_guard_names_itself(two_runs):
 def test_two_runs_give_the_same_statuses_and_instants(two_runs):
     first, second = two_runs
     assert first == second
+
+
+def test_every_status_sentence_has_its_kind():
+    """Statuses are sentences; callers compare their kinds (hybrid.Status), never first words."""
+    from nutrunner_helpers.solver.hybrid import GUARDS, Status, status_kind
+
+    assert {status_kind(text) for text in GUARDS.values()} == {Status.CHATTERING}
+    assert status_kind("ok") is Status.OK and status_kind("target reached") is Status.TARGET_REACHED
+    assert status_kind("unstable") is Status.UNSTABLE
+    assert status_kind("controller idle: P = I = 0 applies no voltage") is Status.IDLE
+    assert status_kind("did not reach the target torque within t_max") is Status.NOT_REACHED
+    assert status_kind("solver failed: step size too small") is Status.SOLVER_FAILED
+    assert status_kind("okay") is Status.ENDED_EARLY          # a prefix is not a kind
+    assert status_kind("chattering-ish") is Status.ENDED_EARLY
+    import json
+    assert json.loads(json.dumps({"kind": Status.CHATTERING})) == {"kind": "chattering"}

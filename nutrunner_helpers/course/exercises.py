@@ -21,6 +21,7 @@ import numpy as np
 from ..models.drivetrain import max_ratio_at_speed, undercut_min_teeth
 from ..models.motor import reduction_deviation
 from ..models.screw import aim_torque_estimate
+from ..solver.hybrid import Status, status_kind
 from ..studies.metrics import saturated_fraction
 from .core import Answer, Mistake, exercise, first_missing, match, missing, numeric
 
@@ -79,7 +80,7 @@ def _gains(names, values) -> tuple[list | None, Answer | None]:
 
 def _switched_too_often(res) -> bool:
     """True when the exact solver stopped on a chattering guard (see ``simulation.GUARDS``)."""
-    return res.status.startswith("chattering")
+    return status_kind(res.status) is Status.CHATTERING
 
 
 def _gave_up(res) -> str | None:

@@ -570,7 +570,7 @@ def simulate(loop: ClosedLoop, t_end: float, method: str = "exact", n_samples: i
         flags.append("unstable")
         if status == "ok":
             status = "unstable"
-    if status.startswith("chattering"):
+    if hybrid.status_kind(status) is hybrid.Status.CHATTERING:
         flags.append(status)
     if loop.stop_value is not None and stop_time is None and status in ("ok", "unstable"):
         reason = "did not reach the target torque within t_max"

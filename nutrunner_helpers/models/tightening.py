@@ -830,13 +830,14 @@ def _early_end(status: str, events: list, model: "TighteningModel | None" = None
     """Why a run ended before its brake did, in words a student can act on."""
     recent = [e[1] for e in events[-100:]]
     mode = events[-1][2] if events else None
-    if (model is not None and status.startswith("chattering") and isinstance(mode, Mode)
+    chattering = hybrid.status_kind(status) is hybrid.Status.CHATTERING
+    if (model is not None and chattering and isinstance(mode, Mode)
             and mode.phase == Phase.RUN and model.current_limited(mode) and {"stick", "slip_fwd"} & set(recent)):
         step = model.program.steps[mode.step]
         tail = ", which is not read as yield" if step.until == "yield" else ""
         return (f"{shown(step.name)}: stalled at the current limit {model.tun.i_max:.4g} A (the nut stops "
                 f"and starts at the drive's largest torque){tail}")
-    if status.startswith("chattering") and recent and \
+    if chattering and recent and \
             sum(name in _SATURATION_EVENTS for name in recent) >= 0.9 * len(recent):
         span = events[-1][0] - events[-len(recent)][0]
         return (f"limit cycle: the loops swing between their limits ({len(recent)} saturation events in "

@@ -55,6 +55,7 @@ import math
 import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -62,7 +63,8 @@ import numpy as np
 from . import piecewise as _pw
 from .flow import expm
 
-__all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "GUARDS", "run", "rows_of",
+__all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "Status", "status_kind", "GUARDS",
+           "run", "rows_of",
            "WINDOW"]
 
 _MAX_EVENTS = 5000      # cap: switching events in one run (a loop that swings between its limits for
@@ -94,6 +96,47 @@ def _guard_texts() -> dict:
 
 
 GUARDS = _guard_texts()
+
+
+class Status(str, Enum):
+    """The kind of a run's status (a ``str``, so JSON-safe); the status itself is a sentence.
+
+    :func:`status_kind` sorts a status sentence into its kind, so that callers
+    compare kinds, not the sentences' first words.
+    """
+
+    OK = "ok"
+    TARGET_REACHED = "target reached"
+    NOT_REACHED = "not reached"
+    STOPPED = "stopped"
+    HORIZON = "horizon"
+    UNSTABLE = "unstable"
+    CHATTERING = "chattering"
+    IDLE = "controller idle"
+    SOLVER_FAILED = "solver failed"
+    ENDED_EARLY = "ended early"
+
+
+def status_kind(status: str) -> Status:
+    """The :class:`Status` of a run's status sentence.
+
+    Parameters
+    ----------
+    status : str
+        ``SimResult.status``: ``"ok"``, a guard's sentence, ``"controller idle: ..."``, ...
+
+    Returns
+    -------
+    Status
+        Its kind; :attr:`Status.ENDED_EARLY` for a sentence of none of the others.
+    """
+    text = str(status)
+    if text.startswith("did not reach"):
+        return Status.NOT_REACHED
+    for kind in Status:
+        if text == kind.value or text.startswith(kind.value + ":") or text.startswith(kind.value + " ("):
+            return kind
+    return Status.ENDED_EARLY
 
 
 class SimulationError(RuntimeError):
@@ -761,6 +804,11 @@ class SimResult:
 
     def __getitem__(self, name):
         return self.signals_[name]
+
+    @property
+    def kind(self) -> Status:
+        """The kind of :attr:`status` (:func:`status_kind`)."""
+        return status_kind(self.status)
 
     def __contains__(self, name):
         return name in self.signals_

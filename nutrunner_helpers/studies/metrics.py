@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from ..solver.hybrid import Status, status_kind
+
 __all__ = ["time_to_fraction", "overshoot", "settling_time", "loop_metrics", "ramp_and_flat_errors",
            "first_crossing", "settling_instant", "saturated_fraction"]
 
@@ -118,7 +120,7 @@ def loop_metrics(res, current_limit: float | None = None) -> dict:
     r_peak = float(np.max(np.abs(r)))
     r_end = float(r[-1])
     y_end = float(res[speed][-1])
-    broken = res.status.startswith(("unstable", "chattering"))
+    broken = status_kind(res.status) in (Status.UNSTABLE, Status.CHATTERING)
     if not broken:
         y_max = res.extremum(speed, "max")[1]
         peak_current, peak_voltage = res.peak("current"), res.extremum("voltage", "max")[1]

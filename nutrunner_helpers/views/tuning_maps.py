@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from ..solver.hybrid import Status, status_kind
 from ..studies import tasks as T
 from .plots import NOK_COLOUR
 
@@ -52,7 +53,7 @@ def _unstable(res, met) -> bool:
 
 
 def _chattering(res, met) -> bool:
-    return "chattering" in met.get("flags", []) or res.status.startswith("chattering")
+    return "chattering" in met.get("flags", []) or status_kind(res.status) is Status.CHATTERING
 
 
 def _grid(run, kp_values, ki_values, keys, masks):
