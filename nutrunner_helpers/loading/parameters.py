@@ -455,6 +455,22 @@ def option_value(text: Any, option: str, unit: str, q: Quantity) -> float:
     a file's ``{value, unit}`` (so ``--final-speed 30`` is the very float of
     ``speed: {value: 30, unit: rpm}``), and its range is ``q``'s.
 
+    Parameters
+    ----------
+    text : str or object
+        The option's value as typed on the command line; read by :func:`plain_number`.
+    option : str
+        The option's name as messages print it (``"--final-speed"``).
+    unit : str
+        The unit the option is given in (``"rpm"``, ``"N m"``), read by :func:`units.parse_unit`.
+    q : Quantity
+        The quantity of the file entry the option stands for: its SI unit and physical range.
+
+    Returns
+    -------
+    float
+        The value in ``q.si_unit`` (SI).
+
     Raises
     ------
     ParameterError
@@ -608,6 +624,21 @@ def motor_series(data_dir: Path | str | None = None) -> tuple[str, ...]:
     """The datasheets of ``data/motors/`` by series name (``('3564K', '4490H')``), sorted.
 
     ``TEMPLATE.yaml`` is not a datasheet and is left out.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Directory with ``motors/`` (default: the workbook's ``data/``).
+
+    Returns
+    -------
+    tuple of str
+        The series names, the datasheets' file stems.
+
+    Raises
+    ------
+    ParameterError
+        ``motors/`` does not exist, or two datasheets' names differ only in case or spaces.
     """
     d = _motors_dir(_data_dir(data_dir))
     if not d.is_dir():
@@ -656,6 +687,19 @@ def resolve_motor(motor: str | None = None, data_dir: Path | str | None = None) 
     dash (``4490H-X-024B`` is the winding ``024B`` of ``4490H-X``), which is
     why a winding's name may hold no dash.  Two datasheets whose names differ
     only in case (``4490h.yaml`` beside ``4490H.yaml``) are refused, naming both.
+
+    Parameters
+    ----------
+    motor : str, optional
+        The motor's name, in any of the forms above; ``None``: the course's motor.
+    data_dir : path, optional
+        Directory with ``motors/`` and ``course.yaml`` (default: the workbook's ``data/``).
+
+    Returns
+    -------
+    tuple of str
+        ``(series, winding)``: the series as its datasheet's file is named, the winding normalised
+        (spaces removed, upper case).
     """
     root = _data_dir(data_dir)
     return _resolve(root, motor, _read(root, "course.yaml"))
@@ -687,19 +731,47 @@ def _resolve(root: Path, motor: str | None, course_file: _File) -> tuple[str, st
 
 
 def motor_name(series: str, winding: str) -> str:
-    """``'4490H-024B'``."""
+    """``'4490H-024B'``.
+
+    Parameters
+    ----------
+    series : str
+        The motor series (``"4490H"``), as :func:`motor_series` names it.
+    winding : str
+        The winding variant (``"024B"``).
+
+    Returns
+    -------
+    str
+        ``"SERIES-WINDING"``.
+    """
     return f"{series}-{winding}"
 
 
 def motor_variants(data_dir: Path | str | None = None, series: str | None = None) -> tuple[str, ...]:
-    """Winding variants of one series (default: the default motor's), e.g. ``('024B', ...)``."""
+    """Winding variants of one series (default: the default motor's), e.g. ``('024B', ...)``.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Directory with ``motors/`` and ``course.yaml`` (default: the workbook's ``data/``).
+    series : str, optional
+        The series (spaces and case do not matter); ``None``: the series of the course's motor
+        (:func:`resolve_motor` of ``None``).
+    """
     root = _data_dir(data_dir)
     series = resolve_motor(None, root)[0] if series is None else _series_lookup(root, series, series)
     return tuple(_motor_variants(_read_motor(root, series)))
 
 
 def available_motors(data_dir: Path | str | None = None) -> tuple[str, ...]:
-    """Every motor of ``data/motors/`` by name, ``('3564K-012B', ..., '4490H-048B')``."""
+    """Every motor of ``data/motors/`` by name, ``('3564K-012B', ..., '4490H-048B')``.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Directory with ``motors/`` (default: the workbook's ``data/``).
+    """
     root = _data_dir(data_dir)
     return tuple(motor_name(s, v) for s in motor_series(root)
                  for v in _motor_variants(_read_motor(root, s)))
@@ -727,6 +799,20 @@ def datasheet_table(variant: str | None = None, data_dir: Path | str | None = No
 
     A row the sheet does not print has ``printed`` and ``si`` ``None`` and
     ``unit`` ``"not printed"``.
+
+    Parameters
+    ----------
+    variant : str, optional
+        The motor, as :func:`load_motor` takes it (``"4490H-024B"``, ``"024B"``, ``None``: the course's motor).
+    data_dir : path, optional
+        Directory with ``motors/`` and ``course.yaml`` (default: the workbook's ``data/``).
+
+    Returns
+    -------
+    list of dict
+        One dict a row of :data:`_MOTOR_ROWS`, with the keys ``key``, ``row`` (the datasheet's row number),
+        ``symbol``, ``printed`` (the value as printed), ``unit`` (the printed unit), ``si`` (the value in SI)
+        and ``si_unit``.  An optional row the winding leaves out is skipped.
     """
     root = _data_dir(data_dir)
     series, winding = resolve_motor(variant, root)
@@ -925,7 +1011,18 @@ def _report_value(value: float, unit: str, si_unit: str, name: str, where: str) 
 
 
 def load_report_results(data_dir: Path | str | None = None) -> Mapping[str, ReportResult]:
-    """Read ``report_results.yaml``: every numeric result the report states."""
+    """Read ``report_results.yaml``: every numeric result the report states.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Directory with ``report_results.yaml`` (default: the workbook's ``data/``).
+
+    Returns
+    -------
+    Mapping of str to ReportResult
+        The results by key, their values in SI.
+    """
     return _results(_read(_data_dir(data_dir), "report_results.yaml"))
 
 
@@ -944,6 +1041,18 @@ class ValuesFile(_Pickles):
     notes: Mapping[str, Mapping[str, str]]
 
     def section(self, name: str) -> Mapping[str, float]:
+        """One section of the file, its values in SI.
+
+        Parameters
+        ----------
+        name : str
+            A section of the file (a top-level key, e.g. ``"values"``).
+
+        Returns
+        -------
+        Mapping of str to float
+            ``values[name]``: the section's values in SI, by attribute.
+        """
         return self.values[name]
 
 
@@ -1228,6 +1337,16 @@ def _check_capability(name: str, v: dict) -> None:
 
 def load_capability(data_dir: Path | str | None = None) -> CapabilityParams:
     """Read ``capability.yaml``: the scatter of friction and tool, the tolerance, the study sizes.
+
+    Parameters
+    ----------
+    data_dir : path, optional
+        Directory with ``capability.yaml`` (default: the workbook's ``data/``).
+
+    Returns
+    -------
+    CapabilityParams
+        The file's sections in SI; the study sizes as ints.
 
     Raises
     ------

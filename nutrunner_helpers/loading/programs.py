@@ -95,6 +95,16 @@ def torque_window(step: Step) -> tuple:
     not, the target torque times ``1 -+`` :data:`DEFAULT_TORQUE_TOLERANCE`
     (``None`` on a side without either: a step without a target has no
     default window).
+
+    Parameters
+    ----------
+    step : Step
+        The step, its torques in SI [N m].
+
+    Returns
+    -------
+    tuple
+        ``(low, high)`` [N m], each a float or ``None`` (no bound on that side).
     """
     t = step.target_torque
     lo = step.torque_min if step.torque_min is not None else (
@@ -105,13 +115,25 @@ def torque_window(step: Step) -> tuple:
 
 
 def angle_window(step: Step) -> tuple:
-    """The angle window ``(angle_min, angle_max)`` [rad] from snug (``None``: no bound)."""
+    """The angle window ``(angle_min, angle_max)`` [rad] from snug (``None``: no bound).
+
+    Parameters
+    ----------
+    step : Step
+        The step, its angles in SI [rad] from snug.
+    """
     return step.angle_min, step.angle_max
 
 
 def shown(name) -> str:
     """A name from data as messages print it: as is when every character prints,
-    else escaped the way ``repr`` escapes it (so no escape sequence reaches a terminal)."""
+    else escaped the way ``repr`` escapes it (so no escape sequence reaches a terminal).
+
+    Parameters
+    ----------
+    name : object
+        A name from data (a program's or a step's); shown as its ``str``.
+    """
     text = str(name)
     return text if text.isprintable() else repr(text)
 
@@ -158,7 +180,25 @@ class Program:
         return replace(self, steps=self.steps[:-1] + (replace(self.final, **changes),))
 
     def with_step(self, name: str, **changes) -> "Program":
-        """A copy with the step ``name`` changed."""
+        """A copy with the step ``name`` changed.
+
+        Parameters
+        ----------
+        name : str
+            The name of the step to change.
+        **changes
+            New values of :class:`Step`'s fields, in SI (``target_torque=12.0`` [N m]).
+
+        Returns
+        -------
+        Program
+            A new program; this one is unchanged.
+
+        Raises
+        ------
+        ValueError
+            The program has no step ``name``.
+        """
         names = [s.name for s in self.steps]
         if name not in names:
             raise ValueError(f"program {self.name!r} has no step {name!r} (steps: {', '.join(names)})")
@@ -271,6 +311,16 @@ def program_problems(prog: Program) -> list:
     angle windows and ``until: angle`` only after a snug step; step times
     up to :data:`MAX_STEP_TIME`; and a sensible transducer (see
     :func:`_measurement_problems`).  An empty list: the program is sound.
+
+    Parameters
+    ----------
+    prog : Program
+        The program, in SI, as :func:`load_program` builds it.
+
+    Returns
+    -------
+    list of str
+        The problems, in the order checked.
     """
     out = _name_problems(prog)
     if len(prog.steps) > MAX_STEPS:

@@ -49,7 +49,15 @@ class ParameterError(ValueError):
 
 
 def short(value: Any, limit: int = 40) -> str:
-    """``repr`` of a value cut to ``limit`` characters, on one line."""
+    """``repr`` of a value cut to ``limit`` characters, on one line.
+
+    Parameters
+    ----------
+    value : object
+        Any value; its ``repr`` is shown.
+    limit : int, optional
+        Most characters of the result (default 40); a longer ``repr`` ends in ``...``.
+    """
     text = repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
@@ -60,6 +68,16 @@ def display_name(path: Path | str) -> str:
     The path is shown whole (``/etc/passwd``, not ``etc/passwd``), so that a
     message never names another file than the one read; control characters
     in it are escaped (:func:`shown`).
+
+    Parameters
+    ----------
+    path : path or str
+        The file, relative to the working directory or absolute.
+
+    Returns
+    -------
+    str
+        The path as messages print it, control characters escaped.
     """
     path = Path(os.path.abspath(path))
     try:
@@ -74,6 +92,11 @@ def shown(name: Any) -> str:
     Names from data (program, step, motor and file names) go through it
     before they reach a terminal: a name holding an ANSI escape or a newline
     is printed escaped, as ``repr`` escapes it, never raw.
+
+    Parameters
+    ----------
+    name : object
+        A name from data; anything, shown as its ``str``.
 
     Examples
     --------
@@ -364,6 +387,18 @@ class Quantity:
         return f"{'(' if open_lo else '['}{self.lower:g}, {self.upper:g}{hi} {self.si_unit or '(pure number)'}"
 
     def contains(self, x: float) -> bool:
+        """Whether ``x`` lies in the range of :meth:`range_text` (open or closed at each end as declared).
+
+        Parameters
+        ----------
+        x : float
+            The value in SI, in ``si_unit`` [the quantity's SI unit].
+
+        Returns
+        -------
+        bool
+            ``lower <= x <= upper``, with the strict comparison at an open end.
+        """
         open_lo = not self.lo_closed and self.lo != 0
         above = x > self.lower if open_lo else x >= self.lower
         below = x < self.upper if self.hi_open else x <= self.upper
@@ -835,4 +870,11 @@ def validate(fname: str, doc: dict, name: str) -> BaseModel:
 
 
 def is_finite(x: float) -> bool:
+    """Whether ``x`` is a finite Python float (an int, a bool or a NaN is not).
+
+    Parameters
+    ----------
+    x : float
+        The value to test, of any type [any unit].
+    """
     return isinstance(x, float) and math.isfinite(x)

@@ -97,6 +97,18 @@ _REWRITES = [
 def normalise_unit(text: str) -> str:
     """Rewrite a unit as printed on a datasheet into a spelling pint reads right.
 
+    Parameters
+    ----------
+    text : str
+        The unit as printed (``"mNm"``, ``"min⁻¹"``, ``"gcm²"``, ``"%"``); ``str`` of anything else.
+
+    Returns
+    -------
+    str
+        The rewritten spelling; ``"dimensionless"`` for an empty unit.
+
+    Examples
+    --------
     >>> normalise_unit("mNm/min⁻¹")
     '(mN*m)/rpm'
     >>> normalise_unit("min⁻¹/mNm")
@@ -257,6 +269,16 @@ class _Parser:
 def parse_unit(text: str) -> ParsedUnit:
     """Read a unit string with the restricted grammar (see the module docstring).
 
+    Parameters
+    ----------
+    text : str
+        The unit as printed (``"mNm/min⁻¹"``, ``"N m"``), at most :data:`MAX_UNIT_LENGTH` characters.
+
+    Returns
+    -------
+    ParsedUnit
+        Its numeric factor, pint unit and power of the radian.
+
     Raises
     ------
     UnitError
@@ -287,13 +309,43 @@ def parse_quantity(value, unit: str):
 
     The unit is read by :func:`parse_unit` (never by pint's expression
     evaluator); ``value`` may be a float or an array.
+
+    Parameters
+    ----------
+    value : float or array_like
+        The magnitude in ``unit``.
+    unit : str
+        The datasheet's unit, read by :func:`parse_unit`.
+
+    Returns
+    -------
+    pint.Quantity
+        ``value`` with ``unit``'s numeric factor applied, in its pint unit.
     """
     pu = parse_unit(unit)
     return _registry().Quantity(value * pu.factor, pu.unit)
 
 
 def conversion_factor(src: ParsedUnit, dst: ParsedUnit) -> float:
-    """Multiplier from ``src`` to ``dst``; refuses a change of dimension or of angle."""
+    """Multiplier from ``src`` to ``dst``; refuses a change of dimension or of angle.
+
+    Parameters
+    ----------
+    src : ParsedUnit
+        The unit converted from.
+    dst : ParsedUnit
+        The unit converted to.
+
+    Returns
+    -------
+    float
+        The factor ``f`` with ``value_in_dst = value_in_src * f``.
+
+    Raises
+    ------
+    UnitError
+        The units differ in dimension, or in the power of the radian (``rpm`` to ``Hz``).
+    """
     if src.angle != dst.angle:
         raise UnitError(f"cannot convert {src.text!r} to {dst.text!r}: pint would drop the 2*pi"
                         f" (angle power {src.angle} against {dst.angle})")
@@ -308,13 +360,42 @@ def convert(value_si, si_unit: str, display_unit: str):
     """Convert an SI float (or array) to ``display_unit``.
 
     ``display_unit`` may use vendor spellings such as ``mNm`` or ``min⁻¹``.
+
+    Parameters
+    ----------
+    value_si : float or array_like
+        The value in ``si_unit``.
+    si_unit : str
+        The SI unit of ``value_si`` (``""``: dimensionless).
+    display_unit : str
+        The unit to show it in (``""``: dimensionless).
+
+    Returns
+    -------
+    float or ndarray
+        The value in ``display_unit``.
     """
     return value_si * conversion_factor(parse_unit(si_unit or "dimensionless"),
                               parse_unit(display_unit or "dimensionless"))
 
 
 def to_si(value, unit: str, si_unit: str) -> float:
-    """Convert ``value`` given in ``unit`` to the float magnitude in ``si_unit``."""
+    """Convert ``value`` given in ``unit`` to the float magnitude in ``si_unit``.
+
+    Parameters
+    ----------
+    value : float or array_like
+        The value in ``unit``.
+    unit : str
+        The unit it is given in (``""``: dimensionless).
+    si_unit : str
+        The SI unit to convert to (``""``: dimensionless).
+
+    Returns
+    -------
+    float or ndarray
+        The value in ``si_unit`` (an array for an array ``value``).
+    """
     return value * conversion_factor(parse_unit(unit or "dimensionless"), parse_unit(si_unit or "dimensionless"))
 
 
@@ -335,12 +416,43 @@ def _absolute_unit(unit: str) -> tuple[float, float]:
 
 
 def absolute_temperature_to_kelvin(value, unit: str):
-    """An absolute temperature in ``unit`` (°C, degC, K, °F) in kelvin: 22 °C -> 295.15 K."""
+    """An absolute temperature in ``unit`` (°C, degC, K, °F) in kelvin: 22 °C -> 295.15 K.
+
+    Parameters
+    ----------
+    value : float or array_like
+        The temperature in ``unit``.
+    unit : str
+        ``"°C"``, ``"degC"``, ``"℃"``, ``"degree_Celsius"``, ``"K"``, ``"kelvin"``, ``"°F"`` or ``"degF"``.
+
+    Returns
+    -------
+    float or ndarray
+        The temperature [K].
+
+    Raises
+    ------
+    UnitError
+        ``unit`` is none of these.
+    """
     scale, offset = _absolute_unit(unit)
     return value * scale + offset
 
 
 def kelvin_to(value_k, unit: str):
-    """An absolute temperature [K] shown in ``unit``: 398.15 K -> 125 °C."""
+    """An absolute temperature [K] shown in ``unit``: 398.15 K -> 125 °C.
+
+    Parameters
+    ----------
+    value_k : float or array_like
+        The temperature [K].
+    unit : str
+        The unit to show it in, one of :func:`absolute_temperature_to_kelvin`'s.
+
+    Returns
+    -------
+    float or ndarray
+        The temperature in ``unit``.
+    """
     scale, offset = _absolute_unit(unit)
     return (value_k - offset) / scale
