@@ -60,7 +60,13 @@ class Pack:
     cutoff: float
 
     def with_resistance(self, resistance: float) -> "Pack":
-        """The same pack with another internal resistance [ohm]."""
+        """The same pack with another internal resistance [ohm].
+
+        Parameters
+        ----------
+        resistance : float
+            Internal resistance of the pack [ohm], >= 0.
+        """
         if not resistance >= 0.0:
             raise ValueError(f"Pack: the internal resistance must not be negative, got {resistance!r}")
         return replace(self, resistance=float(resistance))
@@ -78,6 +84,12 @@ def cells_in_series(params) -> int:
     ``voltage``; the supply is ``tasks.yaml`` ``limits.voltage_max`` (the
     winding's nominal voltage), and the count scales with it, rounded to whole
     cells (at least one).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``battery`` and ``tasks['limits']['voltage_max']`` [V].
     """
     b = params.battery
     u_supply = params.tasks["limits"]["voltage_max"]
@@ -90,6 +102,17 @@ def supply_battery(params):
     The report's eq. (55) counts ``U C`` of a pack of the motor's own voltage:
     ``U`` is ``tasks.yaml`` ``limits.voltage_max``, the capacity stays the
     pack's (the same cells, one string).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``battery`` and ``tasks['limits']['voltage_max']`` [V].
+
+    Returns
+    -------
+    BatteryParams
+        A copy with ``voltage`` [V] the supply's; every other field as read.
     """
     return replace(params.battery, voltage=float(params.tasks["limits"]["voltage_max"]))
 
@@ -100,6 +123,14 @@ def pack(params, resistance: float | None = None) -> Pack:
     ``N_s`` = :func:`cells_in_series` (the pack follows the motor's supply).
     ``resistance`` [ohm] overrides the internal resistance (default:
     ``N_s R_cell + R_connections``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``battery`` and ``tasks['limits']['voltage_max']`` [V].
+    resistance : float, optional
+        Internal resistance of the pack [ohm] (default ``None``: from the cells).
     """
     b = params.battery
     ns = cells_in_series(params)
@@ -110,7 +141,15 @@ def pack(params, resistance: float | None = None) -> Pack:
 
 def ocv(p: Pack, s):
     """Open-circuit voltage [V] at state of charge ``s`` [-] (linear between the table
-    points, held flat beyond its ends)."""
+    points, held flat beyond its ends).
+
+    Parameters
+    ----------
+    p : Pack
+        The pack (:func:`pack`).
+    s : float or array_like
+        State of charge [-] (0 empty, 1 full).
+    """
     return np.interp(s, p.soc, p.ocv)
 
 
@@ -126,13 +165,31 @@ def _antiderivative(p: Pack, s) -> np.ndarray:
 
 def ocv_energy(p: Pack, s_from: float, s_to: float) -> float:
     """Chemical energy [J] given up from state of charge ``s_from`` down to ``s_to``:
-    ``Q int_{s_to}^{s_from} OCV ds``, exact."""
+    ``Q int_{s_to}^{s_from} OCV ds``, exact.
+
+    Parameters
+    ----------
+    p : Pack
+        The pack (:func:`pack`).
+    s_from : float
+        State of charge at the start [-].
+    s_to : float
+        State of charge at the end [-] (below ``s_from`` for a discharge).
+    """
     F = _antiderivative(p, [s_from, s_to])
     return float(p.capacity * (F[0] - F[1]))
 
 
 def state_of_charge_at(p: Pack, voltage: float) -> float:
-    """State of charge [-] at which the open-circuit voltage equals ``voltage`` [V]."""
+    """State of charge [-] at which the open-circuit voltage equals ``voltage`` [V].
+
+    Parameters
+    ----------
+    p : Pack
+        The pack (:func:`pack`).
+    voltage : float
+        Open-circuit voltage of the pack [V].
+    """
     if voltage <= p.ocv[0]:
         return float(p.soc[0]) if voltage == p.ocv[0] else 0.0
     if voltage >= p.ocv[-1]:
@@ -146,6 +203,20 @@ def battery_current(p: Pack, u_ocv: float, power) -> np.ndarray:
     The smaller root of ``R_i i_b^2 - OCV i_b + power = 0`` (the larger one
     lies beyond the pack's maximum power ``OCV^2 / (4 R_i)``, where it
     returns nan).  Negative power (braking) charges the pack.
+
+    Parameters
+    ----------
+    p : Pack
+        The pack (:func:`pack`).
+    u_ocv : float
+        Open-circuit voltage of the pack [V] (:func:`ocv`).
+    power : float or array_like
+        Power drawn at the terminals [W]; negative: charging.
+
+    Returns
+    -------
+    ndarray
+        The current [A], shaped as ``power``; nan above the pack's maximum power.
     """
     power = np.asarray(power, float)
     if p.resistance == 0.0:
@@ -158,7 +229,17 @@ def battery_current(p: Pack, u_ocv: float, power) -> np.ndarray:
 
 
 def terminal_voltage(p: Pack, u_ocv, i_b):
-    """Terminal voltage [V] ``OCV - R_i i_b``."""
+    """Terminal voltage [V] ``OCV - R_i i_b``.
+
+    Parameters
+    ----------
+    p : Pack
+        The pack (:func:`pack`).
+    u_ocv : float or array_like
+        Open-circuit voltage of the pack [V] (:func:`ocv`).
+    i_b : float or array_like
+        Battery current [A], positive when discharging.
+    """
     return u_ocv - p.resistance * np.asarray(i_b, float)
 
 

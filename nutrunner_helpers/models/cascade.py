@@ -83,12 +83,13 @@ def tuning(params: Parameters, n: float | None = None, t_sigma: float | None = N
     Parameters
     ----------
     params : Parameters
+        The workbook's parameters; uses ``drive``, ``motor``, ``drivetrain``, ``tasks`` and ``tool``.
     n : float, optional
-        Gear ratio (default: eq. 20).
+        Gear ratio [-] (default: eq. 20).
     t_sigma : float, optional
         Small-delay sum [s] (default: ``data/drive.yaml``: periods / f_S).
     a : float, optional
-        Symmetrical-optimum ratio, > 1 (default from ``data/drive.yaml``).
+        Symmetrical-optimum ratio [-], > 1 (default from ``data/drive.yaml``).
     i_max : float, optional
         Current limit [A] (default: ``peak_current_ratio`` of ``data/drive.yaml``
         times the rated current).
@@ -121,6 +122,18 @@ def current_loop_tf(params: Parameters, tun: CascadeTuning):
     """Closed current loop ``I/I_ref`` with the back-EMF compensated (python-control TF).
 
     Plant ``1/((1 + s T_sigma) R (1 + s T_a))``, PI ``k_p (1 + s T_i)/(s T_i)``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor`` (and, for the default ``n``, ``tool``).
+    tun : CascadeTuning
+        The cascade's settings (:func:`tuning`).
+
+    Returns
+    -------
+    control.TransferFunction
+        ``I/I_ref`` [-].
     """
     import control
 
@@ -136,6 +149,13 @@ def speed_loop_tfs(params: Parameters, tun: CascadeTuning):
 
     Returns ``(open_loop, closed_loop, closed_with_prefilter)``: motor speed
     over its reference, python-control transfer functions.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor`` (and, for the default ``n``, ``tool``).
+    tun : CascadeTuning
+        The cascade's settings (:func:`tuning`).
     """
     import control
 
@@ -149,7 +169,13 @@ def speed_loop_tfs(params: Parameters, tun: CascadeTuning):
 
 
 def phase_margin_so(a: float) -> float:
-    """Closed-form phase margin of the symmetrical optimum [rad]: ``arctan((a^2 - 1)/(2a))``."""
+    """Closed-form phase margin of the symmetrical optimum [rad]: ``arctan((a^2 - 1)/(2a))``.
+
+    Parameters
+    ----------
+    a : float
+        Symmetrical-optimum ratio [-], > 1.
+    """
     return math.atan((a * a - 1.0) / (2.0 * a))
 
 
@@ -158,12 +184,31 @@ def torque_at_current(params: Parameters, current: float, n: float | None = None
 
     The drivetrain model (like the report's) has viscous motor friction
     only; the datasheet's static friction ``C_0`` would take ``n C_0`` more.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor`` (and, for the default ``n``, ``tool``).
+    current : float
+        Motor current [A].
+    n : float, optional
+        Gear ratio [-] (default ``None``: :func:`~nutrunner_helpers.models.drivetrain.gear_ratio`, eq. 20).
     """
     n = gear_ratio(params) if n is None else n
     return n * params.motor.kM * current
 
 
 def current_for_torque(params: Parameters, torque: float, n: float | None = None) -> float:
-    """Motor current [A] that holds an output torque at stall: ``T/(n k_M)``."""
+    """Motor current [A] that holds an output torque at stall: ``T/(n k_M)``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor`` (and, for the default ``n``, ``tool``).
+    torque : float
+        Output torque [N m].
+    n : float, optional
+        Gear ratio [-] (default ``None``: :func:`~nutrunner_helpers.models.drivetrain.gear_ratio`, eq. 20).
+    """
     n = gear_ratio(params) if n is None else n
     return torque / (n * params.motor.kM)

@@ -68,13 +68,39 @@ class DrivetrainModel:
 
 
 def gear_ratio(params: Parameters, torque: float | None = None) -> float:
-    """Smallest total gear ratio, eq. (20): required output torque / stall torque."""
+    """Smallest total gear ratio, eq. (20): required output torque / stall torque.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``tool.max_torque`` [N m] and ``motor.M_H`` [N m].
+    torque : float, optional
+        Required output torque [N m] (default ``None``: ``params.tool.max_torque``).
+
+    Returns
+    -------
+    float
+        The ratio [-].
+    """
     torque = params.tool.max_torque if torque is None else torque
     return torque / params.motor.M_H
 
 
 def stage_ratio(n: float, stages: int = 2) -> float:
-    """Equal ratio per stage, eq. (21): ``n ** (1/stages)``."""
+    """Equal ratio per stage, eq. (21): ``n ** (1/stages)``.
+
+    Parameters
+    ----------
+    n : float
+        Total gear ratio [-].
+    stages : int, optional
+        Number of equal stages (default 2).
+
+    Returns
+    -------
+    float
+        The ratio of one stage [-].
+    """
     return n ** (1.0 / stages)
 
 
@@ -112,7 +138,18 @@ def drivetrain_model(motor: MotorParams, dt: DrivetrainParams, n: float, k_j: fl
 
 
 def drivetrain_ss(model: DrivetrainModel):
-    """python-control state space with ``C = I``, ``D = 0`` (eq. 37-38)."""
+    """python-control state space with ``C = I``, ``D = 0`` (eq. 37-38).
+
+    Parameters
+    ----------
+    model : DrivetrainModel
+        The matrices (:func:`drivetrain_model`); its ``E`` (the friction input) is left out.
+
+    Returns
+    -------
+    control.StateSpace
+        Input ``V`` [V]; states and outputs :data:`STATE_NAMES` [rad, rad, rad/s, rad/s].
+    """
     import control
 
     return control.ss(model.A, model.B.reshape(4, 1), np.eye(4), np.zeros((4, 1)),
@@ -133,6 +170,25 @@ def planetary_candidates(n_min: float, stages: int = 2, planets: int = 3,
 
     Stage ratios are kept within ``stage_range`` (the practical range of a
     simple planetary stage).
+
+    Parameters
+    ----------
+    n_min : float
+        Smallest total ratio wanted [-].
+    stages : int, optional
+        Number of stages, 1 to 4 (default 2).
+    planets : int, optional
+        Number of equally spaced planets per stage (default 3).
+    sun_teeth : iterable of int, optional
+        Sun tooth counts tried (default 12 to 40).
+    ring_teeth : iterable of int, optional
+        Ring tooth counts tried (default 30 to 100).
+    max_ratio_factor : float, optional
+        Largest total ratio as a multiple of ``n_min`` [-] (default 1.25).
+    limit : int, optional
+        Most candidates returned (default 12).
+    stage_range : tuple of float, optional
+        ``(low, high)`` ratio of one stage [-] (default ``(3.0, 7.0)``).
 
     Returns
     -------
@@ -195,6 +251,22 @@ def reflected_torque_speed(motor: MotorParams, n: float, voltage: float, omega_o
 
     Returns the output torque [N m] at output speeds ``omega_out`` [rad/s]:
     ``n * T_motor(n * omega_out)``, with the model's viscous friction.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        Datasheet values of the motor in SI.
+    n : float
+        Gear ratio [-].
+    voltage : float
+        Terminal voltage [V].
+    omega_out : float or array_like
+        Output speed [rad/s].
+
+    Returns
+    -------
+    float or ndarray
+        Output torque [N m], shaped as ``omega_out``.
     """
     from .motor import torque_speed_line
 

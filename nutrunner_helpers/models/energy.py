@@ -28,7 +28,18 @@ __all__ = ["electrical_energy", "energy_split", "nuts_per_charge", "cycle_energy
 
 
 def electrical_energy(res) -> np.ndarray:
-    """Cumulative electrical energy ``int V i dt`` [J] over ``res.t``."""
+    """Cumulative electrical energy ``int V i dt`` [J] over ``res.t``.
+
+    Parameters
+    ----------
+    res : SimResult
+        A drivetrain simulation with the channels ``voltage`` [V] and ``current`` [A] over ``res.t`` [s].
+
+    Returns
+    -------
+    ndarray
+        The energy [J] at each instant of ``res.t``, 0 at the first.
+    """
     return cumulative_trapezoid(res["voltage"] * res["current"], res.t, initial=0.0)
 
 
@@ -41,6 +52,13 @@ def energy_split(res) -> dict:
     ``residual`` (electrical minus all the others) and ``residual_relative``.
     Use a fine output grid (``n_samples`` of several thousand): the terms are
     trapezoid integrals.
+
+    Parameters
+    ----------
+    res : SimResult
+        A drivetrain simulation (``res.loop`` holds its parameters and model) with the channels
+        ``voltage``, ``current``, ``speed_motor``, ``speed_out``, ``twist_out``, ``angle_out`` and
+        ``torque_friction`` over ``res.t`` [s], in SI.
     """
     loop = res.loop
     p = loop.params
@@ -69,7 +87,17 @@ def energy_split(res) -> dict:
 
 
 def nuts_per_charge(battery, energy_clamping: float, phases: float = 2.0) -> float:
-    """Eq. (55): battery energy U C over ``phases`` times the clamping energy [J]."""
+    """Eq. (55): battery energy U C over ``phases`` times the clamping energy [J].
+
+    Parameters
+    ----------
+    battery : BatteryParams
+        ``voltage`` [V] and ``capacity`` [A s].
+    energy_clamping : float
+        Electrical energy of one clamping phase [J].
+    phases : float, optional
+        Clamping energies counted per tightening [-] (default 2, eq. 55).
+    """
     return battery.voltage * battery.capacity / (phases * energy_clamping)
 
 
@@ -85,7 +113,7 @@ def cycle_energy(rundown, clamping, battery, phases: float = 2.0) -> dict:
     battery : BatteryParams
         ``voltage`` [V] and ``capacity`` [A s].
     phases : float
-        Eq. (55)'s count of clamping energies per tightening (2: the rundown
+        Eq. (55)'s count [-] of clamping energies per tightening (2: the rundown
         assumed to cost as much as the clamping).
 
     Returns
@@ -120,6 +148,15 @@ def steady_power_coefficient(motor, drivetrain, n: float) -> float:
     so the motor supplies its own friction and the joint damping:
     ``i = (Cv n + d_j/n) w2 / kM`` and ``V = R i + kE n w2``; hence
     ``V i = a w2^2`` with ``a = R c^2 + kE n c``, ``c = (Cv n + d_j/n)/kM``.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor in SI; uses ``R`` [ohm], ``kE`` [V s/rad], ``kM`` [N m/A], ``Cv`` [N m s/rad].
+    drivetrain : DrivetrainParams
+        The drivetrain in SI; uses ``d_j`` [N m s/rad].
+    n : float
+        Gear ratio [-].
     """
     c = (motor.Cv * n + drivetrain.d_j / n) / motor.kM
     return motor.R * c ** 2 + motor.kE * n * c
@@ -131,6 +168,19 @@ def quasi_static_energy(motor, drivetrain, n: float, t, speed_out) -> float:
     ``int a w2(t)^2 dt`` with :func:`steady_power_coefficient`: it neglects
     the tracking lag and the (small) power that accelerates the inertias, so
     it is a closed form to hold a simulated rundown against.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor in SI; uses ``R`` [ohm], ``kE`` [V s/rad], ``kM`` [N m/A], ``Cv`` [N m s/rad].
+    drivetrain : DrivetrainParams
+        The drivetrain in SI; uses ``d_j`` [N m s/rad].
+    n : float
+        Gear ratio [-].
+    t : array_like
+        Instants [s], rising.
+    speed_out : array_like
+        Output speed [rad/s] at those instants.
     """
     a = steady_power_coefficient(motor, drivetrain, n)
     return float(np.trapezoid(a * np.asarray(speed_out, float) ** 2, np.asarray(t, float)))

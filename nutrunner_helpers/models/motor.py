@@ -54,7 +54,21 @@ def motor_matrices(m: MotorParams, inductance: bool = True):
 
 
 def motor_ss(m: MotorParams, inductance: bool = True):
-    """python-control state space of the motor, input ``V``, outputs ``omega``, ``i``."""
+    """python-control state space of the motor, input ``V``, outputs ``omega``, ``i``.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    inductance : bool, optional
+        True (default): the full model with ``L``, states ``[omega, i]``; False: the reduced
+        model of section 4, state ``[omega]``.
+
+    Returns
+    -------
+    control.StateSpace
+        Input ``V`` [V], outputs ``omega`` [rad/s] and ``i`` [A].
+    """
     import control
 
     A, B, C, D = motor_matrices(m, inductance)
@@ -64,7 +78,21 @@ def motor_ss(m: MotorParams, inductance: bool = True):
 
 
 def motor_tf(m: MotorParams, inductance: bool = True):
-    """Transfer function Omega/V of eq. (11), or eq. (19) without ``L``, in (rad/s)/V."""
+    """Transfer function Omega/V of eq. (11), or eq. (19) without ``L``, in (rad/s)/V.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    inductance : bool, optional
+        True (default): the full model with ``L``, states ``[omega, i]``; False: the reduced
+        model of section 4, state ``[omega]``.
+
+    Returns
+    -------
+    control.TransferFunction
+        Input ``V``, output ``omega``.
+    """
     import control
 
     if inductance:
@@ -75,59 +103,148 @@ def motor_tf(m: MotorParams, inductance: bool = True):
 
 
 def motor_poles(m: MotorParams) -> np.ndarray:
-    """Roots of the characteristic equation (13), sorted slow to fast [1/s]."""
+    """Roots of the characteristic equation (13), sorted slow to fast [1/s].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+
+    Returns
+    -------
+    ndarray
+        The two poles; real ones sorted from the slowest (closest to zero) to the fastest,
+        a complex pair as ``numpy.roots`` gives it.
+    """
     poles = np.roots([m.J * m.L, m.J * m.R + m.Cv * m.L, m.kM * m.kE + m.R * m.Cv])
     return np.sort(poles.real)[::-1] if np.all(np.isreal(poles)) else poles
 
 
 def mechanical_time_constant(m: MotorParams) -> float:
-    """Faulhaber's definition tau_m = R J / kM^2 [s]."""
+    """Faulhaber's definition tau_m = R J / kM^2 [s].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    """
     return m.R * m.J / m.kM ** 2
 
 
 def model_time_constant(m: MotorParams) -> float:
-    """Time constant of the reduced model, J R / (kM kE + R Cv) [s] (eq. 16)."""
+    """Time constant of the reduced model, J R / (kM kE + R Cv) [s] (eq. 16).
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    """
     return m.J * m.R / (m.kM * m.kE + m.R * m.Cv)
 
 
 def steady_state_speed(m: MotorParams, voltage: float) -> float:
-    """No-load speed of the viscous-friction model at ``voltage`` [rad/s]."""
+    """No-load speed of the viscous-friction model at ``voltage`` [rad/s].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    voltage : float
+        Terminal voltage [V].
+    """
     return m.kM * voltage / (m.kM * m.kE + m.R * m.Cv)
 
 
 def steady_state_current(m: MotorParams, voltage: float) -> float:
-    """No-load current of the viscous-friction model, Cv omega / kM [A]."""
+    """No-load current of the viscous-friction model, Cv omega / kM [A].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    voltage : float
+        Terminal voltage [V].
+    """
     return m.Cv * steady_state_speed(m, voltage) / m.kM
 
 
 def datasheet_no_load_current(m: MotorParams, omega0: float | None = None) -> float:
-    """Faulhaber's I0 = (C0 + Cv n0)/kM [A], with static friction ``C0``."""
+    """Faulhaber's I0 = (C0 + Cv n0)/kM [A], with static friction ``C0``.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    omega0 : float, optional
+        No-load speed [rad/s] (default ``None``: the datasheet's ``m.n0``).
+    """
     omega0 = m.n0 if omega0 is None else omega0
     return (m.C0 + m.Cv * omega0) / m.kM
 
 
 def datasheet_no_load_speed(m: MotorParams) -> float:
-    """Faulhaber's n0 = (U_N - I0 R)/kE [rad/s]."""
+    """Faulhaber's n0 = (U_N - I0 R)/kE [rad/s].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    """
     return (m.U_N - m.I0 * m.R) / m.kE
 
 
 def datasheet_stall_torque(m: MotorParams) -> float:
-    """Faulhaber's M_H = kM U_N / R - C0 [N m]."""
+    """Faulhaber's M_H = kM U_N / R - C0 [N m].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    """
     return m.kM * m.U_N / m.R - m.C0
 
 
 def model_stall_torque(m: MotorParams, voltage: float | None = None) -> float:
-    """Stall torque of the model, which has no static friction: kM V / R [N m]."""
+    """Stall torque of the model, which has no static friction: kM V / R [N m].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    voltage : float, optional
+        Terminal voltage [V] (default ``None``: the nominal voltage ``m.U_N``).
+    """
     return m.kM * (m.U_N if voltage is None else voltage) / m.R
 
 
 def datasheet_alpha_max(m: MotorParams) -> float:
-    """Faulhaber's alpha_max = M_H / J [rad/s^2]."""
+    """Faulhaber's alpha_max = M_H / J [rad/s^2].
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    """
     return m.M_H / m.J
 
 
 def torque_speed_line(m: MotorParams, voltage: float, omega):
-    """Shaft torque of the model at speed ``omega`` [rad/s] and ``voltage`` [V], in N m."""
+    """Shaft torque of the model at speed ``omega`` [rad/s] and ``voltage`` [V], in N m.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+    voltage : float
+        Terminal voltage [V].
+    omega : float or array_like
+        Shaft speed [rad/s].
+
+    Returns
+    -------
+    float or ndarray
+        Shaft torque [N m], shaped as ``omega``.
+    """
     omega = np.asarray(omega, dtype=float)
     return m.kM * (voltage - m.kE * omega) / m.R - m.Cv * omega
 
@@ -139,6 +256,16 @@ def motor_block_diagram(m: MotorParams):
     the report's Figure 1: ``V - R i - Ke omega -> 1/L -> integral -> i``,
     ``Km i - frT omega -> 1/J -> integral -> omega``.  Input ``V``; outputs
     ``omega`` and ``i``.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        Input ``V`` [V]; outputs ``omega`` [rad/s] and ``i`` [A].
     """
     import control
 
@@ -161,7 +288,18 @@ def motor_block_diagram(m: MotorParams):
 
 
 def reduced_block_diagram(m: MotorParams):
-    """The reduced motor (no L) as an ``interconnect``: ``i = (V - Ke omega)/R`` is algebraic."""
+    """The reduced motor (no L) as an ``interconnect``: ``i = (V - Ke omega)/R`` is algebraic.
+
+    Parameters
+    ----------
+    m : MotorParams
+        Datasheet values of one winding in SI (:func:`~nutrunner_helpers.loading.parameters.load_motor`).
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        Input ``V`` [V]; outputs ``omega`` [rad/s] and ``i`` [A].
+    """
     import control
 
     def gain(k, u, y):

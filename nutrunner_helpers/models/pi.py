@@ -100,7 +100,14 @@ class Reference:
         return cls((0.0,), (float(value),))
 
     def scaled(self, factor: float) -> "Reference":
-        """The same profile times ``factor`` (e.g. output speed to motor speed)."""
+        """The same profile times ``factor`` (e.g. output speed to motor speed).
+
+        Parameters
+        ----------
+        factor : float
+            The factor on every value [the unit of the new values over the old, e.g. [-]
+            for a gear ratio].
+        """
         return Reference(tuple(self.times), tuple(factor * v for v in self.values))
 
     def __call__(self, t):
@@ -110,7 +117,19 @@ class Reference:
         return np.asarray(self.times, dtype=float)
 
     def affine_at(self, t: float) -> tuple[float, float]:
-        """``(a, b)`` with ``r = a + b t`` on the piece that starts at or after ``t``."""
+        """``(a, b)`` with ``r = a + b t`` on the piece that starts at or after ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        tuple of float
+            ``(a, b)``: offset [the reference's unit] and slope [its unit per second]; ``b = 0`` before the
+            first point and from the last point on.
+        """
         times = np.asarray(self.times, dtype=float)
         vals = np.asarray(self.values, dtype=float)
         k = np.searchsorted(times, t, side="right") - 1

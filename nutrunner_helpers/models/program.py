@@ -116,7 +116,20 @@ def load_program(path: Path | str | None = None, params: Parameters | None = Non
 
 
 def joint_problems(prog: Program, joint: "Joint") -> list:
-    """Problems of a program on one joint: a yield step on a joint that does not yield."""
+    """Problems of a program on one joint: a yield step on a joint that does not yield.
+
+    Parameters
+    ----------
+    prog : Program
+        The program in SI (:func:`load_program`).
+    joint : Joint
+        The joint it runs on (:func:`load_joint`).
+
+    Returns
+    -------
+    list of str
+        One line ``"steps[i].until: why"`` a problem; empty: none.
+    """
     return [f"steps[{i}].until: '{s.until}' on the joint {shown(joint.name)}, which has no yield "
             "(yield_angle is not set): the gradient would only fall when the drive stalls"
             for i, s in enumerate(prog.steps) if s.until == "yield" and joint.yield_angle is None]
@@ -138,14 +151,39 @@ def _for_motor(prog: Program, params: Parameters | None) -> Program:
 
 
 def no_load_speed_out(params: Parameters, n: float, voltage: float | None = None) -> float:
-    """Output no-load speed at the supply [rad/s]: ``(U - R I0)/(kE n)``."""
+    """Output no-load speed at the supply [rad/s]: ``(U - R I0)/(kE n)``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor`` and ``tasks['limits']['voltage_max']`` [V].
+    n : float
+        Gear ratio [-].
+    voltage : float, optional
+        Supply voltage [V] (default ``None``: ``tasks['limits']['voltage_max']``).
+    """
     m = params.motor
     u = params.tasks["limits"]["voltage_max"] if voltage is None else voltage
     return (u - m.R * m.I0) / (m.kE * n)
 
 
 def check_speeds(prog: Program, params: Parameters, n: float | None = None) -> None:
-    """Every step's speed must lie below the output no-load speed at the supply."""
+    """Every step's speed must lie below the output no-load speed at the supply.
+
+    Parameters
+    ----------
+    prog : Program
+        The program in SI (:func:`load_program`).
+    params : Parameters
+        The workbook's parameters; uses ``motor`` and ``tasks['limits']['voltage_max']`` [V].
+    n : float, optional
+        Gear ratio [-] (default ``None``: :func:`~nutrunner_helpers.models.drivetrain.gear_ratio`).
+
+    Raises
+    ------
+    ParameterError
+        The first step whose speed is not below the no-load speed, naming the program's file.
+    """
     from .drivetrain import gear_ratio
 
     n = gear_ratio(params) if n is None else n
@@ -191,7 +229,15 @@ class Joint:
         return self.spring_rate + self.friction_rate
 
     def torque(self, phi, forward: bool = True) -> float:
-        """Joint torque [N m] at the angle ``phi`` while turning forward (or back)."""
+        """Joint torque [N m] at the angle ``phi`` while turning forward (or back).
+
+        Parameters
+        ----------
+        phi : float
+            Output angle [rad], absolute (contact at ``snug_angle``).
+        forward : bool, optional
+            True (default): turning forward, the friction opposes tightening; False: turning back.
+        """
         a = max(0.0, float(phi) - self.snug_angle)
         s = 1.0 if forward else -1.0
         if self.yield_angle is not None and a > self.yield_angle:
@@ -257,7 +303,15 @@ def load_joint(params: Parameters, name: str, target_torque: float | None = None
 
 
 def report_joint(params: Parameters, mu: float | None = None) -> Joint:
-    """The report's clamping joint: contact at angle 0, k_j, thread friction and d_j."""
+    """The report's clamping joint: contact at angle 0, k_j, thread friction and d_j.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``screw`` and ``drivetrain.d_j``.
+    mu : float, optional
+        Thread friction coefficient [-] (default ``None``: ``params.screw.mu``; 0: no friction).
+    """
     from . import screw as _screw
 
     return Joint(name="report", prevailing_torque=0.0, snug_angle=0.0,

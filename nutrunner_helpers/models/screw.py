@@ -17,37 +17,85 @@ __all__ = ["area", "axial_stiffness", "lead", "joint_stiffness", "axial_force", 
 
 
 def area(s: ScrewParams) -> float:
-    """Cross-section from the nominal diameter, pi d^2 / 4 [m^2]."""
+    """Cross-section from the nominal diameter, pi d^2 / 4 [m^2].
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    """
     return math.pi * s.d ** 2 / 4.0
 
 
 def axial_stiffness(s: ScrewParams) -> float:
-    """k_s = E A / L0 [N/m]."""
+    """k_s = E A / L0 [N/m].
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    """
     return s.E * area(s) / s.L0
 
 
 def lead(s: ScrewParams) -> float:
-    """Axial travel per radian, p / (2 pi) [m/rad]."""
+    """Axial travel per radian, p / (2 pi) [m/rad].
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    """
     return s.p / (2.0 * math.pi)
 
 
 def joint_stiffness(s: ScrewParams) -> float:
-    """k_j = k_s (p / 2 pi)^2 [N m/rad] (eq. 41; the report prints N m/rad^2)."""
+    """k_j = k_s (p / 2 pi)^2 [N m/rad] (eq. 41; the report prints N m/rad^2).
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    """
     return axial_stiffness(s) * lead(s) ** 2
 
 
 def axial_force(s: ScrewParams, phi2):
-    """Clamp force F = k_s p/(2 pi) phi2 [N] for a turning angle ``phi2`` [rad]."""
+    """Clamp force F = k_s p/(2 pi) phi2 [N] for a turning angle ``phi2`` [rad].
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    phi2 : float or array_like
+        Turning angle of the output since the head's contact [rad].
+    """
     return axial_stiffness(s) * lead(s) * np.asarray(phi2, dtype=float)
 
 
 def stress(s: ScrewParams, phi2):
-    """Normal stress F / A [Pa] in the screw."""
+    """Normal stress F / A [Pa] in the screw.
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    phi2 : float or array_like
+        Turning angle of the output since the head's contact [rad].
+    """
     return axial_force(s, phi2) / area(s)
 
 
 def angle_for_stress(s: ScrewParams, sigma: float) -> float:
-    """Turning angle [rad] at which the stress reaches ``sigma`` [Pa]."""
+    """Turning angle [rad] at which the stress reaches ``sigma`` [Pa].
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    sigma : float
+        Normal stress in the screw [Pa].
+    """
     return sigma * area(s) / (axial_stiffness(s) * lead(s))
 
 
@@ -56,6 +104,13 @@ def friction_gain(s: ScrewParams, mu: float | None = None) -> float:
 
     The friction torque of eq. (51) is ``mu F r_s = friction_gain * phi2``
     while the nut turns forward.
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    mu : float, optional
+        Thread friction coefficient [-] (default ``None``: ``s.mu``).
     """
     mu = s.mu if mu is None else mu
     return mu * s.r_s * axial_stiffness(s) * lead(s)
@@ -66,6 +121,22 @@ def screw_torque(s: ScrewParams, phi2, omega2=None, mu: float = 0.0):
 
     The friction ``mu F r_s`` opposes the turning direction ``sign(omega2)``
     (forward if ``omega2`` is None).
+
+    Parameters
+    ----------
+    s : ScrewParams
+        The screw in SI: ``E`` [Pa], ``d``, ``p``, ``L0``, ``r_s`` [m], ``mu`` [-].
+    phi2 : float or array_like
+        Turning angle of the output since the head's contact [rad].
+    omega2 : float or array_like, optional
+        Output speed [rad/s]; only its sign is used (default ``None``: forward).
+    mu : float, optional
+        Thread friction coefficient [-] (default 0: no friction; ``s.mu`` is not used).
+
+    Returns
+    -------
+    float or ndarray
+        The torque [N m], shaped as ``phi2`` (and ``omega2``).
     """
     phi2 = np.asarray(phi2, dtype=float)
     direction = 1.0 if omega2 is None else np.sign(omega2)

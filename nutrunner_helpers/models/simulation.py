@@ -143,6 +143,17 @@ class ClosedLoop:
 
         Same signature as python-control's ``updfcn(t, x, u, params)``;
         ``u`` is the reference of the measured signal.
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (unused: the loop is time-invariant given ``u``).
+        w : ndarray, shape (nx + 1,)
+            The plant state ``x`` (in SI, as ``state_names``) and the integral part ``x_i`` [V].
+        u : float or array_like
+            The reference of the measured signal [rad/s] (its first element).
+        params : object, optional
+            Unused; python-control's ``params`` argument.
         """
         n, c = self.nx, self.controller
         x = w[:n]
@@ -157,7 +168,15 @@ class ClosedLoop:
         return np.append(dx, dxi)
 
     def jacobian(self, w, r):
-        """Jacobian of :meth:`update` with respect to ``w`` (piecewise constant)."""
+        """Jacobian of :meth:`update` with respect to ``w`` (piecewise constant).
+
+        Parameters
+        ----------
+        w : ndarray, shape (nx + 1,)
+            The state ``[x, x_i]``, as :meth:`update` takes it.
+        r : float
+            The reference of the measured signal at that instant [rad/s].
+        """
         n, c = self.nx, self.controller
         x = w[:n]
         u_ctrl = c.kp * (c.prefilter * r - float(self.c_meas @ x)) + w[n]
@@ -167,7 +186,13 @@ class ClosedLoop:
         return M[: n + 1, : n + 1]
 
     def u_top(self, x) -> float:
-        """The top voltage limit in state ``x`` [V]: ``u_max``, less the source's drop."""
+        """The top voltage limit in state ``x`` [V]: ``u_max``, less the source's drop.
+
+        Parameters
+        ----------
+        x : ndarray, shape (nx,)
+            The plant state, in SI.
+        """
         if not self.source_resistance:
             return self.controller.u_max          # the ideal source: no row to build per call
         row = top_row(self, self.nx + 3)
@@ -179,6 +204,16 @@ class ClosedLoop:
         In a piece with saturation state ``sat``, friction sign ``fric`` and
         reference ``r = a + b t``, each signal is ``row @ z``: that is what
         makes its peaks and crossings exact.
+
+        Parameters
+        ----------
+        mode : LoopMode
+            The mode: saturation ``sat``, friction sign ``fric``, reference piece ``seg``.
+
+        Returns
+        -------
+        dict of str to ndarray
+            One row of length ``nx + 3`` a signal name; the signal is ``row @ z`` in SI.
         """
         cache = self.__dict__.setdefault("_rows", {})
         if mode not in cache:
@@ -234,12 +269,24 @@ class ClosedLoop:
 
     # -- the hybrid system of the exact engine (:mod:`hybrid`) ------------------------------
     def segment(self, seg: int) -> tuple[float, float]:
-        """``(a, b)`` of the reference ``r = a + b t`` on its piece ``seg``."""
+        """``(a, b)`` of the reference ``r = a + b t`` on its piece ``seg``.
+
+        Parameters
+        ----------
+        seg : int
+            Index of the piece, from ``reference.times[seg]`` on; -1: before the first point.
+        """
         times = self.reference.times
         return self.reference.affine_at(float(times[seg]) if seg >= 0 else float(times[0]) - 1.0)
 
     def initial_mode(self, x0) -> LoopMode:
-        """The mode at t = 0 from the state ``x0``."""
+        """The mode at t = 0 from the state ``x0``.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (nx,)
+            The initial plant state, in SI.
+        """
         n, N = self.nx, self.nx + 3
         seg = int(np.searchsorted(np.asarray(self.reference.times, float), 0.0, side="right")) - 1
         z = np.zeros(N)
@@ -251,6 +298,18 @@ class ClosedLoop:
         return LoopMode(sat, fric, seg)
 
     def matrix(self, mode: LoopMode) -> np.ndarray:
+        """The matrix ``M`` of ``z' = M z`` in one mode, ``z = [x, x_i, t, 1]`` (cached, read-only).
+
+        Parameters
+        ----------
+        mode : LoopMode
+            The mode: saturation ``sat``, friction sign ``fric``, reference piece ``seg``.
+
+        Returns
+        -------
+        ndarray, shape (nx + 3, nx + 3)
+            ``M`` (``z' = M z`` in SI).
+        """
         cache = self.__dict__.setdefault("_matrices", {})
         if mode not in cache:
             M = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))[0]
@@ -259,6 +318,18 @@ class ClosedLoop:
         return cache[mode]
 
     def events(self, mode: LoopMode) -> list:
+        """The events that can end a piece in this mode (:class:`hybrid.Event`), cached.
+
+        Parameters
+        ----------
+        mode : LoopMode
+            The mode: saturation ``sat``, friction sign ``fric``, reference piece ``seg``.
+
+        Returns
+        -------
+        list of hybrid.Event
+            The saturation's, the friction sign's, the torque target's and the reference's next breakpoint.
+        """
         cache = self.__dict__.setdefault("_events", {})
         if mode not in cache:
             N = self.nx + 3
@@ -273,6 +344,24 @@ class ClosedLoop:
         return cache[mode]
 
     def apply(self, name: str, t: float, z, mode: LoopMode):
+        """The mode after the event ``name``, and whether the run ends there.
+
+        Parameters
+        ----------
+        name : str
+            The event that fired: ``"stop"``, ``"ref"``, ``"w"``, ``"hi"``, ``"lo"`` or ``"in"``.
+        t : float
+            Its instant [s] (unused).
+        z : ndarray
+            The state ``[x, x_i, t, 1]`` at the event (unused).
+        mode : LoopMode
+            The mode: saturation ``sat``, friction sign ``fric``, reference piece ``seg``.
+
+        Returns
+        -------
+        tuple
+            ``(mode, stop)``: the new :class:`LoopMode` and True for the torque target.
+        """
         if name == "stop":
             return mode, True
         if name == "ref":
@@ -288,7 +377,29 @@ class ClosedLoop:
 
 # -- loop builders ----------------------------------------------------------
 def motor_speed_loop(params, controller: PIController, reference, inductance: bool = True):
-    """PI speed control of the bare motor (section 3); ``reference`` in rad/s."""
+    """PI speed control of the bare motor (section 3); ``reference`` in rad/s.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor``.
+    controller : PIController
+        Gains [V s/rad], [V/rad] and voltage limits [V].
+    reference : float or Reference
+        Motor-speed reference [rad/s]; a float is a constant one.
+    inductance : bool, optional
+        Must be True (default): the loop needs the current state.
+
+    Returns
+    -------
+    ClosedLoop
+        States ``[omega, i]``.
+
+    Raises
+    ------
+    ValueError
+        ``inductance`` is False.
+    """
     A, B, _, _ = motor_matrices(params.motor, inductance)
     if not inductance:
         raise ValueError("motor_speed_loop: the loop needs the current state; keep inductance=True")
@@ -306,21 +417,23 @@ def drivetrain_loop(params, controller: PIController | None, reference_out, n: f
     Parameters
     ----------
     params : Parameters
+        The workbook's parameters; uses ``motor``, ``drivetrain``, ``screw``, ``tasks['limits']`` and,
+        for the default ``n``, ``tool``.
     controller : PIController or None
         None with ``open_loop_voltage`` gives a voltage step.
     reference_out : float or Reference
         Output-shaft speed reference [rad/s]; it is scaled by ``n`` because
         the sensor measures the motor speed.
     n : float, optional
-        Gear ratio (default: eq. 20 from the parameters).
+        Gear ratio [-] (default: eq. 20 from the parameters).
     k_j : float or None
         Screw stiffness [N m/rad]; None takes it from the screw parameters.
     mu : float
-        Thread friction coefficient (0: no Coulomb friction).
+        Thread friction coefficient [-] (0: no Coulomb friction).
     stop_torque : float, optional
         Stop when the transmission torque reaches it [N m].
     open_loop_voltage : float, optional
-        Apply this voltage (clipped to the supply limits) instead of control.
+        Apply this voltage [V] (clipped to the supply limits) instead of control.
     source_resistance : float
         Internal resistance of the supply [ohm]; the controller's ``u_max``
         is then its open-circuit voltage (see :class:`ClosedLoop`).
@@ -354,6 +467,18 @@ def top_row(loop: ClosedLoop, N: int) -> np.ndarray:
 
     ``u_max`` for an ideal source; with a source resistance ``R_s`` the
     terminal voltage at full duty (see :class:`ClosedLoop`).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop.
+    N : int
+        Length of ``z = [x, x_i, t, 1]``, ``nx + 3``.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The limit is ``row @ z`` [V].
     """
     n, c = loop.nx, loop.controller
     row = np.zeros(N)
@@ -527,6 +652,7 @@ def simulate(loop: ClosedLoop, t_end: float, method: str = "exact", n_samples: i
     Parameters
     ----------
     loop : ClosedLoop
+        The loop (:func:`motor_speed_loop` or :func:`drivetrain_loop`).
     t_end : float
         Horizon [s]; with a torque target it is ``t_max``.
     method : str
@@ -535,8 +661,13 @@ def simulate(loop: ClosedLoop, t_end: float, method: str = "exact", n_samples: i
     n_samples : int
         Output grid points over ``t_end`` (events are added exactly).  The
         exact solver's peaks and crossings do not depend on it.
-    rtol, atol, max_step : float
-        Tolerances and largest step for ``solve_ivp`` methods.
+    x0 : array_like, shape (nx,), optional
+        Initial plant state in SI, in the order of ``loop.state_names`` (default ``None``: at rest, zeros);
+        the integral part starts at 0.
+    rtol, atol : float
+        Relative [-] and absolute [the states' SI units] tolerances for ``solve_ivp`` methods.
+    max_step : float
+        Largest step [s] for ``solve_ivp`` methods (default: unbounded).
 
     Returns
     -------
@@ -599,6 +730,11 @@ def control_nlsys(loop: ClosedLoop):
 
     Input ``r`` (reference of the measured speed), states ``[x, x_i]``,
     outputs the states.  No stop event: python-control's simulator has none.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop (:func:`motor_speed_loop` or :func:`drivetrain_loop`).
     """
     import control
 

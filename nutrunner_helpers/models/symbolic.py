@@ -91,13 +91,30 @@ def collect_tf(G, var=s):
 
     ``J L s^2 + s (J R + C_v L) + R C_v + k_E k_M`` instead of the expanded
     sum of products; the value is unchanged.
+
+    Parameters
+    ----------
+    G : sympy.Expr
+        A rational function (a transfer function).
+    var : sympy.Symbol, optional
+        The variable to collect in (default: the Laplace variable ``s``).
     """
     num, den = sp.fraction(sp.together(G))
     return sp.collect(sp.expand(num), var) / sp.collect(sp.expand(den), var)
 
 
 def poly_latex(expr, var, printer) -> str:
-    """LaTeX of a polynomial in ``var``, highest power first, each coefficient grouped."""
+    """LaTeX of a polynomial in ``var``, highest power first, each coefficient grouped.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A polynomial in ``var``.
+    var : sympy.Symbol
+        Its variable.
+    printer : callable
+        Sympy expression to LaTeX text (e.g. ``sympy.latex``).
+    """
     poly = sp.Poly(sp.expand(expr), var)
     terms = []
     for (k,), c in sorted(poly.terms(), reverse=True):
@@ -115,6 +132,15 @@ def tf_latex(G, var=s, printer=None) -> str:
 
     The terms are ordered by power, which sympy's own printer does not do:
     ``J L s^2 + (C_v L + J R) s + C_v R + k_E k_M``.
+
+    Parameters
+    ----------
+    G : sympy.Expr
+        A rational function in ``var``.
+    var : sympy.Symbol, optional
+        Its variable (default: the Laplace variable ``s``).
+    printer : callable, optional
+        Sympy expression to LaTeX text (default ``None``: ``sympy.latex``).
     """
     printer = printer or sp.latex
     num, den = sp.fraction(sp.together(G))
@@ -126,6 +152,13 @@ def collect_by_state(expr, states):
 
     Each state then appears once, with its coefficient grouped: the form a
     state-space row reads off.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    states : iterable of sympy.Expr
+        The terms to collect by, in order (symbols or ``f(t).diff(t)``).
     """
     return sp.collect(sp.expand(expr), list(states))
 
@@ -151,7 +184,18 @@ def motor_symbols() -> MotorSymbols:
 
 
 def motor_odes(sym: MotorSymbols | None = None):
-    """Eq. (1) and (2) as sympy equations: KVL and Newton's second law."""
+    """Eq. (1) and (2) as sympy equations: KVL and Newton's second law.
+
+    Parameters
+    ----------
+    sym : MotorSymbols, optional
+        The motor's symbols (default ``None``: :func:`motor_symbols`).
+
+    Returns
+    -------
+    tuple of sympy.Eq
+        ``(kvl, newton)``: eq. (1) and eq. (2).
+    """
     m = sym or motor_symbols()
     kvl = sp.Eq(m.V(t), m.R * m.i(t) + m.L * m.i(t).diff(t) + m.kE * m.omega(t))
     newton = sp.Eq(m.J * m.omega(t).diff(t), m.kM * m.i(t) - m.Cv * m.omega(t))
@@ -162,6 +206,16 @@ def motor_state_space(sym: MotorSymbols | None = None):
     """A, B, C, D of eq. (6) as the Jacobian of the right-hand side.
 
     State ``x = [omega, i]``, input ``V``, output ``omega``.
+
+    Parameters
+    ----------
+    sym : MotorSymbols, optional
+        The motor's symbols (default ``None``: :func:`motor_symbols`).
+
+    Returns
+    -------
+    tuple of sympy.Matrix
+        ``(A, B, C, D)``, shapes (2, 2), (2, 1), (1, 2), (1, 1).
     """
     m = sym or motor_symbols()
     kvl, newton = motor_odes(m)
@@ -179,7 +233,18 @@ def motor_state_space(sym: MotorSymbols | None = None):
 
 
 def motor_transfer_function(sym: MotorSymbols | None = None):
-    """Omega(s)/V(s) by the Laplace transform of eq. (1)-(2), zero initial state."""
+    """Omega(s)/V(s) by the Laplace transform of eq. (1)-(2), zero initial state.
+
+    Parameters
+    ----------
+    sym : MotorSymbols, optional
+        The motor's symbols (default ``None``: :func:`motor_symbols`).
+
+    Returns
+    -------
+    sympy.Expr
+        Omega/V in ``s``, numerator and denominator collected (:func:`collect_tf`).
+    """
     m = sym or motor_symbols()
     I, W, Vs = sp.symbols("I Omega V_s")
     eqs = [sp.Eq(m.L * s * I, -m.R * I + Vs - m.kE * W),    # eq. (7)
@@ -200,6 +265,11 @@ def motor_lagrange_odes(sym: MotorSymbols | None = None):
     of energy-storing and dissipating elements.
 
     Returns the two equations solved for ``i'`` and ``omega'``.
+
+    Parameters
+    ----------
+    sym : MotorSymbols, optional
+        The motor's symbols (default ``None``: :func:`motor_symbols`).
     """
     m = sym or motor_symbols()
     q, th = sp.Function("q")(t), sp.Function("theta")(t)
@@ -219,7 +289,16 @@ def motor_lagrange_odes(sym: MotorSymbols | None = None):
 
 
 def motor_substitutions(sym: MotorSymbols, motor) -> dict:
-    """Map the motor symbols to the numbers of a :class:`MotorParams`."""
+    """Map the motor symbols to the numbers of a :class:`MotorParams`.
+
+    Parameters
+    ----------
+    sym : MotorSymbols
+        The motor's symbols (:func:`motor_symbols`).
+    motor : MotorParams
+        The motor in SI; uses ``R`` [ohm], ``L`` [H], ``kE`` [V s/rad], ``kM`` [N m/A],
+        ``J`` [kg m^2], ``Cv`` [N m s/rad].
+    """
     return {sym.R: motor.R, sym.L: motor.L, sym.kE: motor.kE, sym.kM: motor.kM,
             sym.J: motor.J, sym.Cv: motor.Cv}
 
@@ -258,6 +337,13 @@ def drivetrain_odes(sym: DrivetrainSymbols | None = None, with_screw: bool = Fal
     eq. (24)-(27) to their expressions.  The accelerations are collected by
     state (each of ``phi1', phi2', phi1, phi2, V`` once, with its grouped
     coefficient), not expanded into a sum of products.
+
+    Parameters
+    ----------
+    sym : DrivetrainSymbols, optional
+        The drivetrain's symbols (default ``None``: :func:`drivetrain_symbols`).
+    with_screw : bool, optional
+        True: with the screw spring ``k_j varphi_2`` (eq. 45); False (default): the rundown, eq. (35)-(36).
     """
     d = sym or drivetrain_symbols()
     p1, p2 = d.phi1(t), d.phi2(t)
@@ -273,7 +359,20 @@ def drivetrain_odes(sym: DrivetrainSymbols | None = None, with_screw: bool = Fal
 
 
 def drivetrain_state_space(sym: DrivetrainSymbols | None = None, with_screw: bool = False):
-    """A and B of eq. (35)-(36), or of eq. (45), as Jacobians; ``x = [phi1, phi2, phi1', phi2']``."""
+    """A and B of eq. (35)-(36), or of eq. (45), as Jacobians; ``x = [phi1, phi2, phi1', phi2']``.
+
+    Parameters
+    ----------
+    sym : DrivetrainSymbols, optional
+        The drivetrain's symbols (default ``None``: :func:`drivetrain_symbols`).
+    with_screw : bool, optional
+        True: with the screw spring ``k_j varphi_2`` (eq. 45); False (default): the rundown, eq. (35)-(36).
+
+    Returns
+    -------
+    tuple of sympy.Matrix
+        ``(A, B)``, shapes (4, 4) and (4, 1).
+    """
     d = sym or drivetrain_symbols()
     phi1_dd, phi2_dd, _ = drivetrain_odes(d, with_screw)
     x1, x2, x3, x4 = sp.symbols("x1:5")
@@ -286,7 +385,21 @@ def drivetrain_state_space(sym: DrivetrainSymbols | None = None, with_screw: boo
 
 
 def drivetrain_substitutions(sym: DrivetrainSymbols, motor, drivetrain, n: float, k_j: float = 0.0) -> dict:
-    """Map the drivetrain symbols to numbers."""
+    """Map the drivetrain symbols to numbers.
+
+    Parameters
+    ----------
+    sym : DrivetrainSymbols
+        The drivetrain's symbols (:func:`drivetrain_symbols`).
+    motor : MotorParams
+        The motor in SI; uses ``kM``, ``kE``, ``R``, ``Cv``.
+    drivetrain : DrivetrainParams
+        The drivetrain in SI; uses ``J1``, ``J2`` [kg m^2], ``k_t`` [N m/rad], ``d_t``, ``d_j`` [N m s/rad].
+    n : float
+        Gear ratio [-].
+    k_j : float, optional
+        Screw stiffness [N m/rad] (default 0: the rundown).
+    """
     return {sym.kM: motor.kM, sym.kE: motor.kE, sym.R: motor.R, sym.Cv: motor.Cv,
             sym.J1: drivetrain.J1, sym.J2: drivetrain.J2, sym.n: n, sym.k_t: drivetrain.k_t,
             sym.d_t: drivetrain.d_t, sym.d_j: drivetrain.d_j, sym.k_j: k_j}
@@ -312,6 +425,16 @@ def motor_lagrange_ss(motor):
 
     An independent route to eq. (6): the Jacobian of
     :func:`motor_lagrange_odes`, with the numbers of ``motor`` substituted.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor in SI (as :func:`motor_substitutions` takes it).
+
+    Returns
+    -------
+    control.StateSpace
+        Input ``V`` [V], states and outputs ``omega`` [rad/s] and ``i`` [A].
     """
     import control
     import numpy as np

@@ -125,7 +125,15 @@ def tool_body(params: Parameters, rigid: bool = False) -> ToolBody:
 
 
 def reflected_inertia(params: Parameters, n: float) -> float:
-    """Inertia of the rotor and gears seen at the output, ``J1 n^2 + J2`` [kg m^2]."""
+    """Inertia of the rotor and gears seen at the output, ``J1 n^2 + J2`` [kg m^2].
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``drivetrain.J1``, ``drivetrain.J2`` [kg m^2].
+    n : float
+        Gear ratio [-].
+    """
     return params.drivetrain.J1 * n ** 2 + params.drivetrain.J2
 
 
@@ -248,6 +256,18 @@ class TighteningModel:
         return e_i, u_c, u_s
 
     def short_circuit(self, mode: Mode) -> bool:
+        """Whether the bridge shorts the motor in this mode: braking with a ``short_circuit`` brake.
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+
+        Returns
+        -------
+        bool
+            True in the brake phase of a short-circuit brake.
+        """
         return mode.phase == Phase.BRAKE and self.program.brake.mode == "short_circuit"
 
     def _elastic(self, mode: Mode) -> np.ndarray:
@@ -265,11 +285,30 @@ class TighteningModel:
         return row
 
     def step_speed(self, mode: Mode) -> float:
+        """The output-speed set point of the mode's step [rad/s]; 0 while braking.
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+        """
         if mode.phase == Phase.BRAKE:
             return 0.0
         return self.program.steps[mode.step].speed
 
     def matrix(self, mode: Mode) -> np.ndarray:
+        """The matrix ``M`` of ``z' = M z`` in one mode, ``z = [x, t, 1]`` (cached, read-only).
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+
+        Returns
+        -------
+        ndarray, shape (N, N)
+            ``M``; the state's rows in SI, as :data:`STATE_NAMES`.
+        """
         M = self._M.get(mode)
         if M is not None:
             return M
@@ -311,7 +350,13 @@ class TighteningModel:
 
     # -- named signals as rows -----------------------------------------------------------
     def signal_rows(self, mode: Mode) -> dict:
-        """Every named signal as a row over ``z`` in one mode (SI units), once per mode."""
+        """Every named signal as a row over ``z`` in one mode (SI units), once per mode.
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+        """
         return self.rows_of(mode)
 
     def _signal_rows(self, mode: Mode) -> dict:
@@ -339,7 +384,13 @@ class TighteningModel:
         }
 
     def rows_of(self, mode: Mode) -> dict:
-        """:meth:`signal_rows`, computed once per mode."""
+        """:meth:`signal_rows`, computed once per mode.
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+        """
         cache = self.__dict__.setdefault("_rows", {})
         if mode not in cache:
             cache[mode] = self._signal_rows(mode)
@@ -358,10 +409,30 @@ class TighteningModel:
 
     # -- events ----------------------------------------------------------------------------
     def next_sample(self, t: float) -> float:
+        """The first sampling instant of the torque transducer at or after ``t`` [s].
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        """
         ts = self.program.measurement.period
         return math.ceil(t / ts - 1e-9) * ts
 
     def events(self, mode: Mode) -> list:
+        """The events that can end a piece in this mode (:class:`hybrid.Event`).
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+
+        Returns
+        -------
+        list of hybrid.Event
+            The saturations', the joint's (contact, yield, stick and slip), the program's and the brake's,
+            and the next pending action of the program.
+        """
         ctx, tun, j = self.ctx, self.tun, self.joint
         E = hybrid.Event
         ev = []
@@ -451,6 +522,24 @@ class TighteningModel:
 
     # -- what an event does --------------------------------------------------------------------
     def apply(self, name: str, t: float, z: np.ndarray, mode: Mode):
+        """The mode after the event ``name`` at ``t``, and whether the run ends there; updates the program's memory.
+
+        Parameters
+        ----------
+        name : str
+            The event that fired (one of :meth:`events`' names).
+        t : float
+            Its instant [s].
+        z : ndarray, shape (N,)
+            The state ``[x, t, 1]`` at the event, in SI.
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+
+        Returns
+        -------
+        tuple
+            ``(mode, stop)``: the new :class:`Mode` and True when the brake has ended the run.
+        """
         ctx = self.ctx
         ctx.last = name
         step = self.program.steps[mode.step]
@@ -566,7 +655,23 @@ class TighteningModel:
 
     # -- a start at head contact, running steadily ------------------------------------------
     def steady_start(self, mode: Mode) -> np.ndarray:
-        """The state at head contact with the drive running steadily at the step's speed."""
+        """The state at head contact with the drive running steadily at the step's speed.
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (:class:`Mode`): step, phase, current and voltage limits, contact, slip, yielded.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+            ``z = [x, t, 1]`` at ``t = 0``, in SI.
+
+        Raises
+        ------
+        ValueError
+            The steady state found does not run at the step's speed.
+        """
         M = self.matrix(mode)
         speed = self.step_speed(mode)
         rows, rhs = [], []
@@ -658,6 +763,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     Parameters
     ----------
     params : Parameters
+        The workbook's parameters (motor, drivetrain, drive, operator, joints, tasks, the default program).
     program : Program or path, optional
         Default ``data/programs/two_step.yaml``.
     joint : Joint or str
@@ -669,7 +775,7 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         Current limit [A], symmetrical-optimum ratio, small-delay sum [s]
         (defaults: :func:`cascade.tuning`).
     transducer_gain : float
-        Measured torque / true transmission torque (1: no error).
+        Measured torque / true transmission torque [-] (1: no error).
     delay : float, optional
         Shut-off delay after the deciding sample [s] (default: the program's).
     battery_resistance, supply : float
@@ -685,6 +791,14 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
         Output grid [s]; events and peaks do not depend on it.
     method : str
         ``"exact"`` or a ``solve_ivp`` method (``"Radau"``) for the reference.
+    rtol, atol : float
+        Relative [-] and absolute [the states' SI units] tolerances of a ``solve_ivp`` method
+        (not used by ``"exact"``).
+
+    Returns
+    -------
+    TighteningResult
+        The verdict, the reported and the peak torques, the angle and the simulation.
     """
     if isinstance(program, Program):
         prog = program
@@ -857,6 +971,21 @@ def energy_overshoot(params: Parameters, joint: Joint, final_speed: float, shuto
     plus what the joint gains while the tool still drives during the delay,
     ``T_s -> T_s + k w delay``.  (The motor's torque during the delay and the
     brake's are neglected: an upper estimate for a hard joint, see notebook 14.)
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``drivetrain`` (and, for the default ``n``, ``motor`` and ``tool``).
+    joint : Joint
+        The joint; uses its ``rate`` [N m/rad].
+    final_speed : float
+        Output speed at shut-off [rad/s].
+    shutoff_torque : float
+        Joint torque at shut-off ``T_s`` [N m].
+    delay : float, optional
+        Shut-off delay [s] during which the tool still drives at ``final_speed`` (default 0).
+    n : float, optional
+        Gear ratio [-] (default ``None``: :func:`~nutrunner_helpers.models.drivetrain.gear_ratio`).
     """
     from .drivetrain import gear_ratio
 
@@ -874,6 +1003,24 @@ def clamping_cascade(params: Parameters, target_torque: float | None = None, mu:
     The report's joint (contact at angle 0, ``k_j``, thread friction ``mu``
     and ``d_j``), one step at the report's 3 rad/s until the target torque
     (measured continuously: no sampling delay), then the brake.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``tasks['clamping_control']`` (``reference`` [rad/s],
+        ``target_torque`` [N m], ``t_max`` [s]) and what :func:`tighten` uses.
+    target_torque : float, optional
+        Target torque [N m] (default ``None``: ``clamping_control.target_torque``).
+    mu : float, optional
+        Thread friction coefficient [-] (default 0: no thread friction; ``None``: the screw's ``mu``).
+    speed : float, optional
+        Output speed of the step [rad/s] (default ``None``: ``clamping_control.reference``).
+    i_max : float, optional
+        Current limit [A] (default ``None``: :func:`cascade.tuning`'s).
+    dt : float, optional
+        Output grid [s] (default 0.2 ms); events and peaks do not depend on it.
+    method : str, optional
+        ``"exact"`` (default) or a ``solve_ivp`` method for the reference.
     """
     from .program import Brake, Measurement, Step
 

@@ -87,42 +87,98 @@ def _nu(nu) -> float:
 
 # -- thread geometry ------------------------------------------------------------------
 def basic_pitch_diameter(d: float, P: float) -> float:
-    """Pitch diameter of the ISO basic profile, d_2 = d - (3/4) H, H = (sqrt(3)/2) P [m]."""
+    """Pitch diameter of the ISO basic profile, d_2 = d - (3/4) H, H = (sqrt(3)/2) P [m].
+
+    Parameters
+    ----------
+    d : float
+        Nominal (major) diameter of the thread [m].
+    P : float
+        Pitch [m].
+    """
     return d - 0.75 * (math.sqrt(3.0) / 2.0) * P
 
 
 def basic_minor_diameter(d: float, P: float) -> float:
-    """Bolt minor diameter, d_3 = d - (17/12) H with H = (sqrt(3)/2) P [m] (root radius H/6)."""
+    """Bolt minor diameter, d_3 = d - (17/12) H with H = (sqrt(3)/2) P [m] (root radius H/6).
+
+    Parameters
+    ----------
+    d : float
+        Nominal (major) diameter of the thread [m].
+    P : float
+        Pitch [m].
+    """
     return d - (17.0 / 12.0) * (math.sqrt(3.0) / 2.0) * P
 
 
 def stress_diameter(t: ThreadParams) -> float:
-    """d_0 = d_S = (d_2 + d_3)/2 [m], the diameter of the stress area."""
+    """d_0 = d_S = (d_2 + d_3)/2 [m], the diameter of the stress area.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    """
     return 0.5 * (t.d2 + t.d3)
 
 
 def stress_area_formula(d2: float, d3: float) -> float:
-    """A_s = (pi/4) ((d_2 + d_3)/2)^2 [m^2] (ISO 898-1's definition)."""
+    """A_s = (pi/4) ((d_2 + d_3)/2)^2 [m^2] (ISO 898-1's definition).
+
+    Parameters
+    ----------
+    d2 : float
+        Pitch diameter d_2 [m].
+    d3 : float
+        Bolt minor diameter d_3 [m].
+    """
     return math.pi / 4.0 * (0.5 * (d2 + d3)) ** 2
 
 
 def minor_area_formula(d3: float) -> float:
-    """A_d3 = (pi/4) d_3^2 [m^2]."""
+    """A_d3 = (pi/4) d_3^2 [m^2].
+
+    Parameters
+    ----------
+    d3 : float
+        Bolt minor diameter d_3 [m].
+    """
     return math.pi / 4.0 * d3 ** 2
 
 
 def head_friction_diameter(t: ThreadParams) -> float:
-    """D_Km = (d_W + d_h)/2 [m], the mean diameter of the head's (or nut's) bearing face."""
+    """D_Km = (d_W + d_h)/2 [m], the mean diameter of the head's (or nut's) bearing face.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    """
     return 0.5 * (t.d_W + t.d_h)
 
 
 def lead_angle(t: ThreadParams) -> float:
-    """phi = atan(P / (pi d_2)) [rad]."""
+    """phi = atan(P / (pi d_2)) [rad].
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    """
     return math.atan(t.P / (math.pi * t.d2))
 
 
 def friction_angle(t: ThreadParams, mu_G):
-    """rho' = atan(mu_G / cos(beta/2)) [rad], the flank angle beta raising the friction."""
+    """rho' = atan(mu_G / cos(beta/2)) [rad], the flank angle beta raising the friction.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    """
     return np.arctan(_mu(mu_G) / math.cos(0.5 * t.flank_angle))
 
 
@@ -145,6 +201,22 @@ def torque_split(t: ThreadParams, F, mu_G, mu_K) -> dict:
 
     Returns ``pitch`` (0.16 P F: what stretches the bolt), ``thread``
     (0.58 d_2 mu_G F), ``head`` (mu_K D_Km/2 F) and ``total`` (their sum).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    F : float or array
+        Assembly preload [N], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+
+    Returns
+    -------
+    dict of str to float or array
+        ``pitch``, ``thread``, ``head`` and ``total`` [N m], shaped as the broadcast inputs.
     """
     F = _nonneg(F, "F", "N")
     mu_G, mu_K = _mu(mu_G), _mu(mu_K, "mu_K")
@@ -158,13 +230,34 @@ def thread_torque(t: ThreadParams, F, mu_G):
     """Torque in the thread [N m] by the lead-angle route, F (d_2/2) tan(phi + rho').
 
     This is the torque that twists the bolt (pitch and thread friction).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    F : float or array
+        Assembly preload [N], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
     """
     F = _nonneg(F, "F", "N")
     return F * 0.5 * t.d2 * np.tan(lead_angle(t) + friction_angle(t, mu_G))
 
 
 def torque_lead_angle(t: ThreadParams, F, mu_G, mu_K):
-    """Tightening torque [N m] by the lead-angle route: thread torque plus F mu_K D_Km/2."""
+    """Tightening torque [N m] by the lead-angle route: thread torque plus F mu_K D_Km/2.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    F : float or array
+        Assembly preload [N], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    """
     return thread_torque(t, F, mu_G) + _nonneg(F, "F", "N") * _mu(mu_K, "mu_K") * head_friction_diameter(t) / 2.0
 
 
@@ -173,23 +266,63 @@ def coefficient_bound(t: ThreadParams, mu_G):
 
     0.16 and 0.58 are printed to two decimals, so each may differ from the
     value it stands for by half a unit, 0.005: ``0.005 (P + d_2 mu_G)``.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
     """
     return _PRINTED_HALF_UNIT * (t.P + t.d2 * _mu(mu_G))
 
 
 def preload_at_torque(t: ThreadParams, M, mu_G, mu_K):
-    """Assembly preload F_M = M_A / (0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2) [N]."""
+    """Assembly preload F_M = M_A / (0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2) [N].
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    M : float or array
+        Tightening torque [N m], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    """
     return _nonneg(M, "M", "N m") / torque_factor(t, mu_G, mu_K)
 
 
 # -- stress -----------------------------------------------------------------------
 def polar_modulus(t: ThreadParams) -> float:
-    """W_p = pi d_0^3 / 16 [m^3], the polar section modulus of the stress diameter."""
+    """W_p = pi d_0^3 / 16 [m^3], the polar section modulus of the stress diameter.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    """
     return math.pi * stress_diameter(t) ** 3 / 16.0
 
 
 def stress_components(t: ThreadParams, F, mu_G) -> tuple:
-    """Tension F/A_s and elastic thread torsion M_G/W_p [Pa] for a preload ``F`` [N]."""
+    """Tension F/A_s and elastic thread torsion M_G/W_p [Pa] for a preload ``F`` [N].
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    F : float or array
+        Assembly preload [N], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+
+    Returns
+    -------
+    tuple of float or array
+        ``(sigma, tau)`` [Pa]: the tension on A_s and the elastic thread torsion on W_p.
+    """
     return _nonneg(F, "F", "N") / t.A_s, thread_torque(t, F, mu_G) / polar_modulus(t)
 
 
@@ -204,7 +337,7 @@ def assembly_stress(t: ThreadParams, F, mu_G, k_tau: float = 1.0):
     mu_G : float or array
         Thread friction [-].
     k_tau : float
-        Share of the elastic torsion (1: elastic; VDI_TORSION: VDI 2230's F_Mzul rule).
+        Share of the elastic torsion [-] (1: elastic; VDI_TORSION: VDI 2230's F_Mzul rule).
     """
     sigma, tau = stress_components(t, F, mu_G)
     return np.sqrt(sigma ** 2 + 3.0 * (k_tau * tau) ** 2)
@@ -217,6 +350,17 @@ def preload_at_yield(t: ThreadParams, grade: BoltGrade, mu_G, nu: float = 1.0):
 
     (1.155 = 1/cos 30 deg, taken from the flank angle).  ``nu = 1`` is the
     preload at which the bolt reaches R_p0.2 by that rule (F_M0.2).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    nu : float, optional
+        Utilisation of R_p0.2 the preload may reach [-], in (0, 1] (default 1: F_M0.2).
     """
     nu, mu_G = _nu(nu), _mu(mu_G)
     k = 1.5 * t.d2 / stress_diameter(t) * (t.P / (math.pi * t.d2) + mu_G / math.cos(0.5 * t.flank_angle))
@@ -232,6 +376,17 @@ def preload_elastic_limit(t: ThreadParams, grade: BoltGrade, mu_G, nu: float = 1
         F = A_s nu R_p0.2 / sqrt(1 + 3 (A_s (d_2/2) tan(phi + rho') / W_p)^2)
 
     This is the rule of VDI 2230's 1986 tables.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    nu : float, optional
+        Utilisation of R_p0.2 the preload may reach [-], in (0, 1] (default 1).
     """
     nu = _nu(nu)
     ratio = t.A_s * 0.5 * t.d2 * np.tan(lead_angle(t) + friction_angle(t, mu_G)) / polar_modulus(t)
@@ -239,7 +394,21 @@ def preload_elastic_limit(t: ThreadParams, grade: BoltGrade, mu_G, nu: float = 1
 
 
 def tightening_torque(t: ThreadParams, grade: BoltGrade, mu_G, mu_K, nu: float = 0.9):
-    """Tightening torque [N m] that reaches F_Mzul at ``nu``: F_Mzul(mu_G) (0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2)."""
+    """Tightening torque [N m] that reaches F_Mzul at ``nu``: F_Mzul(mu_G) (0.16 P + 0.58 d_2 mu_G + mu_K D_Km/2).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    nu : float, optional
+        Utilisation of R_p0.2 the preload may reach [-], in (0, 1] (default 0.9, VDI 2230's usual 90 %).
+    """
     return preload_at_yield(t, grade, mu_G, nu) * torque_factor(t, mu_G, mu_K)
 
 
@@ -249,6 +418,26 @@ def utilisation(t: ThreadParams, grade: BoltGrade, M, mu_G, mu_K, rule: str = "e
     ``rule="elastic"``: sigma_red / R_p0.2 with the full elastic torsion;
     ``rule="vdi"``: F_M / F_M0.2, VDI 2230's rule (three quarters of the torsion),
     which is sigma_red(k_tau = 0.75) / R_p0.2.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    M : float or array
+        Tightening torque [N m], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    rule : {'elastic', 'vdi'}, optional
+        The rule, as above (default ``'elastic'``).
+
+    Raises
+    ------
+    ValueError
+        ``rule`` is neither rule.
     """
     F = preload_at_torque(t, M, mu_G, mu_K)
     if rule == "elastic":
@@ -265,6 +454,21 @@ def tightening(t: ThreadParams, grade: BoltGrade, M, mu_G, mu_K, nu: float = 0.9
     ``utilisation`` (elastic) and ``utilisation_vdi`` [-], the torque ``split``
     (:func:`torque_split`), ``F_Mzul`` [N] and ``M_Mzul`` [N m] (the torque
     that reaches it) at ``nu``.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    M : float or array
+        Tightening torque [N m], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    nu : float, optional
+        Utilisation of R_p0.2 [-], in (0, 1], at which ``F_Mzul`` and ``M_Mzul`` are given (default 0.9).
     """
     F = preload_at_torque(t, M, mu_G, mu_K)
     sigma, tau = stress_components(t, F, mu_G)
@@ -285,6 +489,23 @@ def bolt_resilience(t: ThreadParams, r: BoltResilience, E: float, clamp_length: 
     with A_N = pi d^2/4, the head l_SK, the engaged thread l_G and the nut l_M
     as multiples of d, the free loaded thread l_Gew, and the shank
     l_1 = l_K - l_Gew.  The clamped parts are not included (taken as rigid).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    r : BoltResilience
+        The bolt's substitute lengths: ``head_ratio``, ``engaged_ratio``, ``nut_ratio`` [-] (multiples
+        of d) and ``free_thread_length`` [m].
+    E : float
+        Young's modulus of the bolt [Pa].
+    clamp_length : float
+        Clamp length l_K [m], at least ``r.free_thread_length``.
+
+    Raises
+    ------
+    ValueError
+        ``E`` is not positive, or ``clamp_length`` is shorter than the free thread length.
     """
     if not (math.isfinite(E) and E > 0):
         raise ValueError(f"E: Young's modulus must be positive, got {E!r}")
@@ -298,7 +519,20 @@ def bolt_resilience(t: ThreadParams, r: BoltResilience, E: float, clamp_length: 
 
 
 def bolt_stiffness(t: ThreadParams, r: BoltResilience, E: float, clamp_length: float) -> float:
-    """Axial stiffness of the bolt 1/delta_S [N/m] (see :func:`bolt_resilience`)."""
+    """Axial stiffness of the bolt 1/delta_S [N/m] (see :func:`bolt_resilience`).
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    r : BoltResilience
+        The bolt's substitute lengths: ``head_ratio``, ``engaged_ratio``, ``nut_ratio`` [-] (multiples
+        of d) and ``free_thread_length`` [m].
+    E : float
+        Young's modulus of the bolt [Pa].
+    clamp_length : float
+        Clamp length l_K [m], at least ``r.free_thread_length``.
+    """
     return 1.0 / bolt_resilience(t, r, E, clamp_length)
 
 
@@ -308,6 +542,17 @@ def torque_rate(t: ThreadParams, mu_G, mu_K, k_axial: float):
     A turn of dphi stretches the joint by (P/2 pi) dphi, which raises the
     preload by k_axial times that; the torque follows the preload through the
     torque factor.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    k_axial : float
+        Axial stiffness of the joint [N/m] (e.g. :func:`bolt_stiffness`).
     """
     return t.P / (2.0 * math.pi) * k_axial * torque_factor(t, mu_G, mu_K)
 
@@ -348,6 +593,20 @@ def hardening_ratio(t: ThreadParams, r: BoltResilience, E: float, E_t: float, cl
 
     where delta_thread = (l_Gew + l_G) / (E A_d3).  This is the stated
     simplification of a bilinear law: no gradual yield, no necking.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    r : BoltResilience
+        The bolt's substitute lengths: ``head_ratio``, ``engaged_ratio``, ``nut_ratio`` [-] (multiples
+        of d) and ``free_thread_length`` [m].
+    E : float
+        Young's modulus of the bolt [Pa].
+    E_t : float
+        Hardening (tangent) modulus of the thread above yield [Pa], in [0, E].
+    clamp_length : float
+        Clamp length l_K [m], at least ``r.free_thread_length``.
     """
     if not (math.isfinite(E_t) and 0 <= E_t <= E):
         raise ValueError(f"E_t: the hardening modulus must lie in [0, E], got {E_t!r}")
@@ -365,6 +624,23 @@ def torque_angle(t: ThreadParams, grade: BoltGrade, angle, mu_G, mu_K, k_axial: 
     :func:`preload_at_yield` with nu = 1) and above it the preload rises with
     ``hardening`` times the elastic slope (:func:`hardening_ratio`).  ``angle``,
     ``mu_G`` and ``mu_K`` broadcast against each other.
+
+    Parameters
+    ----------
+    t : ThreadParams
+        The thread and the bearing face in SI, lengths [m], flank angle [rad] (``load_bolt().thread``).
+    grade : BoltGrade
+        The strength class; its ``R_p02`` is the 0.2 % proof stress [Pa].
+    angle : float or array
+        Angle turned past snug [rad], >= 0.
+    mu_G : float or array
+        Friction coefficient in the thread [-], in [0, 1).
+    mu_K : float or array
+        Friction coefficient under the head (or nut) [-], in [0, 1).
+    k_axial : float
+        Axial stiffness of the joint [N/m] (e.g. :func:`bolt_stiffness`).
+    hardening : float
+        Slope above yield over the elastic slope [-], in [0, 1] (:func:`hardening_ratio`).
     """
     F = bolt_force(t.P / (2.0 * math.pi) * _nonneg(angle, "angle", "rad"), k_axial,
                    preload_at_yield(t, grade, mu_G, 1.0), hardening)
