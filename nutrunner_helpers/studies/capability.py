@@ -63,6 +63,19 @@ def check_count(n, what: str = "n", least: int = 2, most: int = N_MAX, why_most:
     """``n`` as an int, or ValueError (one line) if it is not a whole number in ``[least, most]``.
 
     ``why_most`` is said after the upper bound when ``n`` exceeds it (e.g. ``"the CPU count"``).
+
+    Parameters
+    ----------
+    n : int or float
+        The count; a float must be a whole number.
+    what : str, optional
+        The argument's name in the message (default ``"n"``).
+    least : int, optional
+        Smallest count allowed (default 2: a standard deviation needs two).
+    most : int, optional
+        Largest count allowed (default :data:`N_MAX`).
+    why_most : str, optional
+        Why the upper bound, said in the message (default: nothing).
     """
     if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral):
         if isinstance(n, numbers.Real) and not isinstance(n, (bool, np.bool_)) and float(n).is_integer():
@@ -78,7 +91,15 @@ def check_count(n, what: str = "n", least: int = 2, most: int = N_MAX, why_most:
 
 
 def check_seed(seed, what: str = "seed") -> int:
-    """``seed`` as a non-negative int, or ValueError (one line)."""
+    """``seed`` as a non-negative int, or ValueError (one line).
+
+    Parameters
+    ----------
+    seed : int
+        The seed.
+    what : str, optional
+        The argument's name in the message (default ``"seed"``).
+    """
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral):
         raise ValueError(f"{what} must be a whole number (e.g. 1), got {seed!r}")
     if seed < 0:
@@ -121,7 +142,13 @@ class Draws:
 
 
 def nominal_draw(cap) -> Draw:
-    """The draw at the nominal values of ``cap``: mean frictions, the middle delay, gain 1 (index -1)."""
+    """The draw at the nominal values of ``cap``: mean frictions, the middle delay, gain 1 (index -1).
+
+    Parameters
+    ----------
+    cap : CapabilityParams
+        ``data/capability.yaml``, loaded (:func:`~nutrunner_helpers.loading.parameters.load_capability`).
+    """
     fr, tool = cap.friction, cap.tool
     return Draw(-1, fr["thread_mean"], fr["head_mean"], 0.5 * (tool["delay_min"] + tool["delay_max"]), 1.0)
 
@@ -273,6 +300,21 @@ def capability(x, lsl: float, usl: float, cm_min: float = 1.67, cmk_min: float =
     ``s`` is the sample standard deviation (ddof = 1).  A sample with no
     scatter (s = 0) has no finite Cm: ValueError, as for fewer than two or
     non-finite values, or ``lsl >= usl``.
+
+    Parameters
+    ----------
+    x : array_like
+        The sample, at least two finite values [its unit, e.g. N m].
+    lsl : float
+        Lower specification limit [the sample's unit].
+    usl : float
+        Upper specification limit [the sample's unit], above ``lsl``.
+    cm_min : float, optional
+        Required Cm [-] (default 1.67).
+    cmk_min : float, optional
+        Required Cmk [-] (default 1.33).
+    what : str, optional
+        The sample's name in messages (default ``"sample"``).
     """
     a = _sample(x, what)
     lsl, usl = float(lsl), float(usl)
@@ -287,7 +329,13 @@ def capability(x, lsl: float, usl: float, cm_min: float = 1.67, cmk_min: float =
 
 
 def tightening_factor(preload) -> float:
-    """alpha_A = F_max/F_min of a preload sample [N] (every value must be positive)."""
+    """alpha_A = F_max/F_min of a preload sample [N] (every value must be positive).
+
+    Parameters
+    ----------
+    preload : array_like
+        The preload sample [N], at least two values, all positive.
+    """
     a = _sample(preload, "preload")
     if not np.all(a > 0):
         raise ValueError(f"preload: {int(np.sum(a <= 0))} values are not positive; alpha_A = F_max/F_min"
@@ -296,13 +344,29 @@ def tightening_factor(preload) -> float:
 
 
 def fraction_below(x, limit: float) -> float:
-    """Share of the sample below ``limit`` (0..1)."""
+    """Share of the sample below ``limit`` (0..1).
+
+    Parameters
+    ----------
+    x : array_like
+        The sample, at least two finite values [its unit].
+    limit : float
+        The limit [the sample's unit].
+    """
     a = _sample(x, "sample")
     return float(np.mean(a < limit))
 
 
 def mean_shift(a: Capability, b: Capability) -> float:
-    """Mean of ``a`` minus mean of ``b`` (e.g. hard joint minus soft joint), in their unit."""
+    """Mean of ``a`` minus mean of ``b`` (e.g. hard joint minus soft joint), in their unit.
+
+    Parameters
+    ----------
+    a : Capability
+        The first sample's statistics.
+    b : Capability
+        The second's, in the same unit.
+    """
     return a.mean - b.mean
 
 
@@ -320,6 +384,21 @@ def closed_form_run_one(target: float, rate: float, speed: float) -> Callable[[D
 
     (no kinetic energy is left to unload into the joint: this is the limit of
     a stiff drive with an ideal brake, not the exact solver's tool).
+
+    Parameters
+    ----------
+    target : float
+        Shut-off torque the tool reads [N m], > 0.
+    rate : float
+        Torque rate of the joint [N m/rad], > 0.
+    speed : float
+        Output speed of the drive [rad/s], > 0.
+
+    Returns
+    -------
+    callable
+        ``run_one(draw)`` giving ``shutoff_torque``, ``final_torque`` [N m] and ``final_angle`` [rad]
+        (from the angle where the torque starts to rise).
     """
     if not (target > 0 and rate > 0 and speed > 0):
         raise ValueError(f"closed form: target, rate and speed must be positive, got {target!r},"
@@ -362,7 +441,13 @@ class BoltJoint:
     hardening: float
 
     def preload(self, angle) -> np.ndarray:
-        """Preload [N] after the angle ``angle`` [rad] past head contact (the bilinear bolt law)."""
+        """Preload [N] after the angle ``angle`` [rad] past head contact (the bilinear bolt law).
+
+        Parameters
+        ----------
+        angle : float or array_like
+            Angle past head contact [rad]; negative angles count as 0.
+        """
         return V.bolt_force(self.lead * np.maximum(np.asarray(angle, dtype=float), 0.0), self.k_axial,
                             self.F_yield, self.hardening)
 
@@ -379,6 +464,20 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
     only the thread yields; :class:`program.Joint`'s ``yield_angle`` and
     ``plastic_ratio``).  The prevailing torque, the snug
     angle and the damping are those of ``data/joints.yaml``'s ``m8`` (``base``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``screw.E`` [Pa] and ``screw.L0`` [m] (the clamp length).
+    bolt : BoltParams
+        The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
+    mu_G : float
+        Thread friction coefficient [-].
+    mu_K : float
+        Head friction coefficient [-].
+    base : Joint, optional
+        The ``m8`` joint of ``data/joints.yaml`` (default ``None``: loaded here by
+        :func:`~nutrunner_helpers.models.program.load_joint`).
     """
     t, g = bolt.thread, bolt.grade
     base = load_joint(params, "m8") if base is None else base
@@ -401,6 +500,11 @@ def yield_torque(bj: BoltJoint) -> float:
 
     The prevailing torque plus the torque factor times ``F_yield``: the
     joint's spring and friction rates times its yield angle.
+
+    Parameters
+    ----------
+    bj : BoltJoint
+        A joint of :func:`m8_joint`.
     """
     j = bj.joint
     return j.prevailing_torque + (j.spring_rate + j.friction_rate) * j.yield_angle
@@ -412,6 +516,11 @@ def drive_torque_limit(params) -> float:
     The current limit of :func:`cascade.tuning`, or the current the supply
     drives through the standing winding if that is less
     (:func:`cascade.torque_at_current`; no C_0, as in the model).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor``, ``drive``, ``drivetrain`` and ``tasks``.
     """
     from ..models import cascade
 
@@ -440,6 +549,22 @@ def strategy_programs(params, cap, bolt, program=None) -> dict:
         one step until the measured gradient falls below
         ``cap.m8["yield_ratio"]`` of its value when armed, armed halfway to
         the nominal joint's yield angle, started at head contact.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    cap : CapabilityParams
+        ``data/capability.yaml``, loaded (:func:`~nutrunner_helpers.loading.parameters.load_capability`).
+    bolt : BoltParams
+        The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
+    program : Program, optional
+        The program whose final step is used (default ``None``: the default program, ``params.program``).
+
+    Raises
+    ------
+    ValueError
+        The teach-in run on the nominal joint is NOK.
     """
     prog = load_program(params=params) if program is None else program
     fr = cap.friction
@@ -527,6 +652,24 @@ def iso_joint_of(params, cap, bolt, name: str, target_torque: float):
     its friction rate scaled by the draw's friction terms of the M8 torque
     factor over the mean's (:func:`_friction_scale`): the test joint's
     friction scatters as a bolt's does.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``joints``.
+    cap : CapabilityParams
+        ``data/capability.yaml``, loaded (:func:`~nutrunner_helpers.loading.parameters.load_capability`).
+    bolt : BoltParams
+        The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
+    name : str
+        The ISO 5393 joint of ``data/joints.yaml``: ``"hard"`` or ``"soft"``.
+    target_torque : float
+        The target [N m] the joint reaches at its ``angle_to_target``.
+
+    Returns
+    -------
+    callable
+        ``joint_of(draw) -> Joint``, picklable.
     """
     return _IsoJointOf(load_joint(params, name, target_torque=target_torque), bolt, cap)
 
@@ -576,28 +719,27 @@ def iso_capability(params, cap, bolt, joint: str = "hard", n: int | None = None,
     Parameters
     ----------
     params : Parameters
-        The tool (motor, drivetrain, drive, operator), from :func:`load_parameters`.
-    cap : Capability data
-        ``data/capability.yaml`` (:func:`load_capability`): the scatter of the draws and the requirement.
-    bolt : Bolt data or None
-        The bolt (:func:`load_bolt`) whose ISO joints are built; None for the program's joints.
-    joint : str
-        ``"hard"`` or ``"soft"`` (ISO 5393's test joints).
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    cap : CapabilityParams
+        ``data/capability.yaml``, loaded (:func:`~nutrunner_helpers.loading.parameters.load_capability`).
+    bolt : BoltParams
+        The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
+    joint : {'hard', 'soft'}, optional
+        The ISO 5393 test joint (default ``'hard'``).
     n : int, optional
-        Tightenings; default the study's ``tightenings_per_joint``.
-    seed : int
-        Seed of the draws (the same seed gives the same draws).
+        Tightenings (default ``None``: ``cap.study['tightenings_per_joint']``).
+    seed : int, optional
+        Non-negative seed of the draws (default 1).
     program : Program, optional
-        The tightening program; default the data's default program.
+        The program whose final step is used (default ``None``: the default program, ``params.program``).
     progress : callable, optional
-        Progress bar factory (tqdm-like), or None.
-    workers : int
-        Processes of the default pool (1: in this process); ignored with an ``executor``.
+        ``progress(k)`` after each ``k`` tightenings done (see :func:`run`); decides nothing.
+    workers : int, optional
+        Processes of a pool when no ``executor`` is given (default 1: in this process; see :func:`run`).
     gain : float, optional
-        The transducer's measured/true torque [-] for every tightening (a systematic error);
-        None draws it per tightening.
+        One transducer gain [-] for every tightening (default ``None``: drawn).
     executor : concurrent.futures.Executor, optional
-        Runs the tightenings (a process pool, a dask client's executor); the results do not depend on it.
+        Runs the tightenings (see :func:`run`); the numbers do not depend on it.
 
     Returns
     -------
@@ -633,6 +775,27 @@ def strategy_study(params, cap, bolt, n: int | None = None, seed: int = 1, progr
     ``beyond_yield``, ``below_min`` (below ``requirement.min_preload``) and
     ``stalled`` (shares, 0..1), and ``preload`` (mean, std with ddof = 1,
     min, max [N]).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    cap : CapabilityParams
+        ``data/capability.yaml``, loaded (:func:`~nutrunner_helpers.loading.parameters.load_capability`).
+    bolt : BoltParams
+        The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
+    n : int, optional
+        Joints (default ``None``: ``cap.study['notebook_joints']``).
+    seed : int, optional
+        Non-negative seed of the draws (default 1).
+    program : Program, optional
+        The program whose final step is used (default ``None``: the default program, ``params.program``).
+    progress : callable, optional
+        ``progress(k)`` after each ``k`` tightenings done (see :func:`run`); decides nothing.
+    workers : int, optional
+        Processes of a pool when no ``executor`` is given (default 1: in this process; see :func:`run`).
+    executor : concurrent.futures.Executor, optional
+        Runs the tightenings (see :func:`run`); the numbers do not depend on it.
     """
     n = cap.study["notebook_joints"] if n is None else n
     draws = draw(cap, n, seed)
@@ -668,6 +831,23 @@ def final_speed_for_overshoot(params, program, joint, speeds, limit: float = 0.0
     the bracket's within-limit end.  The grid should follow the motor: up to
     the speed its drive can hold at the target torque (:func:`holding_speed`),
     since a faster set speed is not reached at the shut-off.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    program : Program or path or None
+        The program, as :func:`tighten` takes it.
+    joint : Joint or str
+        The joint, as :func:`tighten` takes it.
+    speeds : array_like
+        The rising grid of final speeds [rad/s], at least two.
+    limit : float, optional
+        Allowed overshoot of the peak torque over the target [-] (default 0.02: 2 %).
+    bisections : int, optional
+        Bisections of the bracket (default 10).
+    rigid_body : bool, optional
+        Hold the tool rigidly instead of in the hand (default False).
 
     Raises
     ------
@@ -718,6 +898,13 @@ def holding_speed(params, torque: float) -> float:
     From the motor's voltage balance, ``U_N = R i + k_E n w`` with
     ``i = torque / (n k_M)``: a set speed above it is not reached while the joint
     takes ``torque``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor`` and the gear ratio.
+    torque : float
+        Output torque [N m].
     """
     from ..models.drivetrain import gear_ratio
 

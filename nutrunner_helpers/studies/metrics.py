@@ -26,6 +26,17 @@ def time_to_fraction(t, y, fraction: float = 1 - np.exp(-1), final: float | None
     With the default fraction 1 - 1/e (63.2 %) this is the time constant of a
     first-order step response.  For a :class:`SimResult` use
     :func:`first_crossing`, which is exact.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample instants [s], rising.
+    y : array_like
+        Samples of the signal, one per instant [its SI unit].
+    fraction : float, optional
+        Share of the final value [-] (default 1 - 1/e, 0.632).
+    final : float, optional
+        The final value [the signal's unit] (default ``None``: the last sample).
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
     final = y[-1] if final is None else final
@@ -40,7 +51,17 @@ def time_to_fraction(t, y, fraction: float = 1 - np.exp(-1), final: float | None
 
 
 def first_crossing(res, signal, level: float) -> float:
-    """First instant [s] at which a signal of a run reaches ``level`` (nan if never); exact."""
+    """First instant [s] at which a signal of a run reaches ``level`` (nan if never); exact.
+
+    Parameters
+    ----------
+    res : SimResult
+        A run (:func:`~nutrunner_helpers.models.simulation.simulate` or ``tighten(...).sim``).
+    signal : str
+        The name of one of its signals (``"speed_out"``, ``"current"`` ...).
+    level : float
+        The level [the signal's SI unit].
+    """
     cr = res.crossings(signal, level)
     return float(cr[0][0]) if cr else float("nan")
 
@@ -49,6 +70,13 @@ def overshoot(y, final: float) -> float:
     """Overshoot in percent of ``final``: 100 (max(y) - final)/final, at least 0.
 
     ``y`` is either the largest value itself or an array of samples.
+
+    Parameters
+    ----------
+    y : float or array_like
+        The peak, or the samples [any unit, as ``final``].
+    final : float
+        The final (reference) value [the unit of ``y``]; 0 gives 0.
     """
     peak = float(np.max(np.asarray(y, float)))
     if final == 0:
@@ -61,6 +89,19 @@ def settling_time(t, y, final: float, band: float = 0.02, scale: float | None = 
 
     ``scale`` defaults to ``|final|``.  The instant is interpolated between the
     samples.  For a :class:`SimResult` use :func:`settling_instant`, which is exact.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample instants [s], rising.
+    y : array_like
+        Samples of the signal, one per instant [its SI unit].
+    final : float
+        The final value [the signal's SI unit].
+    band : float, optional
+        Half-width of the band as a share of ``scale`` [-] (default 0.02: 2 %).
+    scale : float, optional
+        What ``band`` is a share of [the signal's SI unit] (default ``None``: ``|final|``).
     """
     t, y = np.asarray(t, float), np.asarray(y, float)
     tol = band * (abs(final) if scale is None else scale)
@@ -79,6 +120,19 @@ def settling_instant(res, signal, final: float, band: float = 0.02, scale: float
 
     The last crossing of either band edge after which the signal is inside
     the band; the start if it never leaves; nan if it ends outside.
+
+    Parameters
+    ----------
+    res : SimResult
+        A run (:func:`~nutrunner_helpers.models.simulation.simulate` or ``tighten(...).sim``).
+    signal : str
+        The name of one of its signals (``"speed_out"``, ``"current"`` ...).
+    final : float
+        The final value [the signal's SI unit].
+    band : float, optional
+        Half-width of the band as a share of ``scale`` [-] (default 0.02: 2 %).
+    scale : float, optional
+        What ``band`` is a share of [the signal's SI unit] (default ``None``: ``|final|``).
     """
     tol = band * (abs(final) if scale is None else scale)
     y_end = res.at(signal, float(res.t[-1]))
@@ -108,6 +162,13 @@ def loop_metrics(res, current_limit: float | None = None) -> dict:
     (output side, drivetrain only), ``saturated_fraction`` (share of the
     simulated time at a voltage limit) and ``flags`` (list of str).  Peaks,
     overshoot and settling time are exact (closed form between events).
+
+    Parameters
+    ----------
+    res : SimResult
+        A closed-loop run of :func:`~nutrunner_helpers.models.simulation.simulate` (motor or drivetrain).
+    current_limit : float, optional
+        A current limit [A]: a peak above it is flagged (default ``None``: none).
     """
     if "speed_out" in res:
         speed, ref = "speed_out", "reference_out"
@@ -148,7 +209,22 @@ def loop_metrics(res, current_limit: float | None = None) -> dict:
 
 
 def saturated_fraction(res, t_from: float = -math.inf, t_to: float = math.inf) -> float:
-    """Share of the simulated time in ``[t_from, t_to]`` spent at a voltage limit (exact for the exact solver)."""
+    """Share of the simulated time in ``[t_from, t_to]`` spent at a voltage limit (exact for the exact solver).
+
+    Parameters
+    ----------
+    res : SimResult
+        A run of a :class:`~nutrunner_helpers.models.simulation.ClosedLoop`.
+    t_from : float, optional
+        Start of the span [s] (default: the run's start).
+    t_to : float, optional
+        End of the span [s] (default: the run's end).
+
+    Returns
+    -------
+    float
+        The share [-], 0 to 1; 0 for an empty span.
+    """
     a, b = max(float(res.t[0]), t_from), min(float(res.t[-1]), t_to)
     span = b - a
     if span <= 0:
@@ -170,6 +246,19 @@ def ramp_and_flat_errors(res, profile_times) -> dict:
     100 (r - y)/r_max, where ``r_max`` is the flat reference, is returned
     (ramps: the lag of a type-1 loop behind a ramp; flat: what is left at
     its end).  Values at the profile's breakpoints are exact.
+
+    Parameters
+    ----------
+    res : SimResult
+        A drivetrain run of :func:`~nutrunner_helpers.models.simulation.simulate`, its reference a :class:`Reference`.
+    profile_times : sequence of float
+        The profile's breakpoints [s], rising.
+
+    Returns
+    -------
+    dict
+        ``pieces``: one dict a piece (``t_start``, ``t_end`` [s], ``kind``, ``error_percent`` [%]);
+        ``r_max``: the flat output reference [rad/s].
     """
     loop = res.loop
     ref_out = lambda t: float(loop.reference(t)) / loop.model.n      # the profile itself, exact

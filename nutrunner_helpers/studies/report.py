@@ -47,6 +47,13 @@ def applies(params, key: str) -> bool:
     The report's results were computed for one motor (``course.yaml``
     ``report_motor``); for another, only the rows of :data:`MOTOR_INDEPENDENT`
     can be compared with it.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``report_applies``.
+    key : str
+        A result's key in ``report_results.yaml``.
     """
     return params.report_applies or key in MOTOR_INDEPENDENT
 
@@ -68,6 +75,13 @@ def compare(rr, value_si: float):
     when the workbook's value does not exceed it.  Returns ``(workbook,
     report, rel_diff, reproduced)`` with the two values in the result's
     display unit.
+
+    Parameters
+    ----------
+    rr : ReportResult
+        One result of ``report_results.yaml`` (``params.report[key]``).
+    value_si : float
+        The workbook's value in the result's SI unit ``rr.si_unit`` [SI].
     """
     per_printed = to_si(1.0, rr.unit or "dimensionless", rr.si_unit or "dimensionless")
     wb_printed = float(value_si) / per_printed
@@ -85,7 +99,13 @@ def compare(rr, value_si: float):
 
 
 def tolerance_text(rr) -> str:
-    """The tolerance of a report result, as a student reads it."""
+    """The tolerance of a report result, as a student reads it.
+
+    Parameters
+    ----------
+    rr : ReportResult
+        One result of ``report_results.yaml`` (``params.report[key]``).
+    """
     if rr.comparison == "upper_bound":
         return "an upper bound: reproduced when below it"
     unit = "" if rr.unit in ("", "dimensionless") else f" {rr.unit}"
@@ -341,6 +361,17 @@ def explain(rr, workbook: float, report: float, ctx: dict) -> str:
     Explanations in ``report_results.yaml`` quote derived numbers as format
     fields (``{I0_model:.2f}``), taken from the row's own group; ``{workbook}``
     and ``{report}`` are the row's values.
+
+    Parameters
+    ----------
+    rr : ReportResult
+        One result of ``report_results.yaml`` (``params.report[key]``).
+    workbook : float
+        The workbook's value in the result's display unit [``rr.display_unit``].
+    report : float
+        The report's value in the same unit [``rr.display_unit``].
+    ctx : dict
+        The derived numbers of the row's group, by format field.
     """
     if not rr.explanation:
         return "differs beyond the report's printed precision"
@@ -361,6 +392,28 @@ def row_result(params: Parameters, key: str, value_si: float | None = None,
     :data:`NOT_APPLICABLE` (the workbook's value is still computed), unless
     ``as_report_motor`` asks for the comparison anyway (to see how far
     another motor lands from the report).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    key : str
+        A result's key in ``report_results.yaml``.
+    value_si : float, optional
+        The workbook's value in SI [``rr.si_unit``] (default ``None``: the row's group computes it).
+    as_report_motor : bool, optional
+        Compare even when the loaded motor is not the report's (default False).
+
+    Returns
+    -------
+    dict
+        ``key``, ``task``, ``quantity``, ``unit``, ``section``, ``figure``, ``tolerance``, ``workbook`` and
+        ``report`` (in the display unit), ``rel_diff`` [-], ``status`` and ``note``.
+
+    Raises
+    ------
+    KeyError
+        The workbook has no computation for ``key``.
     """
     rr = params.report[key]
     group = GROUP_OF.get(key)
@@ -408,7 +461,13 @@ def report_rows(params: Parameters) -> list[dict]:
 
 
 def workbook_values(params: Parameters) -> dict:
-    """Every result that could be computed, in SI floats, by key."""
+    """Every result that could be computed, in SI floats, by key.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    """
     out = {}
     for key in params.report:
         values, _, error = _group(params, GROUP_OF[key])
@@ -434,7 +493,22 @@ def _fmt(x) -> str:
 
 
 def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B") -> str:
-    """Render rows as ``table`` (plain text), ``markdown`` or ``json``."""
+    """Render rows as ``table`` (plain text), ``markdown`` or ``json``.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`report_rows` (or :func:`row_result`).
+    fmt : {'table', 'markdown', 'json'}, optional
+        The format (default ``'table'``).
+    motor : str, optional
+        The motor's name for the heading and the summary line (default ``'4490H-024B'``).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``fmt``.
+    """
     if fmt == "json":
         keep = ("key", "task", "quantity", "unit", "workbook", "report", "rel_diff", "status", "note")
         clean = []
@@ -474,7 +548,13 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B")
 
 
 def summary(rows: list[dict]) -> str:
-    """'27 of 42 results reproduced, 15 differ' (and how many do not apply or could not be computed)."""
+    """'27 of 42 results reproduced, 15 differ' (and how many do not apply or could not be computed).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`report_rows` (or :func:`row_result`).
+    """
     n_ok = sum(r["status"] == "reproduced" for r in rows)
     n_diff = sum(r["status"] == "differs" for r in rows)
     n_na = sum(r["status"] == NOT_APPLICABLE for r in rows)

@@ -49,6 +49,16 @@ def run_failure(res) -> str:
     it (:data:`NOT_REACHED`), and nothing else is flagged.  Anything else (a
     chattering guard, ``"unstable"``, a solver error, an idle controller) is a
     failure: a search must not read a result from it.
+
+    Parameters
+    ----------
+    res : SimResult
+        A run of :func:`~nutrunner_helpers.models.simulation.simulate`.
+
+    Returns
+    -------
+    str
+        The status, or the flags joined by ``"; "``; empty for a normal end.
     """
     normal = ("ok", "target reached", NOT_REACHED)
     if res.status not in normal:
@@ -57,13 +67,27 @@ def run_failure(res) -> str:
 
 
 def limits(params) -> tuple[float, float]:
-    """Supply limits (u_min, u_max) [V] from ``tasks.yaml``."""
+    """Supply limits (u_min, u_max) [V] from ``tasks.yaml``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``tasks['limits']``.
+    """
     lim = params.tasks["limits"]
     return lim["voltage_min"], lim["voltage_max"]
 
 
 def current_limit(params) -> float:
-    """500 % of the rated current [A] (``tasks.yaml`` times the datasheet)."""
+    """500 % of the rated current [A] (``tasks.yaml`` times the datasheet).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``tasks['limits']['current_max_ratio']`` [-] and the rated current ``motor.I_N`` [A].
+    """
     return params.tasks["limits"]["current_max_ratio"] * params.motor.I_N
 
 
@@ -75,6 +99,19 @@ def motor_step(params, voltage: float | None = None, t_end: float | None = None,
     Returns a :class:`SimResult` with ``speed_motor``, ``current``,
     ``voltage`` and ``acceleration`` [rad/s^2] (``(kM i - Cv omega)/J``, a
     linear signal of the state, so its peak is exact).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor`` and ``tasks['motor_step']``.
+    voltage : float, optional
+        Step height [V] (default ``None``: ``tasks['motor_step']['voltage']``).
+    t_end : float, optional
+        Duration [s] (default ``None``: ``tasks['motor_step']['t_end']``).
+    n_samples : int, optional
+        Output grid points over the run (default 3000); the exact solver's peaks and crossings do not
+        depend on it.
     """
     task = params.tasks["motor_step"]
     voltage = task["voltage"] if voltage is None else voltage
@@ -94,6 +131,14 @@ def motor_verification(params, res=None) -> dict:
     [rad/s^2], ``no_load_speed`` [rad/s], ``time_constant`` [s] (63.2 % of
     the final speed), with the datasheet definitions beside them
     (``datasheet_*``) for the term-by-term explanation.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor`` and ``tasks['motor_step']``.
+    res : SimResult, optional
+        A run of :func:`motor_step` at the nominal voltage (default ``None``: run here).
     """
     res = motor_step(params) if res is None else res
     m = params.motor
@@ -116,7 +161,30 @@ def motor_verification(params, res=None) -> dict:
 # -- section 3: speed PI on the motor ---------------------------------------
 def speed_pi(params, kp: float | None = None, ki: float | None = None,
              reference: float | None = None, t_end: float | None = None, n_samples: int = 1500):
-    """PI speed control of the motor for a speed step; returns (result, metrics)."""
+    """PI speed control of the motor for a speed step; returns (result, metrics).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``tasks['speed_pi']`` and ``tasks['limits']``.
+    kp : float, optional
+        Proportional gain [V s/rad] (default ``None``: the task's).
+    ki : float, optional
+        Integral gain [V/rad] (default ``None``: the task's).
+    reference : float, optional
+        Motor-speed reference [rad/s] (default ``None``: the task's).
+    t_end : float, optional
+        Duration [s] (default ``None``: the task's).
+    n_samples : int, optional
+        Output grid points over the run (default 1500); the exact solver's peaks and crossings do not
+        depend on it.
+
+    Returns
+    -------
+    tuple
+        ``(result, metrics)``: the :class:`SimResult` and :func:`loop_metrics` of it.
+    """
     task = params.tasks["speed_pi"]
     kp = task["kp"] if kp is None else kp
     ki = task["ki"] if ki is None else ki
@@ -133,6 +201,18 @@ def reduced_motor_step(params, voltage: float | None = None, t_end: float | None
     """Step responses of the full and the reduced motor on one time grid.
 
     Returns ``(t, omega_full, omega_reduced)`` [s, rad/s, rad/s].
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor`` and ``tasks['motor_step']``.
+    voltage : float, optional
+        Step height [V] (default ``None``: the task's).
+    t_end : float, optional
+        Duration [s] (default ``None``: the task's).
+    n : int, optional
+        Points of the time grid (default 3000).
     """
     import control
 
@@ -147,7 +227,19 @@ def reduced_motor_step(params, voltage: float | None = None, t_end: float | None
 
 # -- section 5: gear ratio --------------------------------------------------
 def gear_ratios(params) -> dict:
-    """Eq. (20)-(21): total and per-stage ratio for the tool's max torque."""
+    """Eq. (20)-(21): total and per-stage ratio for the tool's max torque.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``tool.max_torque`` [N m] and ``motor.M_H`` [N m].
+
+    Returns
+    -------
+    dict
+        ``n`` and ``n_stage`` [-] (two equal stages).
+    """
     n = gear_ratio(params)
     return {"n": n, "n_stage": stage_ratio(n, 2)}
 
@@ -161,6 +253,19 @@ def rundown_step(params, voltage: float | None = None, t_end: float | None = Non
     of the final output speed), ``speed_out``, ``speed_motor`` (final),
     ``bare_motor_speed_out`` (the bare motor's steady speed over ``n``, as in
     Figure 18) and ``bare_motor_tau`` (the bare motor's 63.2 % time).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain``, ``tasks['rundown_step']`` and ``tasks['limits']``.
+    voltage : float, optional
+        Step height [V] (default ``None``: the task's).
+    t_end : float, optional
+        Duration [s] (default ``None``: the task's).
+    n_samples : int, optional
+        Output grid points over the run (default 6000); the exact solver's peaks and crossings do not
+        depend on it.
     """
     task = params.tasks["rundown_step"]
     voltage = task["voltage"] if voltage is None else voltage
@@ -183,7 +288,14 @@ def rundown_step(params, voltage: float | None = None, t_end: float | None = Non
 
 # -- section 7: rundown speed control ---------------------------------------
 def rundown_profile(params) -> Reference:
-    """The output-speed profile of ``tasks.yaml`` (the report gives none)."""
+    """The output-speed profile of ``tasks.yaml`` (the report gives none).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``tasks['rundown_pi']``: ``profile_time`` [s], ``profile_speed`` [rad/s].
+    """
     task = params.tasks["rundown_pi"]
     return Reference(tuple(task["profile_time"]), tuple(task["profile_speed"]))
 
@@ -196,6 +308,12 @@ def rundown_speed_caps(params) -> dict:
     ``V = R i + kE n phi2'``.  Returns ``current_per_speed`` [A s/rad],
     ``voltage_per_speed`` [V s/rad], ``current_cap`` and ``voltage_cap``
     [rad/s] (the speeds at the current limit and at ``limits.voltage_max``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain`` and ``tasks['limits']``.
     """
     m, d = params.motor, params.drivetrain
     n = gear_ratio(params)
@@ -231,6 +349,23 @@ def rundown_pi(params, kp: float | None = None, ki: float | None = None, n_sampl
     with ``K_v = K_i G(0)``), and ``infeasible``: why this motor cannot hold the
     profile's top speed (:func:`rundown_speed_caps`), or ``""``.  The closed
     form holds only when it can.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain``, ``tasks['rundown_pi']`` and ``tasks['limits']``.
+    kp : float, optional
+        Proportional gain [V s/rad] (default ``None``: the task's).
+    ki : float, optional
+        Integral gain [V/rad] (default ``None``: the task's).
+    n_samples : int, optional
+        Output grid points over the run (default 3200); the exact solver's peaks and crossings do not
+        depend on it.
+    u_max : float, optional
+        Top voltage limit [V] (default ``None``: ``limits.voltage_max``).
+    source_resistance : float, optional
+        Internal resistance of the supply [ohm] (default 0: ideal).
     """
     task = params.tasks["rundown_pi"]
     kp = task["kp"] if kp is None else kp
@@ -265,6 +400,14 @@ def rundown_dc_gain(params, model=None) -> float:
     joint damping ``d_j phi2'`` with ``phi2' = phi1'/n``::
 
         kM/R V = (kM kE / R + Cv + d_j / n^2) phi1'
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain`` (and ``tool`` for the default ratio).
+    model : DrivetrainModel, optional
+        Its gear ratio ``n`` is used (default ``None``: :func:`gear_ratio`).
     """
     m, d = params.motor, params.drivetrain
     n = gear_ratio(params) if model is None else model.n
@@ -278,6 +421,14 @@ def clamping_steady_state(params, voltage: float | None = None) -> dict:
     Solves ``A x + B V = 0`` (eq. 45).  Returns the angles [rad], the screw
     torque ``k_j phi2`` [N m] (which equals the transmission torque at rest),
     the angle in revolutions, and ``k_j``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain``, ``screw`` and ``tasks['clamping_open_loop']``.
+    voltage : float, optional
+        The constant voltage [V] (default ``None``: the task's).
     """
     voltage = params.tasks["clamping_open_loop"]["voltage"] if voltage is None else voltage
     k_j = _screw.joint_stiffness(params.screw)
@@ -293,6 +444,21 @@ def clamping_controller(params, case: str, **override) -> PIController:
     """The report's clamping controllers: ``"P"``, ``"PI"`` or ``"PI+prefilter"``.
 
     ``"P"`` uses eq. (50), ``P = u_max/(r n)``: 24 V at standstill.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``tasks['clamping_control']``, ``tasks['limits']`` and the gear ratio.
+    case : {'P', 'PI', 'PI+prefilter'}
+        Which of the report's controllers.
+    **override : PIController's fields to change afterwards (``kp=...`` [V s/rad], ``ki=...`` [V/rad]).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``case``.
+
     """
     task = params.tasks["clamping_control"]
     u_min, u_max = limits(params)
@@ -327,6 +493,29 @@ def clamping_run(params, controller: PIController, target_torque: float | None =
     Returns ``(result, metrics)``; metrics add ``speed_error`` (% of the
     reference, at the stop or at t_max), ``peak_speed_out``, ``stress`` [Pa]
     and ``angle`` [rad] at the end.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain``, ``screw``, ``tasks['clamping_control']`` and ``tasks['limits']``.
+    controller : PIController
+        The motor-side speed PI: gains [V s/rad], [V/rad], voltage limits [V], prefilter [-].
+    target_torque : float, optional
+        Stop at this transmission torque [N m] (default ``None``: the task's).
+    mu : float, optional
+        Thread friction coefficient [-] (default 0: none).
+    t_max : float, optional
+        Longest run [s] (default ``None``: the task's).
+    n_samples : int, optional
+        Output grid points over the run (default 1500); the exact solver's peaks and crossings do not
+        depend on it.
+    method : str, optional
+        ``"exact"`` (default) or a ``solve_ivp`` method.
+    source_resistance : float, optional
+        Internal resistance of the supply [ohm] (default 0: ideal).
+    **kw : Passed to :func:`~nutrunner_helpers.models.simulation.simulate` (``rtol``, ``atol``, ...).
+
     """
     task = params.tasks["clamping_control"]
     target_torque = task["target_torque"] if target_torque is None else target_torque
@@ -362,6 +551,23 @@ def clamping_held_speed(params, controller: PIController, k_load: float | None =
 
     ``k_load`` defaults to the screw stiffness ``k_j`` [N m/rad]; ``reference``
     to the task's output speed.  ``K_p`` does not appear.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        ``motor``, ``drivetrain``, ``screw`` and ``tasks['clamping_control']``.
+    controller : PIController
+        The motor-side speed PI: gains [V s/rad], [V/rad], voltage limits [V], prefilter [-].
+    k_load : float, optional
+        Rate of the load torque [N m/rad] (default ``None``: the screw stiffness ``k_j``).
+    reference : float, optional
+        Output-speed reference [rad/s] (default ``None``: the task's).
+
+    Raises
+    ------
+    ValueError
+        ``controller`` has no integral part.
     """
     if not controller.ki > 0:
         raise ValueError("clamping_held_speed: a P controller (I = 0) holds no speed against a rising load")
@@ -387,6 +593,22 @@ def aim_torque_for_stress(params, controller: PIController, sigma: float | None 
     halving, until a run reaches it.  Every run is checked
     (:func:`run_failure`): a run that did not reach its target within
     ``t_max`` is a result, one that ended for any other reason an error.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        what :func:`clamping_run` uses, and ``screw.sigma_yield`` [Pa].
+    controller : PIController
+        The motor-side speed PI: gains [V s/rad], [V/rad], voltage limits [V], prefilter [-].
+    sigma : float, optional
+        Screw stress wanted at the stop [Pa] (default ``None``: ``screw.sigma_yield``).
+    mu : float, optional
+        Thread friction coefficient [-] (default 0: none).
+    bracket : tuple of float, optional
+        ``(low, high)`` aim torques searched [N m] (default ``(5.0, 60.0)``).
+    xtol : float, optional
+        Absolute tolerance of the aim torque [N m] (default 1e-6).
 
     Raises
     ------
@@ -444,6 +666,19 @@ def final_tightening(params, n_samples: int = 1500, u_max: float | None = None, 
 
     ``u_max`` [V] overrides the supply (a battery's open-circuit voltage; pass
     ``source_resistance`` too for its internal resistance).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        what :func:`clamping_run` uses, ``screw.mu`` and ``tasks['stress_friction']``.
+    n_samples : int, optional
+        Output grid points over the run (default 1500); the exact solver's peaks and crossings do not
+        depend on it.
+    u_max : float, optional
+        Top voltage limit [V] (default ``None``: the task's supply).
+    **kw : Passed to :func:`clamping_run` (``source_resistance``, ``method`` ...).
+
     """
     ctrl = clamping_controller(params, "PI+prefilter")
     if u_max is not None:
@@ -458,6 +693,14 @@ def clamping_energy(params, n_samples: int = 20000) -> dict:
 
     Returns ``energy`` [J], ``energy_cumulative`` (array) with ``time``,
     ``split`` (see :func:`energy_split`) and ``nuts`` (per battery charge).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); uses
+        what :func:`final_tightening` uses, ``battery`` and ``tasks['energy']``.
+    n_samples : int, optional
+        Output grid points (default 20000): the energy terms are trapezoid integrals.
     """
     res, met = final_tightening(params, n_samples=n_samples)
     e_cum = electrical_energy(res)

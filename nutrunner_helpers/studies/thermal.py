@@ -81,11 +81,23 @@ class ThermalNetwork:
     T_max: float
 
     def resistance(self, T_w):
-        """Winding resistance [ohm] at the winding temperature ``T_w`` [K]."""
+        """Winding resistance [ohm] at the winding temperature ``T_w`` [K].
+
+        Parameters
+        ----------
+        T_w : float or array_like
+            Winding temperature [K].
+        """
         return self.R0 * (1.0 + self.alpha * (np.asarray(T_w) - self.T0))
 
     def with_ambient(self, T_amb: float) -> "ThermalNetwork":
-        """The same motor at another ambient temperature [K]."""
+        """The same motor at another ambient temperature [K].
+
+        Parameters
+        ----------
+        T_amb : float
+            Ambient temperature [K].
+        """
         return replace(self, T_amb=float(T_amb))
 
 
@@ -112,7 +124,7 @@ def network(params, r_th2_reduction: float = 0.0, T_amb: float | None = None) ->
     params : Parameters
         Uses ``params.motor`` (thermal rows, ``R``) and ``params.materials``.
     r_th2_reduction : float
-        Fraction by which ``R_th2`` is reduced (the datasheet's rated values:
+        Fraction by which ``R_th2`` is reduced [-] (the datasheet's rated values:
         0.25).  0 leaves it as printed.
     T_amb : float, optional
         Ambient temperature [K] (default: the datasheet's).
@@ -134,6 +146,15 @@ def matrices(net: ThermalNetwork, i_sq: float = 0.0, p_housing: float = 0.0):
     """``A, b`` of ``theta' = A theta + b`` at a constant ``i^2`` [A^2] and housing loss [W].
 
     State order ``[theta_w, theta_h]`` [K] above ambient.
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    i_sq : float, optional
+        Square of the winding current [A^2] (default 0).
+    p_housing : float, optional
+        Housing (friction) loss [W], constant (default 0).
     """
     g1, g2 = 1.0 / net.R1, 1.0 / net.R2
     k = i_sq * net.R0 * net.alpha                 # dP_w/dtheta_w [W/K]
@@ -145,7 +166,13 @@ def matrices(net: ThermalNetwork, i_sq: float = 0.0, p_housing: float = 0.0):
 
 
 def time_constants(net: ThermalNetwork) -> tuple[float, float]:
-    """The network's two modal time constants [s], fast then slow (no current)."""
+    """The network's two modal time constants [s], fast then slow (no current).
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    """
     lam = np.linalg.eigvals(matrices(net)[0]).real
     return tuple(sorted(-1.0 / lam))
 
@@ -159,6 +186,17 @@ def step_response(net: ThermalNetwork, t, p_winding: float, p_housing: float = 0
         theta(t) = theta_ss - sum_k c_k v_k exp(-t / tau_k)
 
     Returns an array ``(2, len(t))``: winding and housing rise [K].
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    t : float or array_like
+        Times after the step [s].
+    p_winding : float
+        Winding (copper) loss [W], constant.
+    p_housing : float, optional
+        Housing (friction) loss [W], constant (default 0).
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     g1, g2 = 1.0 / net.R1, 1.0 / net.R2
@@ -186,7 +224,26 @@ def _affine(net: ThermalNetwork, duration: float, i_sq: float, p_housing: float)
 
 def propagate(net: ThermalNetwork, theta0, duration: float, i_sq: float = 0.0,
               p_housing: float = 0.0) -> np.ndarray:
-    """The rise ``theta`` [K] after ``duration`` [s] at constant ``i^2`` and housing loss, exact."""
+    """The rise ``theta`` [K] after ``duration`` [s] at constant ``i^2`` and housing loss, exact.
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    theta0 : array_like, shape (2,)
+        Rise ``[theta_w, theta_h]`` above ambient at the start [K].
+    duration : float
+        Duration [s].
+    i_sq : float, optional
+        Square of the winding current [A^2] (default 0).
+    p_housing : float, optional
+        Housing (friction) loss [W], constant (default 0).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        ``[theta_w, theta_h]`` [K] above ambient.
+    """
     Phi, g = _affine(net, duration, i_sq, p_housing)
     return Phi @ np.asarray(theta0, dtype=float) + g
 
@@ -198,6 +255,15 @@ def steady_state(net: ThermalNetwork, i_sq: float, p_housing: float = 0.0) -> np
     ``theta_w = (i^2 R_amb (R1 + R2) + P_h R2) / (1 - alpha i^2 R0 (R1 + R2))``.
     Returns ``inf`` when the denominator is not positive (thermal runaway:
     the copper loss grows faster with temperature than the network sheds it).
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    i_sq : float
+        Square of the winding current [A^2], constant.
+    p_housing : float, optional
+        Housing (friction) loss [W], constant (default 0).
     """
     A, b = matrices(net, i_sq, p_housing)
     if np.linalg.det(A) <= 0.0:                  # an eigenvalue at or right of zero
@@ -210,6 +276,11 @@ def rated_friction_loss(motor) -> float | None:
 
     ``None`` when the sheet prints no rated speed ``n_N`` (the loss is then
     unknown, not zero).
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor in SI; uses ``C0`` [N m], ``Cv`` [N m s/rad] and ``n_N`` [rad/s].
     """
     if motor.n_N is None:
         return None
@@ -221,6 +292,11 @@ def rated_point_premise(params) -> str | None:
 
     The check needs the sheet's rated speed (the friction loss at the rated
     point heats the housing) besides the rated current and the thermal rows.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor.n_N``.
     """
     if params.motor.n_N is None:
         return ("not applicable to this motor: the sheet prints no rated speed, so the friction loss "
@@ -278,6 +354,18 @@ def rated_point(params, net: ThermalNetwork | None = None, r_th2_reduction: floa
     Returns ``T_w``, ``T_h`` [K], ``p_copper`` [W] (hot) and ``p_friction`` [W].
     Raises ``ValueError`` when the friction loss is asked for and the sheet
     prints no rated speed (:func:`rated_point_premise`).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor``, ``materials`` and ``tasks['heat']``.
+    net : ThermalNetwork, optional
+        The network (default ``None``: :func:`network` with ``r_th2_reduction``).
+    r_th2_reduction : float, optional
+        Fraction by which ``R_th2`` is reduced [-], in [0, 1) (default ``None``: the
+        task's ``rated_r_th2_reduction``); not used when ``net`` is given.
+    with_friction : bool, optional
+        True (default): the friction loss at the rated speed heats the housing.
     """
     m = params.motor
     if r_th2_reduction is None:
@@ -306,6 +394,14 @@ def pulse_from_runs(params, runs) -> Pulse:
     Every run must have ended normally (:func:`tasks.run_failure`; a
     tightening that missed its target still heats the motor): a failed run's
     losses are no pulse, and :class:`tasks.SearchError` names its status.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters; uses ``motor.C0`` [N m] and ``motor.Cv`` [N m s/rad].
+    runs : iterable of SimResult
+        The phases of one tightening, each with ``current`` [A] and ``speed_motor`` [rad/s]
+        over ``t`` [s].
     """
     from scipy.integrate import trapezoid
 
@@ -344,6 +440,15 @@ def periodic_steady_state(net: ThermalNetwork, pulse: Pulse, period: float) -> d
 
     Returns ``T_start`` (2,), ``T_peak`` (2,) [K] and ``T_w_peak`` [K]; all
     ``inf`` if the cycle runs away.
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    pulse : Pulse
+        The lumped loss of one tightening (:func:`pulse_from_runs`).
+    period : float
+        Time from the start of one tightening to the next [s], at least ``pulse.duration``.
     """
     (P_on, g_on), (P_off, g_off) = _cycle_maps(net, pulse, period)
     F = P_off @ P_on
@@ -362,6 +467,21 @@ def history(net: ThermalNetwork, pulse: Pulse, period: float, t_end: float, thet
     Exact at every returned instant: the start and end of each pulse and
     ``n_off`` instants inside each pause.  Returns ``(t, T)`` with ``T`` of
     shape ``(2, len(t))`` [K].
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    pulse : Pulse
+        The lumped loss of one tightening (:func:`pulse_from_runs`).
+    period : float
+        Time from the start of one tightening to the next [s], at least ``pulse.duration``.
+    t_end : float
+        End of the history [s]; only whole periods are taken.
+    theta0 : array_like, shape (2,), optional
+        Initial rise above ambient [K] (default: at ambient).
+    n_off : int, optional
+        Instants returned inside each pause (default 3).
     """
     (P_on, g_on), _ = _cycle_maps(net, pulse, period)
     pause = period - pulse.duration
@@ -390,6 +510,20 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
     period is found by bracketing root-finding on ``log(period)``.  The
     pulse must be finite, with a positive duration
     (:func:`pulse_from_runs` gives none from a failed run).
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    pulse : Pulse
+        The lumped loss of one tightening (:func:`pulse_from_runs`).
+    T_limit : float, optional
+        Winding temperature limit [K] (default ``None``: ``net.T_max``).
+
+    Raises
+    ------
+    ValueError
+        The pulse is not finite, or its duration is not positive.
     """
     T_limit = net.T_max if T_limit is None else T_limit
     if not (pulse.duration > 0 and all(math.isfinite(v) and v >= 0 for v in
@@ -415,7 +549,21 @@ def max_rate(net: ThermalNetwork, pulse: Pulse, T_limit: float | None = None) ->
 
 def time_to_limit(net: ThermalNetwork, i_sq: float, p_housing: float = 0.0,
                   T_limit: float | None = None, theta0=(0.0, 0.0)) -> float:
-    """Time [s] a constant current takes to bring the winding to ``T_limit`` [K] (inf: never)."""
+    """Time [s] a constant current takes to bring the winding to ``T_limit`` [K] (inf: never).
+
+    Parameters
+    ----------
+    net : ThermalNetwork
+        The motor's network (:func:`network`).
+    i_sq : float
+        Square of the winding current [A^2], constant.
+    p_housing : float, optional
+        Housing (friction) loss [W], constant (default 0).
+    T_limit : float, optional
+        Winding temperature limit [K] (default ``None``: ``net.T_max``).
+    theta0 : array_like, shape (2,), optional
+        Initial rise ``[theta_w, theta_h]`` above ambient [K] (default: at ambient).
+    """
     T_limit = net.T_max if T_limit is None else T_limit
     th0 = np.asarray(theta0, dtype=float)
     if net.T_amb + steady_state(net, i_sq, p_housing)[0] <= T_limit:

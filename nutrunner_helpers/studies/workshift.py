@@ -68,6 +68,20 @@ def battery_current_of(pk, u_ocv: float, res) -> np.ndarray:
     pack can give at all (``OCV^2 / 4 R_i``, only at extreme resistances);
     there the cascade solver's own ``battery_current`` (the motor current,
     its full-duty reading) is taken.
+
+    Parameters
+    ----------
+    pk : battery.Pack or None
+        The pack; ``None``: an ideal source (``u i / u_ocv``).
+    u_ocv : float
+        The pack's open-circuit voltage [V] (the ideal supply's voltage for ``pk`` None).
+    res : SimResult
+        One run, with ``voltage`` [V] and ``current`` [A] over ``t`` [s].
+
+    Returns
+    -------
+    ndarray
+        The battery current [A] at each sample of ``res.t``.
     """
     p_el = res["voltage"] * res["current"]
     if pk is None:
@@ -105,6 +119,17 @@ def tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, n_sample
     at full duty, :class:`~nutrunner_helpers.models.simulation.ClosedLoop`).  The
     state of charge is held over one tightening: one tightening draws well
     under 0.1 % of a charge.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    pk : battery.Pack or None, optional
+        The pack (:func:`battery.pack`); ``None`` (default): the ideal supply of ``tasks.yaml``.
+    soc : float, optional
+        State of charge of the pack [-], 0 to 1 (default 1: full); held over the tightening.
+    n_samples : int, optional
+        Output grid points of each run (default 4000).
     """
     if pk is None:
         u_ocv, r_s, kw = params.tasks["limits"]["voltage_max"], 0.0, {}
@@ -126,6 +151,17 @@ def cascade_tightening(params, pk: "_bat.Pack | None" = None, soc: float = 1.0, 
     The cascade's solver takes the pack as ``supply`` (its open-circuit
     voltage) and ``battery_resistance``; the battery side is accounted here
     from its voltage and current as for the report's controller.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    pk : battery.Pack or None, optional
+        The pack (:func:`battery.pack`); ``None`` (default): the ideal supply of ``tasks.yaml``.
+    soc : float, optional
+        State of charge of the pack [-], 0 to 1 (default 1: full); held over the tightening.
+    joint : str, optional
+        The joint of ``data/joints.yaml`` (default ``"hard"``).
     """
     from ..models.tightening import tighten
 
@@ -149,6 +185,11 @@ def failure(t) -> str:
     cascade: ran to the end of its brake, whatever its OK/NOK verdict); see
     :func:`tasks.run_failure`.  A tightening that ended normally either
     ``reached`` the target or did not, and both are results; a failure is not.
+
+    Parameters
+    ----------
+    t : Tightening
+        The tightening (:func:`tightening` or :func:`cascade_tightening`).
     """
     for res in t.runs:
         why = run_failure(res)
@@ -158,7 +199,15 @@ def failure(t) -> str:
 
 
 def report_pulse(params, t: Tightening | None = None) -> "_th.Pulse":
-    """The heat pulse of one report tightening (ideal supply unless ``t`` is given)."""
+    """The heat pulse of one report tightening (ideal supply unless ``t`` is given).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    t : Tightening, optional
+        A tightening already run (default ``None``: :func:`tightening` from the ideal supply).
+    """
     t = tightening(params) if t is None else t
     return _th.pulse_from_runs(params, t.runs)
 
@@ -202,7 +251,22 @@ def heat_not_applicable(params) -> str | None:
 
 def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th.ThermalNetwork":
     """The thermal network for ``case`` ``"rated"`` (the sheet's R_th2 reduction, for the
-    rated-current check) or ``"tool"`` (the mounting of ``tasks.yaml`` heat section)."""
+    rated-current check) or ``"tool"`` (the mounting of ``tasks.yaml`` heat section).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor``, ``materials`` and ``tasks['heat']``.
+    case : {'tool', 'rated'}, optional
+        The mounting (default ``'tool'``).
+    T_amb : float, optional
+        Ambient temperature [K] (default ``None``: the datasheet's).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``case``.
+    """
     heat = params.tasks["heat"]
     red = heat["rated_r_th2_reduction"] if case == "rated" else heat["tool_r_th2_reduction"]
     if case not in ("rated", "tool"):
@@ -290,6 +354,17 @@ def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: 
     end of that bracket (a state of charge that still reaches), 1.0 when not
     even a full pack reaches the target.
 
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    pk : battery.Pack
+        The pack (:func:`battery.pack`).
+    n_samples : int, optional
+        Output grid points of each run of the report's controller (default 1500).
+    controller : {'report', 'cascade'}, optional
+        The tightening run (default ``'report'``).
+
     Raises
     ------
     SearchError
@@ -331,6 +406,19 @@ def soc_inrush_cutoff(params, pk: "_bat.Pack") -> float:
     A battery guard that trips on the instantaneous terminal voltage would
     stop the tool there; the cell sheet's cut-off is defined at a small
     current (0.2 C), where the terminal voltage is the open-circuit voltage.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    pk : battery.Pack
+        The pack (:func:`battery.pack`).
+
+    Returns
+    -------
+    float
+        The state of charge [-]; 1.0 when even a full pack dips below the cut-off, 0.0 when the
+        lowest table point still stays above it.
     """
     def margin(s):
         t = tightening(params, pk, s, n_samples=1500)
@@ -353,6 +441,18 @@ def energy_balance(pk: "_bat.Pack", t: Tightening) -> dict:
     interval (its mean over the interval); :func:`battery.discharge` then
     integrates it: the chemical energy from the change of the state of charge,
     the terminal energy and the loss in time.
+
+    Parameters
+    ----------
+    pk : battery.Pack
+        The pack (:func:`battery.pack`).
+    t : Tightening
+        A tightening from that pack (its ``soc`` and ``ocv`` set).
+
+    Returns
+    -------
+    dict
+        :func:`battery.discharge`'s: ``soc``, and ``chemical``, ``terminal``, ``loss`` and ``residual`` [J].
     """
     parts_t, parts_i, t0 = [], [], 0.0
     for res in t.runs:
