@@ -101,9 +101,14 @@ class Flow:
         Parameters
         ----------
         s : float
-            Its time [s] on the piece's axis.
+            Its time [s] on the piece's own axis.
         z : (N,) ndarray
-            The state there (exact, not an estimate).
+            The state there.
+
+        Returns
+        -------
+        Flow
+            This flow, so that calls chain.
         """
         self.s.append(float(s))
         self.z.append(z)

@@ -137,7 +137,20 @@ class Sliding(NamedTuple):
 
 
 def guard(events, t_end) -> str | None:
-    """The chattering guard a run trips, judged from its events ``(t, ...)`` alone."""
+    """The chattering guard a run trips, judged from its events ``(t, ...)`` alone.
+
+    Parameters
+    ----------
+    events : list of tuple
+        The run's events so far, ``(t, name, mode_after)``, ``t`` [s] rising.
+    t_end : float
+        The run's horizon [s].
+
+    Returns
+    -------
+    str or None
+        The guard's status text (:data:`GUARDS`), or ``None``: no guard trips.
+    """
     k = len(events)
     if k > _MAX_EVENTS:
         return _guard_texts()["cap"]
@@ -180,6 +193,17 @@ def sides(M, R, z, orders: int = _SIDE_ORDERS):
     round-off of the state and of the sums, on the mode's own time scale).
     ``floor`` is that round-off level: below it, a function that starts on its
     surface is still on it.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The mode's matrix, ``z' = M z`` [1/s].
+    R : (K, N) ndarray
+        The event functions' rows, one per event.
+    z : (N,) ndarray
+        The state.
+    orders : int, optional
+        Highest order of the Taylor series looked at (default 4).
     """
     aM, tau = _scales(M)
     r, a, az = R, np.abs(R), np.abs(z)
@@ -203,7 +227,19 @@ def sides(M, R, z, orders: int = _SIDE_ORDERS):
 
 
 def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
-    """:func:`sides` of one event function ``row @ z``."""
+    """:func:`sides` of one event function ``row @ z``.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The mode's matrix, ``z' = M z`` [1/s].
+    row : (N,) ndarray
+        The event function's row.
+    z : (N,) ndarray
+        The state.
+    orders : int, optional
+        Highest order of the Taylor series looked at (default 4).
+    """
     sign, on, floor = sides(M, row[None, :], z, orders)
     return int(sign[0]), bool(on[0]), float(floor[0])
 
@@ -316,7 +352,15 @@ def _sliding_events(system, s: Sliding, built: dict) -> list:
 
 
 def rows_of(system, mode) -> dict:
-    """The signal rows of ``system`` in ``mode``, sliding modes included."""
+    """The signal rows of ``system`` in ``mode``, sliding modes included.
+
+    Parameters
+    ----------
+    system : object
+        The hybrid system (``signal_rows(mode)``).
+    mode : hashable
+        One of its modes, or a :class:`Sliding` mode.
+    """
     if isinstance(mode, Sliding):
         return _view(system)._sliding(mode)["rows"]
     return system.signal_rows(mode)
@@ -523,7 +567,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
     method : str
         ``"exact"`` or a ``solve_ivp`` method for the reference.
     rtol, atol : float
-        Tolerances of a ``solve_ivp`` method.
+        Relative [-] and absolute [the states' SI units] tolerances of a ``solve_ivp`` method.
     describe : str
         The run's name in messages.
 
@@ -718,7 +762,15 @@ class _Signals(Mapping):
 
 
 def assemble(system, pieces):
-    """``(t, Z, signals)`` of the pieces (each piece's first sample repeats the one before and is dropped)."""
+    """``(t, Z, signals)`` of the pieces (each piece's first sample repeats the one before and is dropped).
+
+    Parameters
+    ----------
+    system : object
+        The hybrid system the pieces come from.
+    pieces : list of Piece
+        The pieces of :func:`run`, in order.
+    """
     t_all, parts = [], []
     last_t = -np.inf
     for p in pieces:
@@ -808,6 +860,23 @@ class SimResult:
         combination, e.g. ``lambda r: r["angle_motor"] - r["speed_motor"]``).
         ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to the
         pieces that overlap ``[t_from, t_to]``.
+
+        Parameters
+        ----------
+        signal : str or callable
+            A signal name, or a function of the rows dict giving a linear combination of rows
+            (``lambda r: r["angle_motor"] - r["speed_motor"]``).
+        kind : {'max', 'min'}, optional
+            Which extremum (default ``'max'``).
+        t_from : float, optional
+            Start of the span searched [s] (default: the run's start).
+        t_to : float, optional
+            End of the span searched [s] (default: the run's end).
+
+        Returns
+        -------
+        tuple of float
+            ``(t, value)``: the instant [s] and the value [the signal's SI unit].
         """
         if kind not in ("max", "min"):
             raise ValueError(f"extremum: kind must be 'max' or 'min', got {kind!r}")
@@ -829,11 +898,32 @@ class SimResult:
         return best
 
     def peak(self, signal) -> float:
-        """Largest absolute value of a signal, exact."""
+        """Largest absolute value of a signal, exact.
+
+        Parameters
+        ----------
+        signal : str or callable
+            A signal name, or a function of the rows dict giving a linear combination of rows
+            (``lambda r: r["angle_motor"] - r["speed_motor"]``).
+        """
         return max(abs(self.extremum(signal, "max")[1]), abs(self.extremum(signal, "min")[1]))
 
     def crossings(self, signal, level: float) -> list:
-        """Exact instants ``(t, direction)`` where a signal crosses ``level``."""
+        """Exact instants ``(t, direction)`` where a signal crosses ``level``.
+
+        Parameters
+        ----------
+        signal : str or callable
+            A signal name, or a function of the rows dict giving a linear combination of rows
+            (``lambda r: r["angle_motor"] - r["speed_motor"]``).
+        level : float
+            The level [the signal's SI unit].
+
+        Returns
+        -------
+        list of (float, int)
+            ``(t, direction)``: instants [s], sorted; direction +1 upward, -1 downward.
+        """
         if not self.pieces:
             y = (signal(self.signals_) if callable(signal) else self.signals_[signal]) - level
             out = []
@@ -850,7 +940,21 @@ class SimResult:
         return out
 
     def at(self, signal, t: float) -> float:
-        """Exact value of a signal at time ``t`` (inside the run)."""
+        """Exact value of a signal at time ``t`` (inside the run).
+
+        Parameters
+        ----------
+        signal : str or callable
+            A signal name, or a function of the rows dict giving a linear combination of rows
+            (``lambda r: r["angle_motor"] - r["speed_motor"]``).
+        t : float
+            The instant [s], inside the run.
+
+        Raises
+        ------
+        ValueError
+            ``t`` lies outside the run (exact engine).
+        """
         if not self.pieces:
             y = signal(self.signals_) if callable(signal) else self.signals_[signal]
             return float(np.interp(t, self.t, y))

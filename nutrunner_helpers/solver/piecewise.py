@@ -42,7 +42,15 @@ _PROPAGATORS_MAX = 256
 def propagator(M, tau: float):
     """``expm(M tau)``, remembered for the matrices and steps that recur (a grid
     step and its fixed sub-steps, per mode).  The entry keeps ``M`` itself, so
-    a new matrix that happens to reuse an old one's ``id`` is never confused."""
+    a new matrix that happens to reuse an old one's ``id`` is never confused.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    tau : float
+        The step [s].
+    """
     key = (id(M), float(tau))
     hit = _PROPAGATORS.get(key)
     if hit is not None and hit[0] is M:
@@ -55,7 +63,17 @@ def propagator(M, tau: float):
 
 
 def powers(Phi, z0, K):
-    """Columns ``Phi^k z0`` for k = 0..K, by repeated squaring."""
+    """Columns ``Phi^k z0`` for k = 0..K, by repeated squaring.
+
+    Parameters
+    ----------
+    Phi : (N, N) ndarray
+        The one-step propagator (:func:`propagator`).
+    z0 : (N,) ndarray
+        The first column.
+    K : int
+        The highest power.
+    """
     Z = z0[:, None]
     P = Phi
     with np.errstate(over="ignore", invalid="ignore"):
@@ -73,6 +91,15 @@ def first_beyond(times, Z, events):
     its first sample beyond (``Z.shape[1]`` if none), and the earliest such
     instant (``inf`` if none).  No event can come after ``t_first``, so the
     events are searched in the order of ``first``.
+
+    Parameters
+    ----------
+    times : (K,) ndarray
+        The sample instants [s].
+    Z : (N, K) ndarray
+        The samples, one column an instant.
+    events : sequence of tuple
+        The events (``(name, row, direction, ...)``, as :class:`hybrid.Event`).
     """
     first = []
     for ev in events:
@@ -83,7 +110,15 @@ def first_beyond(times, Z, events):
 
 
 def log_levels(M, dt: float) -> int:
-    """Log-spaced levels that reach below the fastest time scale of ``M`` (``1/||M||``) from ``dt``."""
+    """Log-spaced levels that reach below the fastest time scale of ``M`` (``1/||M||``) from ``dt``.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    dt : float
+        The first step [s].
+    """
     scale = float(np.linalg.norm(M, np.inf)) * dt
     return int(min(_LOG_LEVELS, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
 
@@ -99,6 +134,19 @@ def log_points(M, z0, dt, levels: int = _LOG_LEVELS, anchor: int = _ANCHOR):
     round-offs (30 squarings from the smallest step would reach 1e-7).  The
     event search's scan takes ``anchor=20`` (detection only: the state at an
     event is computed again from an exact sample).
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    z0 : (N,) ndarray
+        The state at the switch.
+    dt : float
+        The first grid step after it [s].
+    levels : int, optional
+        Number of halvings of ``dt`` (default 30).
+    anchor : int, optional
+        Levels between two propagators computed by ``expm`` (default 10).
     """
     taus = dt * 2.0 ** (np.arange(-levels, 1))
     cols = []
@@ -111,7 +159,26 @@ def log_points(M, z0, dt, levels: int = _LOG_LEVELS, anchor: int = _ANCHOR):
 
 def piece(M, z0, t0, t1, h):
     """Exact solution of ``z' = M z`` from ``(t0, z0)`` to ``t1`` at the global grid
-    ``k h`` (plus ``t0`` and ``t1`` themselves).  Returns ``(times, Z)``."""
+    ``k h`` (plus ``t0`` and ``t1`` themselves).  Returns ``(times, Z)``.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    z0 : (N,) ndarray
+        The state at ``t0``.
+    t0 : float
+        Start of the piece [s].
+    t1 : float
+        End of the piece [s].
+    h : float
+        The global grid step [s].
+
+    Returns
+    -------
+    tuple
+        ``(times, Z)``: the instants [s] and the states, one column an instant.
+    """
     k0 = math.floor(t0 / h * (1 + 1e-12)) + 1
     k1 = math.ceil(t1 / h * (1 - 1e-12)) - 1
     inner = h * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
@@ -130,6 +197,32 @@ def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
     ``f(s)`` returns ``(value, slope)``.  Newton steps, kept inside the
     bracket, with bisection as the fallback: each ``f`` costs one ``expm``,
     and Newton needs far fewer of them than Brent's method.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(s) -> (value, slope)``.
+    a : float
+        One end of the bracket.
+    b : float
+        The other end.
+    fa : float, optional
+        ``f(a)``'s value, if known (default ``None``: evaluated).
+    fb : float, optional
+        ``f(b)``'s value, if known (default ``None``: evaluated).
+    tol : float, optional
+        Tolerance as a share of the bracket's width [-] (default 1e-12).
+    maxiter : int, optional
+        Most iterations (default 60).
+    x0 : float, optional
+        The first estimate (default ``None``: regula falsi).
+    ftol : float, optional
+        Stop when ``|f| <= ftol`` [the unit of ``f``] (default 0).
+
+    Raises
+    ------
+    ValueError
+        ``f(a)`` and ``f(b)`` have the same sign.
     """
     if fa is None:
         fa = f(a)[0]
@@ -215,25 +308,26 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     Parameters
     ----------
     M : (N, N) ndarray
-        The piece's matrix [1/s].
-    times : (K,) ndarray
-        The samples' times [s].
-    Z : (N, K) ndarray
-        The exact samples.
+        The piece's matrix, ``z' = M z`` [1/s].
+    times : ndarray
+        The step's (or piece's) sample instants [s], rising.
+    Z : ndarray
+        The samples, ``Z[:, k] = z(times[k])``.
     row : (N,) ndarray
-        The event function ``g = row @ z``.
-    direction : int
-        +1: beyond means ``g > 0``; -1: ``g < 0``.
+        The event function's row, ``g = row @ z``.
+    direction : {+1, -1}
+        Which side of the surface is beyond.
     on_surface : bool
         The piece starts on this surface, moving inward.
-    concave_filter : bool
-        Prune dips in every step by the tangent test (not only after the first two).
-    t_limit : float
-        An earlier event's time [s]: nothing after it is searched.
-    early : (taus, Z), optional
-        :func:`log_points` of the piece's start, if the caller has them.
-    floor : float
-        Values of ``g`` up to this [the unit of g] are round-off.
+    concave_filter : bool, optional
+        True: the tangent (concave-arc) filter applies to the first two steps too; False (default):
+        a turn of ``g`` in those steps is always looked into.
+    t_limit : float, optional
+        An earlier event is known at this time [s]: stop looking after it (default inf).
+    early : tuple, optional
+        ``(taus, Zl)`` of :func:`log_points` at the start, if the caller has them.
+    floor : float, optional
+        Round-off level of ``g`` [its unit] (default 0).
     flows : dict, optional
         Receives the :class:`~.flow.Flow` of each step looked into.
     """
@@ -346,7 +440,15 @@ def fine_step(M, stiff: float = 1e5) -> float:
     extremum per step: an eighth of the period of the fastest non-stiff
     oscillation (``|lambda| < stiff``).  A sum of *real* exponentials has
     fewer extrema than terms, and its fast terms decay within the first
-    sub-steps after a switch, which are always refined."""
+    sub-steps after a switch, which are always refined.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    stiff : float, optional
+        Eigenvalues of at least this magnitude [1/s] count as stiff and are left out (default 1e5).
+    """
     ev = np.linalg.eigvals(M)
     ev = ev[(np.abs(ev) < stiff) & (np.abs(ev.imag) > 1e-9 * np.maximum(1.0, np.abs(ev)))]
     return (math.pi / 4.0) / float(np.abs(ev.imag).max()) if ev.size else math.inf
@@ -356,7 +458,24 @@ def refine(M, times, Z, h_max):
     """The piece's samples plus sub-samples: the first steps after the piece's
     start at ``_SUB`` sub-steps each (fast modes are excited by the switch), the
     others at no more than ``h_max``.  Exact, by powers of ``expm``; the steps
-    of equal length share one set of powers, applied to all of them at once."""
+    of equal length share one set of powers, applied to all of them at once.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    times : ndarray
+        The piece's samples, ``times`` [s] rising and ``Z[:, k] = z(times[k])``, exact.
+    Z : ndarray
+        The samples, one column per instant.
+    h_max : float
+        Largest sub-step [s] (:func:`fine_step`).
+
+    Returns
+    -------
+    tuple
+        ``(tf, Zf)``: the instants [s], sorted, and the states.
+    """
     times = np.asarray(times, float)
     dts = np.diff(times)
     K = dts.size
@@ -565,6 +684,23 @@ def crossings(M, times, Z, row, level: float, h_max: float = math.inf, refined=N
     The refined grid and the roots of the derivative split the piece into
     monotone arcs; each arc whose ends bracket the level holds exactly one
     crossing, found by a safeguarded Newton iteration.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        The piece's matrix, ``z' = M z`` [1/s].
+    times : ndarray
+        The piece's samples, ``times`` [s] rising and ``Z[:, k] = z(times[k])``, exact.
+    Z : ndarray
+        The samples, one column per instant.
+    row : (N,) ndarray
+        The signal ``y = row @ z``.
+    level : float
+        The level [the signal's unit].
+    h_max : float, optional
+        Largest sub-step [s] (default inf; see :func:`fine_step`).
+    refined : tuple, optional
+        ``(tf, Zf)`` of :func:`refine` for this piece, if the caller keeps it.
 
     Returns
     -------
