@@ -44,7 +44,23 @@ __all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,
                  abs_tol: float | None = None, unit: str = "") -> None:
-    """Assert ``value`` ~ ``expected`` within ``rel`` (relative) or ``abs_tol``."""
+    """Assert ``value`` ~ ``expected`` within ``rel`` (relative) or ``abs_tol``.
+
+    Parameters
+    ----------
+    what : str
+        What is compared, for the message.
+    value : float
+        The computed value [``unit``].
+    expected : float
+        The independent expectation [``unit``].
+    rel : float, optional
+        Relative tolerance [-] (default ``None``: not used).
+    abs_tol : float, optional
+        Absolute tolerance [``unit``] (default ``None``: not used); give ``rel`` or ``abs_tol``.
+    unit : str, optional
+        The unit of both values, for the message (default ``""``).
+    """
     value, expected = float(value), float(expected)
     if not math.isfinite(value):
         raise AssertionError(f"{what}: got {value}, a number that is not finite")
@@ -62,14 +78,26 @@ def assert_close(what: str, value: float, expected: float, rel: float | None = N
 
 
 def said(row: dict) -> str:
-    """What a discussion says of a :func:`report_check` row: reproduced, not reproduced, or not applicable."""
+    """What a discussion says of a :func:`report_check` row: reproduced, not reproduced, or not applicable.
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`report_check` (its ``status``).
+    """
     if row["status"] == NOT_APPLICABLE:
         return NOT_APPLICABLE
     return "reproduced" if row["status"] == "reproduced" else "not reproduced"
 
 
 def report_note(params) -> str:
-    """A line for a discussion when the loaded motor is not the report's (else ``""``)."""
+    """A line for a discussion when the loaded motor is not the report's (else ``""``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters; uses ``report_applies``, ``report_motor`` and ``motor.name``.
+    """
     if params.report_applies:
         return ""
     return (f"*The report's values quoted below were computed for the {params.report_motor}; this notebook"
@@ -87,6 +115,15 @@ def report_check(params, key: str, value_si: float) -> dict:
     to this motor`` when the loaded motor is not the report's, the workbook's
     value printed alone).  Only the row's own computation is run for the
     explanation (see :func:`report.row_result`).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+    key : str
+        The result's key in ``report_results.yaml``.
+    value_si : float
+        The workbook's value in the result's SI unit [SI].
     """
     row = row_result(params, key, value_si)
     rr = params.report[key]

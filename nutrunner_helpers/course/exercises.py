@@ -127,6 +127,19 @@ def exercise_01_dc_gain(params, answer) -> Answer:
     ``1/k_E`` or ``1/k_M`` (friction left out), rpm per volt and the
     datasheet's speed constant, rev/s, the inverse, and the datasheet's
     ``n_0/U_N``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The steady rotor speed per volt [rad/s/V]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..loading.units import convert
 
@@ -166,6 +179,19 @@ def exercise_02_no_load_current(params, answer) -> Answer:
     rad/s.  Named mistakes: the datasheet's ``I_0`` typed in, ``C_0``
     forgotten, the viscous part forgotten, omega in rpm, the datasheet's
     ``n_0`` in place of the model's speed.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The no-load current [A]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models.motor import steady_state_speed
 
@@ -200,6 +226,21 @@ def exercise_03_gains(params, kp, ki) -> Answer:
     Gains must be finite, not negative and at most :data:`GAIN_MAX`; they are
     checked before anything is simulated.  Named: the report's gains, P only
     (I = 0), no control at all.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    kp : float
+        Proportional gain [V s/rad] (volts per rad/s of motor-speed error).
+    ki : float
+        Integral gain [V/rad].
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..studies import tasks as T
     from ..studies.tasks import current_limit
@@ -249,6 +290,19 @@ def exercise_04_reduction_error(params, answer) -> Answer:
     (:func:`_reduction_deviation`), not from the simulation the notebook
     uses.  Named mistakes: the deviation in rad/s, as a fraction, at the end of the
     step (about 0), and relative to the local speed instead of the final one.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The largest deviation as a percentage of the final speed [%]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     miss = missing(answer)
     if miss is not None:
@@ -326,6 +380,27 @@ def exercise_05_gear_set(params, z_sun1, z_ring1, z_sun2, z_ring2, planets: int 
     The total ratio ``(1 + Z_r1/Z_s1)(1 + Z_r2/Z_s2)`` must reach ``n`` (the
     tool's torque) and stay below :func:`_planetary_ratio_max` (the rundown's
     speed at 24 V).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    z_sun1 : int
+        Teeth of the first stage's sun.
+    z_ring1 : int
+        Teeth of the first stage's ring.
+    z_sun2 : int
+        Teeth of the second stage's sun.
+    z_ring2 : int
+        Teeth of the second stage's ring.
+    planets : int, optional
+        Planets per stage, equally spaced (default 3).
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models.drivetrain import gear_ratio
     from ..studies.tasks import limits
@@ -380,6 +455,19 @@ def exercise_06_time_constant(params, answer) -> Answer:
 
     Named mistakes: the bare motor's 4.9 ms (datasheet or model), 1/|lambda|,
     the imaginary part, the fastest eigenvalue, milliseconds, the sign.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The time constant [s]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models.drivetrain import drivetrain_model, gear_ratio
     from ..models.motor import mechanical_time_constant, model_time_constant
@@ -419,6 +507,21 @@ def exercise_07_gains(params, kp, ki) -> Answer:
 
     Named: the report's gains, P only (a type-0 loop lags a ramp further and
     further), a run the solver stops before the ramps end.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    kp : float
+        Proportional gain [V s/rad] (volts per rad/s of motor-speed error).
+    ki : float
+        Integral gain [V/rad].
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..studies import tasks as T
 
@@ -457,6 +560,21 @@ def exercise_08_angle(params, voltage, answer) -> Answer:
     ``n k_M V / (R k_j)`` (the torque balance at rest).  Named mistakes: the
     24 V angle, ``k_j`` rounded to 4 as in the report, degrees, turns, the
     motor-side angle, the datasheet's stall torque.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    voltage : float
+        The constant voltage [V], positive and at most the supply.
+    answer : float
+        The output angle ``phi2`` at rest [rad]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models.drivetrain import gear_ratio
     from ..models.screw import joint_stiffness
@@ -503,6 +621,23 @@ def exercise_09_gains(params, kp, ki, kpf) -> Answer:
     Gains are validated before simulating; ``K_pf`` must be positive.
     Named: the report's ``K_pf = 1.0067`` (runs fast), no prefilter (``K_pf =
     1``), the inverted prefilter, P only.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    kp : float
+        Proportional gain [V s/rad] (volts per rad/s of motor-speed error).
+    ki : float
+        Integral gain [V/rad].
+    kpf : float
+        Reference prefilter gain ``K_pf`` [-], positive.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models.screw import joint_stiffness
     from ..studies import tasks as T
@@ -561,6 +696,21 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
     :func:`_aim_estimate`): the report's 23.8 N m, the friction-free aim,
     the screw data's ``mu`` in place of ``mu``, the joint damping left out,
     a stress typed in place of a torque, N mm.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    mu : float
+        Thread friction coefficient [-], in [0, 1).
+    answer : float
+        The aim torque [N m]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..studies import tasks as T
 
@@ -625,6 +775,19 @@ def exercise_11_nuts(params, answer) -> Answer:
 
     Named mistakes: the unhalved count, four times (eq. 55 without its
     factor 2 on the halved energy), the count halved instead of the energy.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The number of nuts per charge [-]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..studies import tasks as T
 

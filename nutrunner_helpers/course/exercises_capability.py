@@ -43,6 +43,26 @@ def exercise_16_capability(params, torques, lsl, usl, cm, cmk) -> Answer:
     Both answers must pass; the message names the first wrong one and the
     mistake it matches.  The required values come from ``capability.yaml``
     of ``params.data_dir``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters; the required Cm and Cmk come from ``capability.yaml`` of ``params.data_dir``.
+    torques : array_like
+        The torque sample [N m], at least two values.
+    lsl : float
+        Lower specification limit [N m].
+    usl : float
+        Upper specification limit [N m].
+    cm : float
+        The student's Cm [-]; ``None`` while not answered yet.
+    cmk : float
+        The student's Cmk [-]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when both answers pass, with a one-line message.
     """
     from ..loading.parameters import load_capability
     from ..studies.capability import capability

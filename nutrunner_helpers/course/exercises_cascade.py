@@ -41,6 +41,23 @@ def exercise_13_cascade_gains(params, f_switch, kp_current, kp_speed) -> Answer:
     loop ``J_1 + J_2`` (``n^2`` forgotten), the rotor alone, a torque gain
     (``k_M`` forgotten), ``a`` forgotten or squared, ``T_sub = T_sigma``, a gain
     per rad/s of *output* speed (times ``n``).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    f_switch : float
+        The PWM (switching) frequency [Hz].
+    kp_current : float
+        The current PI's proportional gain [V/A]; ``None`` while not answered yet.
+    kp_speed : float
+        The speed PI's proportional gain [A s/rad]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..loading.parameters import load_values
     from ..models import cascade
@@ -126,6 +143,19 @@ def exercise_14_final_speed(params, answer) -> Answer:
     Named mistakes: the speed at the motor (times ``n``), the delay left out,
     ``J1 + J2`` (``n^2`` forgotten), ``E = J w^2`` or ``E = J w^2/4`` (the
     factor 1/2 twice or not at all).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`); the check
+        computes its own answer from them.
+    answer : float
+        The largest final speed at the output [rpm]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..models import program as P
     from ..models.drivetrain import gear_ratio

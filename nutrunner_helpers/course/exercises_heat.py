@@ -26,6 +26,20 @@ def derated_current(params, T_amb: float, hot_resistance: bool = True, reduction
     values' ``R_th2`` reduction, the friction loss ``P_f`` at the rated speed (0 when the
     sheet prints no rated speed: the loss is then unknown and left out, as the notebook
     says).  The flags switch off one ingredient each (the common mistakes).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters; uses ``motor``, ``materials`` and ``tasks['heat']``.
+    T_amb : float
+        Ambient temperature [K].
+    hot_resistance : bool, optional
+        True (default): the winding's resistance at its maximum temperature; False: at the
+        datasheet's reference temperature (a mistake).
+    reduction : bool, optional
+        True (default): ``R_th2`` with the rated values' reduction; False: as printed (a mistake).
+    friction : bool, optional
+        True (default): the friction loss at the rated speed heats the housing; False: left out.
     """
     from ..studies import thermal as th
 
@@ -43,6 +57,18 @@ def exercise_17_derated_current(params, answer) -> Answer:
     winding's, R_th2 as printed (without the sheet's reduction), the friction
     loss left out (only for a sheet that prints a rated speed), and the ambient
     left at the datasheet's 22 °C.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters; the check computes its own answer from them.
+    answer : float
+        The continuous current [A]; ``None`` while not answered yet.
+
+    Returns
+    -------
+    Answer
+        Truthy when the answer passes, with a one-line message; "NOT ANSWERED YET" for ``None``.
     """
     from ..studies import thermal as th
 
