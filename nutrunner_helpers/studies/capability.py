@@ -468,7 +468,8 @@ def m8_joint(params, bolt, mu_G: float, mu_K: float, base=None) -> BoltJoint:
     Parameters
     ----------
     params : Parameters
-        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``screw.E`` [Pa] and ``screw.L0`` [m] (the clamp length).
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+        Uses ``screw.E`` [Pa] and ``screw.L0`` [m] (the clamp length).
     bolt : BoltParams
         The M8 bolt (:func:`~nutrunner_helpers.loading.parameters.load_bolt`): thread, grade, resilience, ``nu``.
     mu_G : float
@@ -520,7 +521,8 @@ def drive_torque_limit(params) -> float:
     Parameters
     ----------
     params : Parameters
-        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor``, ``drive``, ``drivetrain`` and ``tasks``.
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+        Uses ``motor``, ``drive``, ``drivetrain`` and ``tasks``.
     """
     from ..models import cascade
 
@@ -902,7 +904,8 @@ def holding_speed(params, torque: float) -> float:
     Parameters
     ----------
     params : Parameters
-        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor`` and the gear ratio.
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+        Uses ``motor`` and the gear ratio.
     torque : float
         Output torque [N m].
     """

@@ -256,7 +256,8 @@ def heat_network(params, case: str = "tool", T_amb: float | None = None) -> "_th
     Parameters
     ----------
     params : Parameters
-        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`). Uses ``motor``, ``materials`` and ``tasks['heat']``.
+        The loaded parameters (:func:`~nutrunner_helpers.loading.parameters.load_parameters`).
+        Uses ``motor``, ``materials`` and ``tasks['heat']``.
     case : {'tool', 'rated'}, optional
         The mounting (default ``'tool'``).
     T_amb : float, optional

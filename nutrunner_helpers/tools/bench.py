@@ -37,6 +37,13 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
     """Wall time of ``n`` Monte-Carlo tightenings of the capability test (hard joint, from snug).
 
     ``workers`` defaults to the cores, at most 2 (the results do not depend on it).
+
+    Parameters
+    ----------
+    n : int, optional
+        Tightenings timed (default 1000).
+    workers : int, optional
+        Processes (default ``None``: the cores, at most 2).
     """
     from ..loading.parameters import load_bolt, load_capability, load_parameters
     from ..studies.capability import iso_capability
@@ -53,6 +60,22 @@ def capability_timing(n: int = 1000, workers: int | None = None) -> dict:
 
 
 def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
+    """Timings of the clamping run: the exact solver against Radau, LSODA, RK45, python-control; the sliders.
+
+    Parameters
+    ----------
+    repeat : int, optional
+        Runs per case; the median is taken (default 15).
+    short_horizon : float, optional
+        Horizon [s] of the slow methods (RK45, python-control), whose times are scaled to the full
+        run (default 0.02).
+
+    Returns
+    -------
+    dict
+        ``case``, ``stop_time_s``, ``cases`` (one dict a method: ``name``, ``median_ms``, ``rel_error``, ``note``)
+        and the slider timings [ms].
+    """
     import control
 
     from ..loading.parameters import load_parameters
@@ -157,7 +180,13 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
 
 def tightening_cases(repeat: int = 15) -> dict:
     """One full tightening (rundown, snug, final step, shut-off, brake) with the cascade,
-    exact against Radau at rtol 1e-10, on each joint; medians of this run."""
+    exact against Radau at rtol 1e-10, on each joint; medians of this run.
+
+    Parameters
+    ----------
+    repeat : int, optional
+        Runs per case; the median is taken (default 15).
+    """
     from ..loading.parameters import load_parameters
     from ..models.tightening import tighten
 
@@ -178,6 +207,18 @@ def tightening_cases(repeat: int = 15) -> dict:
 
 
 def main(argv=None) -> int:
+    """The ``bench`` command: time the solvers and print a table (or JSON).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line's arguments (default ``None``: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+    """
     ap = argparse.ArgumentParser(prog="python -m nutrunner_helpers.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--format", choices=["table", "json"], default="table")
     ap.add_argument("--repeat", type=int, default=15)

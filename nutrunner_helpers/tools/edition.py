@@ -283,6 +283,13 @@ def write_output(out: Output, files: dict) -> list[Path]:
     aside, then its files (those of its manifest, unchanged) are removed.  The
     target is checked again just before: a file added meanwhile stops the write.
 
+    Parameters
+    ----------
+    out : Output
+        The checked target (:func:`prepare_output`).
+    files : dict of str to str or bytes
+        The files to write, by name.
+
     Returns
     -------
     list of Path
@@ -375,7 +382,18 @@ def _remove_temporary(folder: Path) -> None:
 
 
 def notebook_paths(source: Path | str = NOTEBOOK_DIR) -> list[Path]:
-    """The series' notebooks ``NN_name.ipynb`` in ``source``, in order."""
+    """The series' notebooks ``NN_name.ipynb`` in ``source``, in order.
+
+    Parameters
+    ----------
+    source : path, optional
+        The folder of the notebooks (default: the clone's ``notebooks/``).
+
+    Raises
+    ------
+    ReleaseError
+        ``source`` is no folder, or holds no notebook ``NN_name.ipynb``.
+    """
     source = Path(source)
     if not source.is_dir():
         raise ReleaseError(f"{source}: not a directory of notebooks")
@@ -419,6 +437,13 @@ def _is_solution_cell(cell) -> bool:
 
 def strip_solutions(nb, name: str = "notebook"):
     """A copy of ``nb`` (a ``nbformat`` notebook) without its worked solutions.
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        The notebook (left unchanged).
+    name : str, optional
+        How messages name it (default ``"notebook"``).
 
     Returns
     -------
@@ -466,6 +491,16 @@ def release(out_dir: Path | str, edition: str = "student", source: Path | str = 
 
     ``out_dir`` is new, empty, or an earlier release's (see :func:`prepare_output`);
     afterwards it holds exactly the series and the manifest.
+
+    Parameters
+    ----------
+    out_dir : path
+        The folder to write: new, empty, or an earlier release's.
+    edition : {'student', 'teacher'}, optional
+        The student edition strips the worked solutions; the teacher's keeps them
+        (default ``'student'``).
+    source : path, optional
+        The folder of the notebooks (default: the clone's ``notebooks/``).
 
     Returns
     -------

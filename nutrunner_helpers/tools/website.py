@@ -50,6 +50,16 @@ def static_outputs(nb):
     An output that is only a widget view (a slider panel) is dropped: the static
     figure emitted after it stays.  An ipympl canvas keeps only its PNG.  The
     notebook's widget state is removed, so the page loads no widget manager.
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        An executed notebook; changed in place.
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        ``nb`` itself.
     """
     for cell in nb.cells:
         if cell.cell_type != "code":
@@ -90,6 +100,18 @@ def _kernel_manager():
 
 def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
     """Execute one notebook in a fresh kernel, in its own folder; the executed notebook.
+
+    Parameters
+    ----------
+    path : path
+        The notebook file.
+    timeout : int, optional
+        Longest time one cell may run [s] (default 600).
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        The executed notebook.
 
     Raises
     ------
