@@ -23,7 +23,7 @@ results:
     display_unit: "A"
     description: "steady current of the simulated motor without load"
     explanation: >-
-      With viscous friction only, the model's no-load current is Cv*omega/kM = {I0_model:.2f} A;
+      With viscous friction only, the model's no-load current is Cv·omega/kM = {I0_model:.2f} A;
       the datasheet's {I0_sheet:.3f} A also carries the static friction C0 (I0 = (C0 + Cv n0)/kM =
       {I0_formula:.2f} A). {report:.3f} A is neither, and the stated model cannot reach it.
   peak_angular_acceleration:
@@ -36,9 +36,9 @@ results:
     display_unit: "rad/s^2"
     description: "largest domega/dt of the models after the step"
     explanation: >-
-      The inductance delays the current, so the model peaks at {workbook:.4g} rad/s^2, below the
-      datasheet's alpha_max = M_H/J = {alpha_formula:.3g} rad/s^2, which assumes the full stall current
-      at once. The report's {report:.3g} rad/s^2 lies {accel_report_pct:.1f} % below the model's peak:
+      The inductance delays the current, so the model peaks at {workbook:.4g} rad/s², below the
+      datasheet's alpha_max = M_H/J = {alpha_formula:.3g} rad/s², which assumes the full stall current
+      at once. The report's {report:.3g} rad/s² lies {accel_report_pct:.1f} % below the model's peak:
       the closed form of the second-order step (notebook 02) gives the model's value, so the report's
       is a reading of its Figure 9, not a different model.
   no_load_speed:
@@ -51,7 +51,7 @@ results:
     display_unit: "rpm"
     description: "the report says the model matches the datasheet's 9700 rpm 'exactly'"
     explanation: >-
-      The model settles at kM*U/(kM*kE + R*Cv) = {w0_model:.1f} rad/s = {workbook:.0f} rpm,
+      The model settles at kM·U/(kM·kE + R·Cv) = {w0_model:.1f} rad/s = {workbook:.0f} rpm,
       {n0_deficit_pct:.1f} % below {n0_sheet_rpm:.0f} rpm: it lacks C0, and the datasheet's
       n0 = (U_N - I0 R)/kE uses the measured I0. Not 'exact'.
   mechanical_time_constant:
@@ -84,9 +84,9 @@ results:
     display_unit: "V"
     description: "largest controller voltage with P = 0.22, I = 6.46"
     explanation: >-
-      The largest voltage this PI can ask for is P*r = {pi_kp:g}*{pi_ref:g} = {workbook:.2f} V, at
-      t = 0; the integral then adds only I*int(e) dt (a few mV) while the error dies in a few ms.
-      {report:g} V would need P of about {pi_kp_for_report:.2f} V s/rad.
+      The largest voltage this PI can ask for is P·r = {pi_kp:g}·{pi_ref:g} = {workbook:.2f} V, at
+      t = 0; the integral then adds only I·∫e dt (a few mV) while the error dies in a few ms.
+      {report:g} V would need P of about {pi_kp_for_report:.2f} V·s/rad.
   speed_pi_overshoot:
     section: "3"
     figure: "Fig. 11"
@@ -237,7 +237,7 @@ results:
     description: "error at the end of a ramp, % of the flat speed, P = 1.2, I = 51"
     explanation: >-
       The report does not give its profile. The lag behind a ramp of slope rdot is
-      rdot*(1/K_v + d_j/k_t) with K_v = I*G(0) = {Kv:.0f} 1/s: it scales with the slope, so
+      rdot·(1/K_v + d_j/k_t) with K_v = I·G(0) = {Kv:.0f} 1/s: it scales with the slope, so
       {report:g} % means a ramp of about {ramp_time_for_report:.2f} s to the flat speed; ours takes
       {ramp_time:.2f} s.
   rundown_pi_flat_error:
@@ -260,8 +260,8 @@ results:
     display_unit: "N*m/rad"
     description: "k_j = E A/L (p/2 pi)^2; printed as '4 Nm/rad^2' (a unit error: it is N m/rad)"
     explanation: >-
-      E A/L (p/2 pi)^2 = {kj:.3f} N m/rad; the report rounds it to {report:g} ({kj_rounding_pct:.1f} %
-      high) and prints the unit as N m/rad^2, but energy per rad^2 is N m/rad.
+      E A/L (p/2π)² = {kj:.3f} N·m/rad; the report rounds it to {report:g} ({kj_rounding_pct:.1f} %
+      high) and prints the unit as N·m/rad², but energy per rad² is N·m/rad.
   clamping_torque_24V:
     section: "8.3"
     figure: "Fig. 21"
@@ -282,8 +282,8 @@ results:
     display_unit: "rad"
     description: "Delta phi2 = T/k_j"
     explanation: >-
-      The model's stall torque is n kM U/R = {stall_out:.2f} N m (it has no static friction
-      C0) over k_j = {kj:.3f} N m/rad: {phi24:.2f} rad. {report:g} rad is 55/4, with k_j rounded to 4.
+      The model's stall torque is n kM U/R = {stall_out:.2f} N·m (it has no static friction
+      C0) over k_j = {kj:.3f} N·m/rad: {phi24:.2f} rad. {report:g} rad is 55/4, with k_j rounded to 4.
   clamping_angle_revolutions:
     section: "8.3"
     figure: "eq. (49)"
@@ -385,7 +385,7 @@ results:
     explanation: >-
       At the stop the output torque carries the screw spring and the joint damping,
       T = k_j phi2 + d_j phi2', so phi2 = (T - d_j phi2')/k_j = {workbook:.3f} rad with
-      k_j = {kj:.3f} N m/rad. With the report's rounded k_j = 4 N m/rad the same balance gives
+      k_j = {kj:.3f} N·m/rad. With the report's rounded k_j = 4 N·m/rad the same balance gives
       {angle_kj_report:.3f} rad, which prints as {report:g}.
   aim_torque_yield:
     section: "10.1"
@@ -427,7 +427,7 @@ results:
     display_unit: "N*m"
     description: "printed as 'T_aim = 23.8 MPa' (a unit error: a torque)"
     explanation: >-
-      The stress reaches the yield at a {aim_fric:.2f} N m stop, so {T_final:g} N m is
+      The stress reaches the yield at a {aim_fric:.2f} N·m stop, so {T_final:g} N·m is
       {aim_excess_pct:.1f} % too high to stay below yield; and a torque is not in MPa.
   stress_aim_friction:
     section: "10.3"
@@ -439,9 +439,9 @@ results:
     display_unit: "MPa"
     description: "the report says 'close to yielding but below'"
     explanation: >-
-      At a {T_final:g} N m stop the model's screw carries {sigma_final_MPa:.0f} MPa, against the
-      640 MPa yield: the stress grows by about {dsigma_dT_MPa:.0f} MPa per N m of stop torque, and
-      {report:g} MPa would need a stop near {T_for_report_sigma:.1f} N m.
+      At a {T_final:g} N·m stop the model's screw carries {sigma_final_MPa:.0f} MPa, against the
+      640 MPa yield: the stress grows by about {dsigma_dT_MPa:.0f} MPa per N·m of stop torque, and
+      {report:g} MPa would need a stop near {T_for_report_sigma:.1f} N·m.
   twist_load_side:
     section: "10.4"
     figure: ""
@@ -453,7 +453,7 @@ results:
     description: "twist of the elastic gears when the 23.8 N m target is reached"
     explanation: >-
       The gears carry the output torque, so the twist is about T/k_t = {T_final:g}/{kt:g} =
-      {T_over_kt:.3f} rad; {report:g} rad would carry only {report_twist_torque:.1f} N m through k_t.
+      {T_over_kt:.3f} rad; {report:g} rad would carry only {report_twist_torque:.1f} N·m through k_t.
   twist_motor_side:
     section: "10.4"
     figure: ""
@@ -464,7 +464,7 @@ results:
     display_unit: "rad"
     description: "the same twist seen on the motor side (n times the load side)"
     explanation: >-
-      n times the load-side twist: {n:.2f} * {twist_out:.4f} = {workbook:.3f} rad. The report's
+      n times the load-side twist: {n:.2f}·{twist_out:.4f} = {workbook:.3f} rad. The report's
       pair is consistent with itself (ratio {report_twist_ratio:.2f}) but carries less than half the torque.
   clamping_energy:
     section: "11"
@@ -477,7 +477,7 @@ results:
     description: "int V i dt over the clamping phase (final settings: mu = 0.1, 23.8 N m, prefilter PI)"
     explanation: >-
       The copper loss alone is {copper_mWh:.1f} mWh: holding the final torque needs T/(n kM) =
-      {i_end:.0f} A in R = {R:g} ohm, and the start draws {U_max:g} V/R = {i_start:.0f} A. With eq. (52) the
+      {i_end:.0f} A in R = {R:g} Ω, and the start draws {U_max:g} V/R = {i_start:.0f} A. With eq. (52) the
       model uses {energy_ratio:.1f} times the report's energy; the split closes the balance to {residual_rel:.0e}.
   nuts_per_charge:
     section: "11"

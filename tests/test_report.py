@@ -165,3 +165,26 @@ def test_every_template_uses_only_its_own_groups_numbers(params):
         assert error is None, error
         assert fields <= set(ctx) | {"workbook", "report"}, (key, fields - set(ctx))
         assert fields <= EXPLANATION_FIELDS, (key, fields - EXPLANATION_FIELDS)
+
+
+def test_markdown_and_html_tables_keep_their_asterisks_and_units(params):
+    """Generated Markdown eats '*' and '_' (emphasis): the notes are escaped, units are pint's
+    pretty form (N·m/rad, never N*m/rad), and the HTML table has a tolerance and a reason per row."""
+    import re
+
+    from nutrunner_helpers.studies.report import format_rows, reason, report_table_html
+
+    rows = report_rows(params)
+    md = format_rows(rows, "markdown", params.motor.name)
+    body = re.sub(r"`[^`]*`", "", md)                      # code spans are shown as written
+    assert not re.search(r"(?<!\\)[*_]", body), "an unescaped * or _ in the generated Markdown"
+    assert "N*m" not in md and "N·m/rad" in md
+    html = report_table_html(rows, params, params.motor.name)
+    assert html.count("<tr><td") == len(rows) and "<th>tolerance</th>" in html and "reason</th>" in html
+    assert "N*m" not in html
+    for r in rows:                                         # every row says why it has its status
+        assert reason(params, r), r["key"]
+    odd = next(r for r in rows if r["status"] == "reproduced" and r["rel_diff"] is not None and abs(r["rel_diff"]) > 0.5)
+    assert "upper bound" in reason(params, odd) or "last digit" in reason(params, odd)
+    only = report_table_html(rows, params, notebook="03")
+    assert only.count("<tr><td") == sum(r["task"].startswith("03") for r in rows) > 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+from ..loading.text import pretty_unit
 from ..studies.report import NOT_APPLICABLE, applies, compare, row_result, tolerance_text  # noqa: F401  (re-exported)
 from .core import Answer
 from .exercises import (
@@ -46,6 +47,7 @@ def assert_close(what: str, value: float, expected: float, rel: float | None = N
                  abs_tol: float | None = None, unit: str = "") -> None:
     """Assert ``value`` ~ ``expected`` within ``rel`` (relative) or ``abs_tol``."""
     value, expected = float(value), float(expected)
+    unit = pretty_unit(unit)
     if not math.isfinite(value):
         raise AssertionError(f"{what}: got {value}, a number that is not finite")
     diff = abs(value - expected)
@@ -90,8 +92,7 @@ def report_check(params, key: str, value_si: float) -> dict:
     """
     row = row_result(params, key, value_si)
     rr = params.report[key]
-    unit = rr.display_unit or "dimensionless"
-    shown = "" if unit == "dimensionless" else unit
+    shown = pretty_unit(rr.display_unit or "")
     if row["status"] == NOT_APPLICABLE:
         print(f"{key}: workbook {row['workbook']:.5g} {shown} | report: {NOT_APPLICABLE}"
               f" ({row['note']})")

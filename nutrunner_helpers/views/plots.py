@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..loading.text import pretty_unit
 from ..loading.units import convert
 
 __all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits",
@@ -44,13 +45,9 @@ SIGNALS = {
     "acceleration": ("Angular acceleration", "rad/s^2", "rad/s^2"),
 }
 
-_PRETTY = {"N*m": "N·m", "mN*m": "mN·m", "rad/s^2": "rad/s²", "kg*m^2": "kg·m²",
-           "N*m/rad": "N·m/rad", "N*m*s/rad": "N·m·s/rad", "V*s/rad": "V·s/rad", "": "-"}
-
-
 def label(quantity: str, unit: str) -> str:
-    """Axis label ``'Quantity [unit]'`` with a readable unit."""
-    return f"{quantity} [{_PRETTY.get(unit, unit)}]"
+    """Axis label ``'Quantity [unit]'``, the unit in pint's pretty form (``N·m``, ``rad/s²``; ``-`` for none)."""
+    return f"{quantity} [{pretty_unit(unit, '-')}]"
 
 
 def display(values, si_unit: str, unit: str):
