@@ -49,3 +49,36 @@ def test_notebook_story(path):
     if path.stem not in ("00_index", "12_reproduction_report"):
         assert "## Exercise" in md and "<details>" in md and "checks.exercise_" in code
         assert "## Check" in md and "## Discussion" in md
+
+
+#: Cell metadata a committed notebook may carry: the hidden input of a prose-only cell
+#: (``jupyter.source_hidden``) and tags (``hide-input`` for the site; nbval's own tags).
+ALLOWED_CELL_METADATA = {"tags", "jupyter"}
+ALLOWED_JUPYTER_METADATA = {"source_hidden"}
+ALLOWED_TAGS = {"hide-input", "nbval-ignore-output", "nbval-skip", "raises-exception"}
+
+#: Notebooks being edited elsewhere that have not had their prose cells hidden yet; the
+#: one-line change is to drop a name here after running
+#: ``python -m nutrunner_helpers.tools.prose_cells notebooks/NN_name.ipynb``.
+PROSE_PENDING = {"13_current_cascade", "14_tightening_program", "15_bolted_joint", "16_capability",
+                 "17_heat_battery"}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_cell_metadata_is_allowed(path):
+    nb = json.loads(path.read_text())
+    for i, cell in enumerate(nb["cells"]):
+        meta = cell.get("metadata", {})
+        assert set(meta) <= ALLOWED_CELL_METADATA, f"{path.name} cell {i}: metadata {sorted(set(meta) - ALLOWED_CELL_METADATA)}"
+        assert set(meta.get("jupyter", {})) <= ALLOWED_JUPYTER_METADATA, f"{path.name} cell {i}: {meta['jupyter']}"
+        assert set(meta.get("tags", [])) <= ALLOWED_TAGS, f"{path.name} cell {i}: tags {meta['tags']}"
+
+
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if p.stem not in PROSE_PENDING], ids=lambda p: p.name)
+def test_prose_only_cells_are_hidden_and_tagged(path):
+    """A cell that only builds and displays text (tools.prose_cells.is_prose_only) shows its
+    rendered form alone: input collapsed in JupyterLab and tagged hide-input for the site; and
+    no check or figure cell is hidden."""
+    from nutrunner_helpers.tools.prose_cells import problems
+
+    assert problems(json.loads(path.read_text())) == []
