@@ -75,6 +75,12 @@ def _dev(p):
 
 #: name -> (worked solution, {mistake name: wrong answer}); each a function of the parameters
 #: giving the arguments after the check's first (params, or notebook 15's bolt).
+def _nuts(p):
+    """Eq. (55)'s count and the copper loss's share of the clamping energy."""
+    en = tasks.clamping_energy(p, n_samples=4000)
+    return en["nuts"], en["split"]["copper"] / en["energy"]
+
+
 CASES = {
     "exercise_01_dc_gain": (
         lambda p: (float(np.real(motor_tf(p.motor).dcgain())),),
@@ -115,9 +121,9 @@ CASES = {
         {"stress in MPa": lambda p: (0.15, 630.0),
          "report's aim torque": lambda p: (0.15, p.tasks["stress_friction"]["target_torque_final"])}),
     "exercise_11_nuts": (
-        lambda p: (2 * tasks.clamping_energy(p, n_samples=4000)["nuts"],),
-        {"the unhalved count": lambda p: (tasks.clamping_energy(p, n_samples=4000)["nuts"],),
-         "the count halved": lambda p: (tasks.clamping_energy(p, n_samples=4000)["nuts"] / 2,)}),
+        lambda p: (_nuts(p)[0] / (1 - _nuts(p)[1]),),          # the share of the energy that is left, in eq. (55)
+        {"the unchanged count": lambda p: (_nuts(p)[0],),
+         "the copper share off the count": lambda p: (_nuts(p)[0] * (1 - _nuts(p)[1]),)}),
     "exercise_13_cascade_gains": (
         lambda p: (F_S, *worked_13(p)[:2]),
         {"L/T_σ": lambda p: (F_S, p.motor.L / worked_13(p)[2], worked_13(p)[1]),

@@ -294,23 +294,26 @@ def test_10_mistakes(params, mu, wrong, words):
 # -- 11 ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def nuts(params):
-    return tasks.clamping_energy(params, n_samples=4000)["nuts"]
+    """Eq. (55)'s count, and the count without the copper loss (by the energy that is left)."""
+    en = tasks.clamping_energy(params, n_samples=4000)
+    left = en["energy"] - en["split"]["copper"]
+    return en["nuts"], en["nuts"] * en["energy"] / left
 
 
 def test_11_worked_solution(params, nuts):
-    passed(X.exercise_11_nuts(params, 2 * nuts))
-    passed(X.exercise_11_nuts(params, float(f"{2 * nuts:.3g}")))          # "about 1630"
+    passed(X.exercise_11_nuts(params, nuts[1]))
+    passed(X.exercise_11_nuts(params, float(f"{nuts[1]:.3g}")))          # to three digits
 
 
-@pytest.mark.parametrize("factor, words", [
-    (1.0, ["full clamping energy"]),              # the unhalved count
-    (4.0, ["four times", "factor 2"]),            # eq. (55) without its factor 2, on the halved energy
-    (0.5, ["halved the count"]),
-    (-2.0, ["positive"]),
-    (2 / 3.6e3, ["3600"]),                        # Wh against J
+@pytest.mark.parametrize("wrong, words", [
+    (lambda n, m: n, ["with the copper loss"]),                         # the unchanged count
+    (lambda n, m: n * n / m, ["took the copper share off the count"]),  # n (1 - copper/E) = n * n/m
+    (lambda n, m: 2 * n, ["halves the energy"]),
+    (lambda n, m: -m, ["positive"]),
+    (lambda n, m: m / 3.6e3, ["3600"]),                                  # Wh against J
 ])
-def test_11_mistakes(params, nuts, factor, words):
-    rejected(X.exercise_11_nuts(params, factor * nuts), *words)
+def test_11_mistakes(params, nuts, wrong, words):
+    rejected(X.exercise_11_nuts(params, wrong(*nuts)), *words)
 
 
 # -- every check answers any input ---------------------------------------------------

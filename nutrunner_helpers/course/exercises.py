@@ -621,10 +621,12 @@ def exercise_10_aim_torque(params, mu, answer) -> Answer:
 # -- 11 --------------------------------------------------------------------------
 @exercise("11_energy")
 def exercise_11_nuts(params, answer) -> Answer:
-    """11: nuts per charge if the clamping energy were halved (eq. 55).
+    """11: nuts per charge by eq. (55) if the clamping lost nothing in the copper (R -> 0).
 
-    Named mistakes: the unhalved count, four times (eq. 55 without its
-    factor 2 on the halved energy), the count halved instead of the energy.
+    The clamping energy less its copper loss (the rest of the split unchanged), in
+    eq. (55), which is inversely proportional to the energy.  Named mistakes: the
+    unchanged count, the count reduced by the copper share (removing energy raises
+    it), the clamping costed by its copper loss alone, and the halved energy (2 x the count).
     """
     from ..studies import tasks as T
 
@@ -636,14 +638,19 @@ def exercise_11_nuts(params, answer) -> Answer:
         return Answer(False, "the check's own clamping simulation did not reach the target "
                              f"({_gave_up(en['result']) or en['result'].status}), so it has no "
                              "energy to compare with: run the cell again.")
-    nuts = en["nuts"]
-    expected = 2 * nuts
+    nuts, E, copper = en["nuts"], en["energy"], en["split"]["copper"]
+    if not 0 < copper < E:
+        return Answer(False, f"the check's clamping has a copper loss of {copper:.3g} J of {E:.3g} J,"
+                             " so removing it leaves no energy to count with.")
+    expected = nuts * E / (E - copper)
     mistakes = [
-        Mistake(nuts, "the unhalved count", "that is the count at the full clamping energy: halve the energy"),
-        Mistake(4 * nuts, "four times", "that is four times the count: halving the energy only doubles it "
-                 "(did you drop the factor 2 of eq. (55), the rundown's share, as well?)"),
-        Mistake(nuts / 2, "the count halved", "you halved the count: halving the energy doubles it"),
+        Mistake(nuts, "the unchanged count", "that is the count with the copper loss: take it out of the energy"),
+        Mistake(nuts * (1 - copper / E), "the copper share off the count",
+                "you took the copper share off the count: less energy per nut means more nuts (eq. 55 ~ 1/E)"),
+        Mistake(nuts * E / copper, "the copper loss alone",
+                "that counts the clamping at its copper loss alone: subtract the copper loss from the energy"),
+        Mistake(2 * nuts, "the halved energy", "that halves the energy: remove the copper loss instead"),
     ]
-    return numeric(answer, expected, "nuts per charge", "",
-                    "eq. (55) is inversely proportional to the clamping energy.", mistakes,
+    return numeric(answer, expected, "nuts per charge without the copper loss", "",
+                    "eq. (55) with the clamping energy less its copper loss (en['split']['copper']).", mistakes,
                     positive="a charge tightens some nuts")
