@@ -157,3 +157,36 @@ def test_a_small_step_blits_the_same_pixels_as_a_full_draw(tmp_path):
     for name, blits, differing in rows:
         assert int(blits) == 1, f"{name}: a small step did not blit"
         assert int(differing) == 0, f"{name}: the blitted frame differs from a full draw in {differing} pixels"
+
+
+def test_every_pyplot_figure_hides_the_ipympl_header():
+    """The hook is registered by importing the views, and turns an ipympl-like header off."""
+    import matplotlib as mpl
+
+    from nutrunner_helpers.views import plots
+
+    assert "nutrunner_helpers.views.plots:hide_figure_header" in mpl.rcParams["figure.hooks"]
+
+    class Canvas:
+        header_visible = True
+
+    class Fig:
+        canvas = Canvas()
+
+    plots.hide_figure_header(Fig)
+    assert Fig.canvas.header_visible is False
+    plots.hide_figure_header(type("NoCanvas", (), {})())          # an Agg figure: nothing to hide
+
+
+def test_one_status_vocabulary_and_the_grid_holds_the_defaults():
+    """'ok' is green; a normally ended run that is flagged is named by its violation in red,
+    never 'status: ok' in red; a slider knows whether a value is on its grid."""
+    from nutrunner_helpers.views.panel import Readout, Slider, readout_html
+
+    assert Readout("ok", True).line == "status: ok"
+    r = Readout("ok", False, ["voltage at a supply limit", "stress above yield"])
+    assert r.verdict == "voltage at a supply limit (+1 more)" and "ok" not in r.line
+    html = readout_html(r)
+    assert "status: ok" not in html and "stress above yield" in html
+    assert not Slider("ki", "I", "V/rad", 0.0, 500.0, 0.5, 6.46).on_grid(6.46)      # it would snap to 6.5
+    assert Slider("ki", "I", "V/rad", 0.0, 500.0, 0.01, 6.46).on_grid(6.46)

@@ -172,7 +172,8 @@ def test_markdown_and_html_tables_keep_their_asterisks_and_units(params):
     pretty form (N·m/rad, never N*m/rad), and the HTML table has a tolerance and a reason per row."""
     import re
 
-    from nutrunner_helpers.studies.report import format_rows, reason, report_table_html
+    from nutrunner_helpers.studies.report import format_rows, reason
+    from nutrunner_helpers.views.report_table import report_table_html
 
     rows = report_rows(params)
     md = format_rows(rows, "markdown", params.motor.name)

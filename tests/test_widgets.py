@@ -26,6 +26,7 @@ def test_moving_each_slider_changes_lines_and_readout(panel):
         n_updates = panel.updates
         new = spec.value + 0.25 * (spec.max - spec.min)
         new = new if new <= spec.max else spec.value - 0.25 * (spec.max - spec.min)
+        new = spec.min + round((new - spec.min) / spec.step) * spec.step       # on the slider's grid
         panel.set(**{spec.name: new})
         assert panel.updates == n_updates + 1, f"{spec.name}: the callback did not run"
         after_y = [panel.line_data(i, 0)[1] for i in range(len(panel.panels))]
@@ -247,9 +248,9 @@ def test_each_mask_has_its_own_hatch_and_legend_entry():
     for name in m["masks"]:
         assert any(t.startswith(tuning_maps.MASKS[name][3] + " (") for t in legend), f"legend does not name {name}"
     assert any(t.startswith("unstable (1 ") for t in legend), "the unstable cell is not counted as such"
-    sizes = [ln.get_markersize() for ln in ax.get_lines()]
-    assert len(sizes) == 2 and sizes[0] != sizes[1], "coinciding marks must both stay visible"
-    assert {"report", "slider"} <= set(legend)
+    marks = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    assert len(marks) == 1, "coinciding marks are one mark (two would overprint)"
+    assert "report = slider" in legend, "the one mark names both"
     plt.close(fig)
 
 
@@ -267,7 +268,7 @@ def test_colour_scale_is_not_swamped_by_one_row():
     span = mesh.norm.vmax - mesh.norm.vmin
     assert mesh.norm.vmax < 2 * bulk.max(), "the 1000 % row sets the scale"
     assert bulk.max() - bulk.min() >= 0.5 * span, "the other rows get less than half the colours"
-    assert "clipped above" in ax.get_title()
+    assert "outliers above" in ax.get_title() and "colour scale" in ax.get_title()
     assert fig.axes[-1] is not ax and fig.axes[-1].collections, "a colour bar"
     plt.close(fig)
     lo, hi, clip_lo, clip_hi = tuning_maps.robust_limits(bulk)
@@ -321,3 +322,57 @@ def test_free_body_diagram_has_both_bodies_the_elements_and_ground():
     curved = [p for p in ax.patches if isinstance(p, FancyArrowPatch)]
     assert len(curved) >= 5, "a rotation arrow per torque"
     plt.close(fig)
+
+
+def test_a_flat_bulk_shows_the_full_range_and_one_spot_is_one_mark():
+    """Most runs at one value (never settled): fences that tight would say 'clipped below 1.72
+    and above 1.72 s'; the full range is shown instead.  Two marks on one spot are one mark."""
+    import matplotlib.pyplot as plt
+
+    from nutrunner_helpers import tuning_maps
+
+    v = np.full(100, 1.72)
+    v[:3], v[-3:] = 0.2, 0.3
+    v[50:60] += np.linspace(0, 1e-4, 10)
+    lo, hi, clip_lo, clip_hi = tuning_maps.robust_limits(v)
+    assert (lo, hi, clip_lo, clip_hi) == (v.min(), v.max(), False, False)
+    m = _synthetic_map()
+    fig, ax = plt.subplots()
+    kp, ki = float(m["kp"][2]), float(m["ki"][2])
+    tuning_maps.plot_tuning_map(m, "err", "Error", "%", [(kp, ki, "report"), (kp, ki, "slider")], ax)
+    marks = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    assert [ln.get_label() for ln in marks] == ["report = slider"]
+    plt.close(fig)
+
+
+def test_speed_pi_panel_zooms_on_the_transient_and_its_grid_holds_the_checks_gains(params):
+    """03: the current transient is over in a few ms of a run of hundreds: a zoom beside the
+    whole run holds it; the I slider shows the report's 6.46 V/rad itself, not 6.5."""
+    panel = W.speed_pi_view(params)
+    task = params.tasks["speed_pi"]
+    assert panel.values["ki"] == pytest.approx(task["ki"], abs=1e-12)
+    zoom_lines = [v for k, v in panel.lines.items() if k[0] == "zoom"]
+    assert zoom_lines, "no zoom"
+    zax = zoom_lines[0].axes
+    t_end_ms = 1e3 * float(panel.last_result.t[-1])
+    assert zax.get_xlim() == (0.0, panel.zoom) and panel.zoom < 0.1 * t_end_ms
+    t, i = panel.line_data(0, 0)
+    assert t[np.argmax(i)] < panel.zoom, "the current peak is outside the zoom"
+    panel.set(kp=0.5)
+    assert zax.get_xlim() == (0.0, panel.zoom), "the zoom's window moved with a slider"
+    panel.set(kp=task["kp"])
+
+
+def test_rundown_panel_reads_out_the_ramp_error_the_exercise_judges(params):
+    panel = W.rundown_pi_view(params)
+    assert "ramp error" in panel.readout.value
+    assert panel.last_metrics["ramp_error"] == pytest.approx(
+        max(abs(p["error_percent"]) for p in panel.last_metrics["pieces"] if p["kind"] != "flat"))
+
+
+def test_every_slider_of_the_views_holds_its_default_on_its_grid(panel):
+    """A default off the grid is snapped by the widget (6.46 -> 6.50): the readout would then
+    disagree with the check cell that runs the task's own value."""
+    for spec in panel.specs:
+        assert spec.on_grid(spec.value), f"{spec.label} = {spec.value:g} is not on {spec.min:g} + k·{spec.step:g}"
+        assert panel.values[spec.name] == pytest.approx(spec.value, rel=1e-12, abs=1e-12)

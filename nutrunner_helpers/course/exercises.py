@@ -433,8 +433,7 @@ def exercise_07_gains(params, kp, ki) -> Answer:
         problems.append("the loop is unstable")
     elif _gave_up(res) is not None and float(res.t[-1]) < t_ramps:
         return Answer(False, _gave_up(res) + ".")
-    done = [p for p in met["pieces"] if p["kind"] != "flat" and p["t_end"] <= float(res.t[-1]) + 1e-12]
-    ramp = max(abs(p["error_percent"]) for p in done) if done else math.inf
+    ramp = met["ramp_error"]                       # the largest error at the end of a completed ramp
     if ki == 0:
         problems.append("P only (I = 0): a type-0 loop keeps a speed error even on the flat part")
     if not ramp <= 1.25:

@@ -140,7 +140,7 @@ def loop_metrics(res, current_limit: float | None = None) -> dict:
     out["saturated_fraction"] = saturated_fraction(res)
     flags = list(res.flags)
     if out["saturated_fraction"] > 0:
-        flags.append("saturated")
+        flags.append("voltage at a supply limit")
     if current_limit is not None and out["peak_current"] > current_limit:
         flags.append(f"current above the limit ({out['peak_current']:.1f} A > {current_limit:.1f} A)")
     out["flags"] = flags
@@ -169,7 +169,9 @@ def ramp_and_flat_errors(res, profile_times) -> dict:
     For each piece of the profile the *relative* error at its end,
     100 (r - y)/r_max, where ``r_max`` is the flat reference, is returned
     (ramps: the lag of a type-1 loop behind a ramp; flat: what is left at
-    its end).  Values at the profile's breakpoints are exact.
+    its end).  Values at the profile's breakpoints are exact.  ``ramp_error`` is the
+    largest |error| at the end of a ramp the run completed (``inf`` when it completed
+    none), the number a slider readout and the exercise of notebook 07 judge by.
     """
     loop = res.loop
     ref_out = lambda t: float(loop.reference(t)) / loop.model.n      # the profile itself, exact
@@ -183,4 +185,5 @@ def ramp_and_flat_errors(res, profile_times) -> dict:
         err = rb - res.at("speed_out", tb_in)
         pieces.append({"t_start": ta, "t_end": tb, "kind": kind,
                        "error_percent": 100.0 * err / r_max if r_max else math.nan})
-    return {"pieces": pieces, "r_max": r_max}
+    done = [abs(p["error_percent"]) for p in pieces if p["kind"] != "flat" and p["t_end"] <= t_end + 1e-12]
+    return {"pieces": pieces, "r_max": r_max, "ramp_error": max(done) if done else math.inf}

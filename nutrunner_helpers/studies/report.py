@@ -23,13 +23,13 @@ from collections import OrderedDict
 import numpy as np
 
 from ..loading.parameters import Parameters, load_parameters
-from ..loading.text import md_escape, pretty_unit, sig
+from ..loading.text import md_escape, pretty_unit
 from ..loading.units import convert, to_si
 from ..models import motor as _motor
 from ..models.simulation import SimulationError
 from . import tasks as T
 
-__all__ = ["workbook_values", "report_rows", "format_rows", "report_table_html", "reason", "explain", "compare", "tolerance_text",
+__all__ = ["workbook_values", "report_rows", "format_rows", "reason", "summary", "in_display_unit", "explain", "compare", "tolerance_text",
            "row_result", "applies", "GROUP_OF", "TASK_OF_SECTION", "MOTOR_INDEPENDENT",
            "NOT_APPLICABLE", "STATUSES"]
 
@@ -472,7 +472,7 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B")
     return "\n".join(out)
 
 
-def _in_display_unit(rr, x_printed: float) -> float:
+def in_display_unit(rr, x_printed: float) -> float:
     """A number in the report's printed unit (a tolerance) in the row's display unit."""
     si = rr.si_unit or "dimensionless"
     return float(convert(to_si(x_printed, rr.unit or "dimensionless", si), si, rr.display_unit or "dimensionless"))
@@ -496,78 +496,6 @@ def reason(params: Parameters, row: dict) -> str:
         return rr.tolerance_note
     return (f"the report prints {printed}: within half a unit of its last digit"
             f" (±{rr.tolerance:g}{' ' + unit if unit else ''})")
-
-
-def _difference(row: dict) -> str:
-    if row["workbook"] is None or row["status"] in ("not computed", NOT_APPLICABLE):
-        return "-"
-    if row["rel_diff"] is not None:
-        return f"{100 * row['rel_diff']:+.2g} %"
-    d = row["workbook"] - row["report"]          # the report prints 0: the absolute difference
-    return f"{d:+.2g}" + (f" {row['unit']}" if row["unit"] != "-" else "")
-
-
-def _folded(text: str, width: int = 90) -> str:
-    """HTML of a reason: one line, the rest behind a click when it is longer (the table stays compact)."""
-    import html as _html
-    import textwrap
-
-    if len(text) <= width:
-        return _html.escape(text)
-    first = textwrap.shorten(text, width, placeholder=" …")
-    return f"<details><summary>{_html.escape(first)}</summary>{_html.escape(text)}</details>"
-
-
-_STATUS_STYLE = {"reproduced": "color:#1a7f37", "differs": "color:#b42318;font-weight:bold"}
-
-
-def report_table_html(rows: list[dict], params: Parameters | None = None, motor: str = "4490H-024B",
-                      notebook: str | None = None) -> str:
-    """The rows as one compact HTML table, grouped by notebook, one line per result.
-
-    Columns: the result, the workbook's and the report's value (to their meaningful
-    digits, in the row's unit), the relative difference, the tolerance the status is
-    judged with, the status and its reason (:func:`reason`).
-
-    Parameters
-    ----------
-    rows : list of dict
-        :func:`report_rows`.
-    params : Parameters, optional
-        Those the rows were computed with (for the tolerances); default loaded.
-    motor : str
-        Named in the caption.
-    notebook : str, optional
-        Only the rows of the notebooks whose name starts with it (``"03"``, ``"10 stress"``).
-    """
-    import html as _html
-
-    params = params or load_parameters()
-    esc = _html.escape
-    if notebook is not None:
-        rows = [r for r in rows if r["task"].startswith(str(notebook))]
-    head = ("<tr><th style='text-align:left'>result</th><th>workbook</th><th>report</th><th>unit</th>"
-            "<th>difference</th><th>tolerance</th><th>status</th><th style='text-align:left'>reason</th></tr>")
-    body, task = [], None
-    for r in sorted(rows, key=lambda r: r["task"]):           # stable: the report's order within a notebook
-        if r["task"] != task:
-            task = r["task"]
-            body.append(f"<tr><th colspan='8' style='text-align:left;background:#f0f0f0'>{esc(task)}</th></tr>")
-        rr = params.report[r["key"]]
-        unit = "" if r["unit"] == "-" else r["unit"]
-        tol = ("upper bound" if rr.comparison == "upper_bound"
-               else "±" + sig(_in_display_unit(rr, rr.tolerance), 2))
-        status = r["status"]
-        cells = [esc(r["quantity"]), sig(r["workbook"], 4), f"{r['report']:.6g}", esc(unit),
-                 esc(_difference(r)), esc(tol), f"<span style='{_STATUS_STYLE.get(status, 'color:#555')}'>"
-                 f"{esc(status)}</span>", _folded(reason(params, r))]
-        tds = "".join(f"<td style='text-align:{'left' if k in (0, 7) else 'right'};vertical-align:top'>{c}</td>"
-                      for k, c in enumerate(cells))
-        body.append(f"<tr>{tds}</tr>")
-    caption = f"Motor {esc(motor)}: {esc(summary(rows))}."
-    return ("<table class='nutrunner-report' style='font-size:12px;border-collapse:collapse;max-width:1000px'>"
-            f"<caption style='text-align:left'>{caption}</caption>"
-            f"<thead>{head}</thead><tbody>{''.join(body)}</tbody></table>")
 
 
 def summary(rows: list[dict]) -> str:

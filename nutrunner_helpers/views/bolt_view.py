@@ -61,7 +61,7 @@ class BoltPanel(LivePanel):
         ax.set_ylim(0.0, 200.0)
         ax.set_xlabel(label("Tightening torque M_A", "N*m"))
         ax.set_ylabel(label("Utilisation σ_red/R_p0.2", "%"))
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=8, loc="upper left")
         ax.grid(alpha=0.3)
         art["bars"] = [ax2.barh([0], [0.0], color=c, label=text)[0] for _, text, c in _PARTS]
         ax2.set_xlim(0.0, self.torques[-1])
@@ -69,7 +69,7 @@ class BoltPanel(LivePanel):
         ax2.set_yticks([])
         ax2.set_xlabel(label("Torque at M_A", "N*m"))
         ax2.set_title("where the torque goes", fontsize=9)
-        ax2.legend(fontsize=7, loc="upper right", ncol=1)
+        ax2.legend(fontsize=8, loc="upper right", ncol=1)
         ax2.grid(alpha=0.3, axis="x")
         art["bar_text"] = [ax2.text(0, -0.45, "", ha="center", fontsize=8) for _ in _PARTS]
         fig.tight_layout(pad=0.5)

@@ -53,18 +53,33 @@ def motor_block_diagram():
     d.add(flow.Line().at((out.start[0] + 0.7, out.start[1])).down(1.3))
     fr = d.add(flow.Box(w=1.1, h=0.8).label("$C_v$").anchor("E"))
     d.add(flow.Line().at(fr.W).tox(s2.S))
-    d.add(flow.Arrow().toy(s2.S).label("−", loc="left"))
+    d.add(flow.Arrow().toy(s2.S))
+    _minus(d, s2.S, below=True)
     # back-EMF feedback k_E*omega (the report's K_e) into the voltage sum
     d.add(flow.Line().at((out.start[0] + 0.7, out.start[1])).down(2.6))
     ke = d.add(flow.Box(w=1.1, h=0.8).label("$k_E$").anchor("E"))
     d.add(flow.Line().at(ke.W).tox(s1.S))
-    d.add(flow.Arrow().toy(s1.S).label("−", loc="left"))
+    d.add(flow.Arrow().toy(s1.S))
+    _minus(d, s1.S, below=True)
     # resistance feedback R*i into the voltage sum
     d.add(flow.Line().at((i1.E[0] + 0.4, i1.E[1])).up(1.3))
     rb = d.add(flow.Box(w=1.1, h=0.8).label("$R$").anchor("E"))
     d.add(flow.Line().at(rb.W).tox(s1.N))
-    d.add(flow.Arrow().toy(s1.N).label("−", loc="left"))
+    d.add(flow.Arrow().toy(s1.N))
+    _minus(d, s1.N, below=False)
     return d
+
+
+def _minus(d, tip, below: bool):
+    """The sign of a feedback path: beside its arrowhead, outside the summing junction.
+
+    (A label of the arrow element would sit by its middle, and for a downward arrow
+    schemdraw puts it at the arrowhead, inside the circle.)
+    """
+    import schemdraw.elements as elm
+
+    dy = -0.3 if below else 0.3
+    d.add(elm.Label().at((tip[0] - 0.28, tip[1] + dy)).label("−", halign="center", valign="center"))
 
 
 def _ground(ax, x0, x1, y, depth=0.22, vertical=False):

@@ -44,7 +44,11 @@ from dataclasses import dataclass, field
 
 from .plots import status_colour
 
-__all__ = ["Slider", "Choice", "Readout", "readout_html", "LivePanel", "COLUMN_PX", "in_kernel"]
+__all__ = ["Slider", "Choice", "Readout", "readout_html", "LivePanel", "COLUMN_PX", "in_kernel", "PASSING"]
+
+#: Statuses of a run that ended normally: shown as ``ok`` when nothing is flagged, else the
+#: readout names the violation instead (never "ok" in the fail colour).
+PASSING = ("ok", "target reached")
 
 #: Width [px] of the controls-and-readout column beside the figure.
 COLUMN_PX = 320
@@ -67,6 +71,15 @@ class Slider:
     step: float
     value: float
     fmt: str = ".3g"
+
+    def on_grid(self, value: float) -> bool:
+        """True when ``value`` lies on the slider's grid ``min + k * step`` within its range.
+
+        A value off the grid is snapped by the widget, so the panel would show another run
+        than the one a check cell computes (tests/test_widgets.py holds the views to it).
+        """
+        k = (float(value) - self.min) / self.step
+        return self.min - 1e-12 <= value <= self.max + 1e-12 and abs(k - round(k)) <= 1e-6
 
 
 @dataclass(frozen=True)
@@ -105,9 +118,24 @@ class Readout:
     foot: str = ""
 
     @property
+    def verdict(self) -> str:
+        """The status in the one vocabulary: ``ok`` (pass colour), or the named violation (fail colour).
+
+        A run that ended normally but is flagged is not "ok": its verdict is its first flag.
+        """
+        flags = list(dict.fromkeys(self.flags))
+        if self.ok:
+            return "ok" if self.status in PASSING else self.status
+        if self.status in PASSING and flags:
+            return flags[0] + (f" (+{len(flags) - 1} more)" if len(flags) > 1 else "")
+        return self.status
+
+    @property
     def line(self) -> str:
         """The status line drawn on the figure."""
-        return f"status: {self.status}" + ("" if not self.flags else f" | {len(self.flags)} flag(s)")
+        flags = len(dict.fromkeys(self.flags))
+        named = self.status in PASSING and not self.ok
+        return f"status: {self.verdict}" + ("" if named or not flags else f" | {flags} flag(s)")
 
 
 def _shown(value) -> str:
@@ -131,9 +159,10 @@ def readout_html(r: Readout) -> str:
     """
     flags = list(dict.fromkeys(r.flags))
     head = (f"<div class='nutrunner-status' style='color:{status_colour(r.ok)}'>"
-            f"<b>status: {html.escape(r.status)}</b>")
-    if flags:
-        head += "<br>" + "<br>".join(html.escape(f) for f in flags)
+            f"<b>status: {html.escape(r.verdict)}</b>")
+    rest = flags[1:] if (r.status in PASSING and not r.ok) else flags      # the first one is the verdict
+    if rest:
+        head += "<br>" + "<br>".join(html.escape(f) for f in rest)
     head += "</div>"
     rows = "".join(f"<tr><td>{html.escape(text)}</td><td style='text-align:right;padding-left:6px'>"
                    f"<b>{_shown(value)}</b>&nbsp;{html.escape(unit)}</td></tr>" for text, value, unit in r.rows)
@@ -190,18 +219,21 @@ class LivePanel:
         self.specs = [c for c in controls if isinstance(c, Slider)]
         self.choices = [c for c in controls if isinstance(c, Choice)]
         self.controls, rows = {}, []
+        # the label column is as wide as the longest label needs (12 px text: about 7 px a
+        # character), so that no label is cut ("aim tor…")
+        desc_px = min(120, max(64, 7 * max((len(c.label) for c in controls), default=0) + 8))
         for c in controls:
             if isinstance(c, Slider):
                 w = W.FloatSlider(value=c.value, min=c.min, max=c.max, step=c.step, description=c.label,
                                   readout_format=c.fmt, continuous_update=True,
-                                  style={"description_width": "64px"},
+                                  style={"description_width": f"{desc_px}px"},
                                   layout=W.Layout(width=f"{self.column_px - 62}px"))
                 unit = W.HTML(f"<span style='padding-left:2px;font-size:12px'>{html.escape(c.unit)}</span>",
                               layout=W.Layout(width="58px"))
                 rows.append(W.HBox([w, unit]))
             else:
                 w = W.ToggleButtons(options=list(c.options), value=c.value, description=c.label,
-                                    style={"description_width": "64px", "button_width": "64px"})
+                                    style={"description_width": f"{desc_px}px", "button_width": "64px"})
                 rows.append(w)
             w.observe(self._on_change, names="value")
             self.controls[c.name] = w

@@ -13,7 +13,7 @@ from ..loading.text import pretty_unit
 from ..loading.units import convert
 
 __all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits",
-           "fit_pane", "PANE_PX", "SIGNALS", "OK_COLOUR", "NOK_COLOUR", "status_colour"]
+           "fit_pane", "PANE_PX", "SIGNALS", "OK_COLOUR", "NOK_COLOUR", "status_colour", "hide_figure_header"]
 
 #: Width [px] of a JupyterLab notebook pane that every figure must fit (ipympl draws a
 #: canvas at its full pixel size, figsize × dpi, and cuts what is wider at the right edge).
@@ -23,6 +23,29 @@ PANE_PX = 880
 #: red for one that does not, for the limit lines it must not cross and for what opposes a motion.
 OK_COLOUR = "#1a7f37"
 NOK_COLOUR = "#b42318"
+
+
+def hide_figure_header(fig) -> None:
+    """No ipympl header ("Figure 1") over a figure: the workbook numbers its figures in the text.
+
+    Registered as a matplotlib ``figure.hooks`` entry when this module is imported, so that
+    every pyplot figure of a notebook, panel or not, gets it; a canvas without a header
+    (inline, Agg) is left alone.
+    """
+    canvas = getattr(fig, "canvas", None)
+    if canvas is not None and hasattr(canvas, "header_visible"):
+        canvas.header_visible = False
+
+
+def _register_figure_hook() -> None:
+    import matplotlib as mpl
+
+    hook = f"{__name__}:hide_figure_header"
+    if hook not in mpl.rcParams["figure.hooks"]:
+        mpl.rcParams["figure.hooks"] = [*mpl.rcParams["figure.hooks"], hook]
+
+
+_register_figure_hook()
 
 
 def status_colour(ok: bool) -> str:
@@ -88,7 +111,7 @@ class Panel:
 
 def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | None = None,
                     dpi: float | None = None, legends: bool = True, pyplot: bool = True,
-                    fontsize: float = 9.0):
+                    fontsize: float = 9.0, zoom: float | None = None):
     """Draw empty axes for ``panels`` (stacked, shared time axis).
 
     Parameters
@@ -107,30 +130,37 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
         ``False`` builds a bare Agg figure that pyplot does not track (for static images).
     fontsize : float
         Tick and axis-label size [pt].
+    zoom : float, optional
+        End [``time_unit``] of a zoom on the start of the run: a second column of axes,
+        beside the full run, shows the same traces from 0 to ``zoom`` (its time axis is
+        fixed; its value axes follow the data).  For a transient much faster than the run.
 
     Returns
     -------
     fig, axes, lines
-        ``lines[(i, j)]`` is trace ``j`` of panel ``i``; fill them with :func:`update_figure`.
+        ``lines[(i, j)]`` is trace ``j`` of panel ``i`` (in the zoom: ``lines[("zoom", i, j)]``;
+        ``axes`` are the full run's); fill them with :func:`update_figure`.
         The figure is kept lean in text (few ticks), because glyph rendering is most of
         the cost of a redraw.
     """
     from matplotlib.ticker import MaxNLocator
 
-    figsize = figsize or (5.6, 1.45 * len(panels) + 0.55)
+    cols = 2 if zoom else 1
+    figsize = figsize or (5.9 if zoom else 5.6, 1.45 * len(panels) + 0.55)
     if pyplot:
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False, dpi=dpi, figsize=figsize)
+        fig, grid = plt.subplots(len(panels), cols, sharex="col", squeeze=False, dpi=dpi, figsize=figsize)
     else:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=figsize, dpi=dpi or 96)
         FigureCanvasAgg(fig)
-        axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)
-    axes = axes[:, 0]
-    for ax in axes:
+        grid = fig.subplots(len(panels), cols, sharex="col", squeeze=False)
+    # the zoom stands left of the full run: the eye meets the transient first
+    axes, zaxes = (grid[:, 1], grid[:, 0]) if zoom else (grid[:, 0], None)
+    for ax in grid.ravel():
         ax.yaxis.set_major_locator(MaxNLocator(3))
         ax.xaxis.set_major_locator(MaxNLocator(5))
         ax.tick_params(labelsize=fontsize)
@@ -146,8 +176,23 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
         ax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=fontsize)
         ax.grid(alpha=0.3, axis="y")
         if legends and sum(bool(tr.legend) for tr in panel.traces) > 1:
-            ax.legend(loc="upper right", fontsize=fontsize - 1, framealpha=0.6)
+            ax.legend(loc="upper right", fontsize=max(8.0, fontsize - 1), framealpha=0.6)
+        if zoom:
+            zax = zaxes[i]
+            for j, tr in enumerate(panel.traces):
+                (lines[("zoom", i, j)],) = zax.plot([], [], **tr.style)
+            for value, _text in panel.upper + panel.lower:
+                zax.axhline(display(value, panel.si_unit, panel.shown_unit), color=NOK_COLOUR,
+                            ls="--", lw=0.9, alpha=0.7)
+            zax.set_ylabel(label(panel.quantity, panel.shown_unit), fontsize=fontsize)
+            zax.grid(alpha=0.3, axis="y")
+            zax.set_xlim(0.0, zoom)
+            zax.set_autoscalex_on(False)              # the zoom's window is fixed
     axes[-1].set_xlabel(label("Time", time_unit), fontsize=fontsize)
+    if zoom:
+        zaxes[-1].set_xlabel(label("Time", time_unit), fontsize=fontsize)
+        zaxes[0].set_title(f"zoom: the first {zoom:g} {time_unit}", fontsize=fontsize)
+        axes[0].set_title("the whole run", fontsize=fontsize)
     if title:
         fig.suptitle(title, fontsize=fontsize + 1)
     fig.tight_layout(pad=0.4)
@@ -164,7 +209,10 @@ def update_figure(res, panels, axes, lines, time_unit: str = "ms", autoscale: bo
     for i, (ax, panel) in enumerate(zip(axes, panels)):
         for j, tr in enumerate(panel.traces):
             y = res[tr.signal] if isinstance(tr.signal, str) else tr.signal(res)
-            lines[(i, j)].set_data(t, display(y, panel.si_unit, panel.shown_unit))
+            shown = display(y, panel.si_unit, panel.shown_unit)
+            lines[(i, j)].set_data(t, shown)
+            if ("zoom", i, j) in lines:
+                lines[("zoom", i, j)].set_data(t, shown)
             for value, text in panel.upper:
                 if np.max(y) > value * (1 + 1e-9):
                     violations.append(f"{SIGNALS.get(tr.signal, (tr.signal,))[0]} above {text}")
@@ -172,8 +220,9 @@ def update_figure(res, panels, axes, lines, time_unit: str = "ms", autoscale: bo
                 if np.min(y) < value - 1e-9 * max(1.0, abs(value)):
                     violations.append(f"{SIGNALS.get(tr.signal, (tr.signal,))[0]} below {text}")
         if autoscale:
-            ax.relim()
-            ax.autoscale_view()
+            for a in {ax, *(lines[k].axes for k in lines if k[0] == "zoom" and k[1] == i)}:
+                a.relim()
+                a.autoscale_view()
     return violations
 
 
@@ -212,7 +261,7 @@ def settle_limits(axes, fill: float = 0.6, headroom: float = 0.15) -> bool:
         old_x, old_y = ax.get_xlim(), ax.get_ylim()
         ax.relim()
         dl = ax.dataLim
-        keep_x = _keep(old_x, (dl.x0, dl.x1), fill)
+        keep_x = not ax.get_autoscalex_on() or _keep(old_x, (dl.x0, dl.x1), fill)   # a fixed window stays
         keep_y = _keep(old_y, (dl.y0, dl.y1), fill)
         if keep_x and keep_y:
             continue

@@ -349,8 +349,8 @@ def signature_figure(results, titles=None, angle_unit: str = "deg", time_unit: s
         ax_a.set_ylabel(label("Output torque", "N*m"))
         for ax in (ax_t, ax_a):
             ax.grid(alpha=0.3)
-        ax_t.legend(fontsize=7, loc="upper left")
-        ax_a.legend(fontsize=7, loc="upper left")
+        ax_t.legend(fontsize=8, loc="upper left")
+        ax_a.legend(fontsize=8, loc="upper left")
         if titles:
             ax_t.set_title(titles[j], fontsize=9)
     fig.tight_layout()
@@ -388,7 +388,7 @@ def overshoot_figure(speeds_rpm, curves, target: float, band: float = 0.02):
     for a in ax:
         a.set_xlabel(label("Final speed at the output", RPM))
         a.grid(alpha=0.3)
-        a.legend(fontsize=7)
+        a.legend(fontsize=8)
     fig.tight_layout()
     return fig, ax
 
@@ -422,7 +422,7 @@ def voltage_vs_cascade_figure(res_voltage, cascades: dict, target: float, u_max:
         ax[0, 0].axhline(res.tuning.i_max, color=f"C{k}", ls="--", lw=0.9)
     ax[0, 1].axhline(u_max, color="0.4", ls="--", lw=0.8)
     ax[1, 1].axhline(target, color=NOK_COLOUR, ls=":", lw=0.9)
-    ax[0, 0].legend(fontsize=7, loc="upper right")
+    ax[0, 0].legend(fontsize=8, loc="upper right")
     ax[0, 0].text(0.02, 0.03, "dashed: each cascade's I_max", transform=ax[0, 0].transAxes, fontsize=7)
     ax[1, 1].text(0.02, 0.9, "dotted: the target", transform=ax[1, 1].transAxes, fontsize=7)
     for a in ax[1]:
@@ -449,6 +449,6 @@ def operator_figure(speeds_rpm, curves):
     for a in ax:
         a.set_xlabel(label("Final speed at the output", RPM))
         a.grid(alpha=0.3)
-        a.legend(fontsize=7)
+        a.legend(fontsize=8)
     fig.tight_layout()
     return fig, ax

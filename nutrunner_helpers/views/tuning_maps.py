@@ -181,7 +181,9 @@ def robust_limits(values, log: bool = False, k: float | None = None):
     q1, q3 = np.percentile(w, [25, 75])
     iqr = q3 - q1
     lo, hi = max(w.min(), q1 - k * iqr), min(w.max(), q3 + k * iqr)
-    if hi <= lo:                       # a flat bulk: show the full range instead
+    if hi - lo <= 1e-3 * max(abs(lo), abs(hi)):
+        # a flat bulk (most runs at one value, e.g. never settled): fences that tight would
+        # colour only the outliers, so the full range is shown instead
         lo, hi = w.min(), w.max()
     if hi <= lo:
         hi = lo + (0.1 if log else max(abs(lo) * 1e-3, 1e-12))
@@ -318,19 +320,27 @@ def plot_tuning_map(m: dict, key: str, title: str, unit: str, marks=(), ax=None,
         _hatch_cells(ax, m, name, hatched if name in ("unstable", "chattering") else meaningless)
         if name in ("unstable", "chattering"):
             hatched = hatched | m[name]
-    for k, ((kp, ki, text), marker) in enumerate(zip(marks, _MARKERS * 4)):
+    merged = []                      # marks on one spot (the slider still at the report's gains) are one mark
+    for kp, ki, text in marks:
+        same = next((mk for mk in merged if np.isclose(mk[0], kp, rtol=1e-9, atol=1e-12)
+                     and np.isclose(mk[1], ki, rtol=1e-9, atol=1e-12)), None)
+        if same is None:
+            merged.append([kp, ki, text])
+        else:
+            same[2] += f" = {text}"
+    for k, ((kp, ki, text), marker) in enumerate(zip(merged, _MARKERS * 4)):
         # each mark smaller than the one before, so that marks on one spot stay visible
         ax.plot(kp, ki, marker, mfc="w" if k % 2 == 0 else "k", mec="k", ms=max(12 - 4 * k, 4), mew=1.3,
                 zorder=5 + k, label=text, ls="none")
     ax.set_xlabel(label("P", "V·s/rad"), fontsize=9)
     ax.set_ylabel(label("I", "V/rad"), fontsize=9)
     ax.tick_params(labelsize=9)
-    clip = []
-    if lo_clip:
-        clip.append(f"below {vmin:.3g}")
-    if hi_clip:
-        clip.append(f"above {vmax:.3g}")
-    ax.set_title(title + (f"\ncolour clipped {' and '.join(clip)} {unit}" if clip else ""), fontsize=10)
+    from ..loading.text import pretty_unit
+
+    ends = [f"below {vmin:.3g}" for _ in [0] if lo_clip] + [f"above {vmax:.3g}" for _ in [0] if hi_clip]
+    note = (f"\ncolour scale {vmin:.3g} to {vmax:.3g} {pretty_unit(unit)}; outliers {' and '.join(ends)}"
+            " in the end colours" if ends else "")
+    ax.set_title(title + note, fontsize=10)
     if legend:
         handles = mask_handles(m, short=own is False) + [h for h in ax.get_lines() if h.get_label() and not h.get_label().startswith("_")]
         if handles:

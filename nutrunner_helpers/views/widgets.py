@@ -19,7 +19,7 @@ import html
 
 import numpy as np
 
-from .panel import COLUMN_PX, Choice, LivePanel, Readout, Slider, readout_html
+from .panel import COLUMN_PX, PASSING, Choice, LivePanel, Readout, Slider, readout_html
 from .plots import Panel, Trace, response_figure, settle_limits, update_figure
 
 __all__ = ["Slider", "Choice", "SliderPanel", "metrics_html", "metrics_readout", "Panel", "Trace", "COLUMN_PX"]
@@ -30,14 +30,13 @@ _METRIC_LABELS = [
     ("overshoot", "overshoot", "%", 1.0),
     ("settling_time", "settling time (2 %)", "ms", 1e3),
     ("steady_state_error", "steady-state error", "%", 1.0),
+    ("ramp_error", "ramp error (largest, end of a ramp)", "%", 1.0),
     ("speed_error", "output speed error at the end", "%", 1.0),
     ("stop_time", "stop time", "ms", 1e3),
     ("angle", "output angle at the end", "rad", 1.0),
     ("stress_MPa", "screw stress at the end", "MPa", 1.0),
 ]
 
-#: Statuses of a run that ended normally.
-_PLAIN = ("ok", "target reached")
 
 
 def metrics_readout(metrics: dict, status: str, violations) -> Readout:
@@ -58,9 +57,10 @@ def metrics_readout(metrics: dict, status: str, violations) -> Readout:
         Green only when the run ended normally and nothing is flagged.
     """
     rows = [(text, v * scale, unit) for key, text, unit, scale in _METRIC_LABELS if (v := metrics.get(key)) is not None]
-    flags = list(dict.fromkeys(list(metrics.get("flags", [])) + list(violations)))
+    # the limits a trace crossed first: they name the verdict (see Readout.verdict)
+    flags = list(dict.fromkeys(list(violations) + list(metrics.get("flags", []))))
     limits = metrics.get("_limits")
-    return Readout(status, status in _PLAIN and not flags, flags, rows,
+    return Readout(status, status in PASSING and not flags, flags, rows,
                    f"red dashed lines: {limits}" if limits else "")
 
 
@@ -83,6 +83,9 @@ class SliderPanel(LivePanel):
     time_unit : str
         Unit of the time axis.
     title : str, optional
+    zoom : float, optional
+        End [``time_unit``] of a zoom on the start, beside the full run (see
+        :func:`~nutrunner_helpers.views.plots.response_figure`).
 
     Notes
     -----
@@ -90,16 +93,19 @@ class SliderPanel(LivePanel):
     the cost of a redraw); the static figure has them.
     """
 
-    def __init__(self, run, sliders, panels, time_unit: str = "ms", title: str | None = None):
+    def __init__(self, run, sliders, panels, time_unit: str = "ms", title: str | None = None,
+                 zoom: float | None = None):
         self.run = run
         self.panels = list(panels)
         self.time_unit = time_unit
+        self.zoom = zoom
         self.last_metrics, self.last_violations = None, []
         super().__init__(sliders, title)
 
     # -- the hooks ------------------------------------------------------------------------
     def _build(self, static: bool):
-        fig, axes, lines = response_figure(self.panels, self.time_unit, dpi=96, legends=static, pyplot=not static)
+        fig, axes, lines = response_figure(self.panels, self.time_unit, dpi=96, legends=static, pyplot=not static,
+                                           zoom=self.zoom)
         return fig, {"axes": axes, "lines": lines}, list(lines.values())
 
     def _compute(self, values: dict):
@@ -109,7 +115,7 @@ class SliderPanel(LivePanel):
         res, met = result
         violations = update_figure(res, self.panels, art["axes"], art["lines"], self.time_unit, autoscale=static)
         if not static:
-            settle_limits(art["axes"])
+            settle_limits(art["axes"][0].figure.axes)      # the zoom's value axes too
         met = dict(met)
         met["_limits"] = "; ".join(t for p in self.panels for _, t in p.upper + p.lower)
         if not static:
@@ -182,6 +188,15 @@ def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
     def run(kp, ki, reference):
         return T.speed_pi(params, kp=kp, ki=ki, reference=reference, n_samples=n_samples)
 
+    # The current and voltage transient is over long before the speed settles: a zoom on it,
+    # as long as the current at the defaults takes to fall back to within 5 % of its peak
+    # (rounded up to 1, 2 or 5 x 10^k ms), stands beside the whole run.
+    res0, _ = run(task["kp"], task["ki"], task["reference"])
+    i0 = np.abs(res0["current"] - res0["current"][-1])
+    t_fall = float(res0.t[np.nonzero(i0 > 0.05 * i0.max())[0][-1]]) * 1e3
+    zoom = min((m * 10.0 ** e for e in range(-2, 4) for m in (1, 2, 5) if m * 10.0 ** e >= t_fall),
+               default=None)
+
     panels = [
         Panel([Trace("current")], "Current", "A", upper=[(T.current_limit(params), "500 % rated current")]),
         Panel([Trace("voltage")], "Voltage", "V", upper=[(hi, f"{hi:g} V supply")], lower=[(lo, f"{lo:g} V")]),
@@ -190,10 +205,10 @@ def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
     ]
     sliders = [
         Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.01, task["kp"]),
-        Slider("ki", "I", "V/rad", 0.0, 500.0, 0.5, task["ki"]),
+        Slider("ki", "I", "V/rad", 0.0, 500.0, 0.01, task["ki"], ".2f"),     # on its grid: the report's 6.46
         Slider("reference", "reference", "rad/s", 1.0, 100.0, 1.0, task["reference"]),
     ]
-    return SliderPanel(run, sliders, panels, "ms", "Speed PI on the rotor (section 3)")
+    return SliderPanel(run, sliders, panels, "ms", "Speed PI on the rotor (section 3)", zoom=zoom)
 
 
 def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
@@ -237,7 +252,7 @@ def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
                Trace("torque_screw", "screw torque", {"ls": "--"})], "Torque", "N*m",
               upper=[(task["target_torque"], "target")]),
     ]
-    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.005, task["kp_prefilter"], ".3f"),
+    sliders = [Slider("kp", "P", "V·s/rad", 0.0, 2.0, 0.001, task["kp_prefilter"], ".3f"),
                Slider("ki", "I", "V/rad", 0.0, 5000.0, 10.0, task["ki_prefilter"], ".0f"),
                Slider("kpf", "K_pf", "-", 0.9, 1.1, 0.0001, task["prefilter_gain"], ".4f")]
     return SliderPanel(run, sliders, panels, "s", "Clamping: speed PI until the torque target (section 9)")
