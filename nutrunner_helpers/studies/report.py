@@ -23,12 +23,13 @@ from collections import OrderedDict
 import numpy as np
 
 from ..loading.parameters import Parameters
+from ..loading.text import md_escape, pretty_unit
 from ..loading.units import convert, to_si
 from ..models import motor as _motor
 from ..models.simulation import SimulationError
 from . import tasks as T
 
-__all__ = ["workbook_values", "report_rows", "format_rows", "explain", "compare", "tolerance_text",
+__all__ = ["workbook_values", "report_rows", "format_rows", "reason", "summary", "in_display_unit", "explain", "compare", "tolerance_text",
            "row_result", "applies", "GROUP_OF", "TASK_OF_SECTION", "MOTOR_INDEPENDENT",
            "NOT_APPLICABLE", "STATUSES"]
 
@@ -108,7 +109,8 @@ def tolerance_text(rr) -> str:
     """
     if rr.comparison == "upper_bound":
         return "an upper bound: reproduced when below it"
-    unit = "" if rr.unit in ("", "dimensionless") else f" {rr.unit}"
+    unit = pretty_unit(rr.unit or "")
+    unit = f" {unit}" if unit else ""
     why = rr.tolerance_note or "half a unit of the report's last printed digit"
     return f"±{rr.tolerance:g}{unit}, {why}"
 
@@ -477,8 +479,7 @@ def workbook_values(params: Parameters) -> dict:
 
 
 def _pretty_unit(unit: str) -> str:
-    return {"": "-", "N*m": "N·m", "N*m/rad": "N·m/rad", "V*s/rad": "V·s/rad",
-            "rad/s^2": "rad/s²", "revolution": "rev"}.get(unit, unit)
+    return pretty_unit(unit or "", "-")
 
 
 def _fmt(x) -> str:
@@ -528,7 +529,9 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B")
                      _fmt(r["report"]), rel, status])
     if fmt == "markdown":
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(c.replace("|", "/") for c in row) + " |" for row in body]
+        # the key is a code span (shown as written); every other cell is escaped, so that a
+        # product such as P·r or a subscript d_j is not read as emphasis
+        lines += ["| " + " | ".join([f"`{row[0]}`"] + [md_escape(c) for c in row[1:]]) + " |" for row in body]
         lines.append("")
         lines.append(f"Motor {motor}: {summary(rows)}.")
         return "\n".join(lines)
@@ -545,6 +548,32 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B")
     out.append("")
     out.append(f"motor {motor}: {summary(rows)} (full notes: --format markdown or json)")
     return "\n".join(out)
+
+
+def in_display_unit(rr, x_printed: float) -> float:
+    """A number in the report's printed unit (a tolerance) in the row's display unit."""
+    si = rr.si_unit or "dimensionless"
+    return float(convert(to_si(x_printed, rr.unit or "dimensionless", si), si, rr.display_unit or "dimensionless"))
+
+
+def reason(params: Parameters, row: dict) -> str:
+    """Why a row has its status, in a sentence a student reads beside it.
+
+    A reproduced row says which tolerance covers it (so that a large relative difference
+    within a coarse printed digit, or below an upper bound, does not look like an error);
+    any other row gives its note (the physical explanation, or why it was not computed).
+    """
+    rr = params.report[row["key"]]
+    unit = pretty_unit(rr.unit or "")
+    printed = f"{rr.printed:g}" + (f" {unit}" if unit else "")
+    if row["status"] != "reproduced":
+        return row["note"]
+    if rr.comparison == "upper_bound":
+        return f"the report gives an upper bound, {printed}; the workbook's value lies below it"
+    if rr.tolerance_note:
+        return rr.tolerance_note
+    return (f"the report prints {printed}: within half a unit of its last digit"
+            f" (±{rr.tolerance:g}{' ' + unit if unit else ''})")
 
 
 def summary(rows: list[dict]) -> str:
