@@ -91,6 +91,11 @@ def md_escape(text: str) -> str:
 
     For values inserted into a Markdown template (a unit, a note from a data file),
     never for the template itself (its ``$...$`` and ``**bold**`` are meant).
+
+    Parameters
+    ----------
+    text : str
+        The value to insert (converted with ``str``).
     """
     return _MD_ACTIVE.sub(r"\\\1", str(text))
 
@@ -99,6 +104,13 @@ def sig(x, digits: int = 3) -> str:
     """``x`` to ``digits`` significant digits, without an exponent for 1e-4 <= |x| < 1e6.
 
     ``nan``/``inf`` show as ``n/a``; ``None`` as ``-``.
+
+    Parameters
+    ----------
+    x : float or None
+        The number [any unit].
+    digits : int
+        Significant digits.
     """
     if x is None:
         return "-"
@@ -118,6 +130,16 @@ def sig(x, digits: int = 3) -> str:
 
 
 def with_unit(x, unit: str, digits: int = 3) -> str:
-    """``'55.2 ms'``: :func:`sig` and :func:`pretty_unit`, with a non-breaking space."""
+    """``'55.2 ms'``: :func:`sig` and :func:`pretty_unit`, with a non-breaking space.
+
+    Parameters
+    ----------
+    x : float or None
+        The number [in ``unit``].
+    unit : str
+        Its unit as pint writes it (``"N*m"``), shown pretty (N·m).
+    digits : int
+        Significant digits.
+    """
     u = pretty_unit(unit)
     return sig(x, digits) + (f"\u00a0{u}" if u else "")

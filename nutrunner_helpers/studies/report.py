@@ -551,7 +551,15 @@ def format_rows(rows: list[dict], fmt: str = "table", motor: str = "4490H-024B")
 
 
 def in_display_unit(rr, x_printed: float) -> float:
-    """A number in the report's printed unit (a tolerance) in the row's display unit."""
+    """A number in the report's printed unit (a tolerance) in the row's display unit.
+
+    Parameters
+    ----------
+    rr : ReportRow
+        The row (its printed, SI and display units).
+    x_printed : float
+        The number [in the report's printed unit of the row].
+    """
     si = rr.si_unit or "dimensionless"
     return float(convert(to_si(x_printed, rr.unit or "dimensionless", si), si, rr.display_unit or "dimensionless"))
 
@@ -562,6 +570,13 @@ def reason(params: Parameters, row: dict) -> str:
     A reproduced row says which tolerance covers it (so that a large relative difference
     within a coarse printed digit, or below an upper bound, does not look like an error);
     any other row gives its note (the physical explanation, or why it was not computed).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (the motor the row was computed for).
+    row : dict
+        One row of :func:`report_rows`.
     """
     rr = params.report[row["key"]]
     unit = pretty_unit(rr.unit or "")

@@ -58,7 +58,13 @@ def _displays_text(node) -> bool:
 
 
 def is_prose_only(source: str) -> bool:
-    """True when a code cell's ``source`` only builds and displays text (see the module docstring)."""
+    """True when a code cell's ``source`` only builds and displays text (see the module docstring).
+
+    Parameters
+    ----------
+    source : str
+        The cell's source.
+    """
     lines = [ln for ln in source.splitlines() if not ln.lstrip().startswith(("%", "!"))]
     try:
         tree = ast.parse("\n".join(lines))
@@ -82,13 +88,25 @@ def is_prose_only(source: str) -> bool:
 
 
 def is_hidden(cell: dict) -> bool:
-    """True when the cell's input is collapsed in JupyterLab and tagged for the site."""
+    """True when the cell's input is collapsed in JupyterLab and tagged for the site.
+
+    Parameters
+    ----------
+    cell : dict
+        A notebook cell (nbformat JSON).
+    """
     meta = cell.get("metadata", {})
     return bool(meta.get("jupyter", {}).get("source_hidden")) and HIDE_TAG in meta.get("tags", [])
 
 
 def hide(cell: dict) -> bool:
-    """Collapse the input of ``cell`` and tag it; return True when that changed it."""
+    """Collapse the input of ``cell`` and tag it; return True when that changed it.
+
+    Parameters
+    ----------
+    cell : dict
+        A notebook cell (nbformat JSON), changed in place.
+    """
     if is_hidden(cell):
         return False
     meta = cell.setdefault("metadata", {})
@@ -105,7 +123,13 @@ def _source(cell: dict) -> str:
 
 
 def problems(nb: dict) -> list[str]:
-    """Cells that break the rule: a prose-only cell shown, or a hidden cell that is not prose-only."""
+    """Cells that break the rule: a prose-only cell shown, or a hidden cell that is not prose-only.
+
+    Parameters
+    ----------
+    nb : dict
+        A notebook (nbformat JSON).
+    """
     out = []
     for i, cell in enumerate(nb.get("cells", [])):
         if cell.get("cell_type") != "code":
@@ -121,7 +145,13 @@ def problems(nb: dict) -> list[str]:
 
 
 def mark_notebook(path) -> int:
-    """Hide every prose-only cell of the notebook at ``path`` (in place); return how many changed."""
+    """Hide every prose-only cell of the notebook at ``path`` (in place); return how many changed.
+
+    Parameters
+    ----------
+    path : str or Path
+        The notebook file.
+    """
     path = Path(path)
     nb = json.loads(path.read_text(encoding="utf-8"))
     n = sum(hide(c) for c in nb["cells"] if c.get("cell_type") == "code" and is_prose_only(_source(c)))
@@ -131,6 +161,13 @@ def mark_notebook(path) -> int:
 
 
 def main(argv=None) -> int:
+    """``python -m nutrunner_helpers.tools.prose_cells [--check] NOTEBOOK...``: hide, or list, prose cells.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line's arguments; default ``sys.argv[1:]``.
+    """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("notebooks", nargs="+")
     ap.add_argument("--check", action="store_true", help="list the cells that break the rule; exit 1 if any")

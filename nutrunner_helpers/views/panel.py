@@ -77,6 +77,11 @@ class Slider:
 
         A value off the grid is snapped by the widget, so the panel would show another run
         than the one a check cell computes (tests/test_widgets.py holds the views to it).
+
+        Parameters
+        ----------
+        value : float
+            A value [in the slider's unit].
         """
         k = (float(value) - self.min) / self.step
         return self.min - 1e-12 <= value <= self.max + 1e-12 and abs(k - round(k)) <= 1e-6

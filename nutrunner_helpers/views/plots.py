@@ -31,6 +31,11 @@ def hide_figure_header(fig) -> None:
     Registered as a matplotlib ``figure.hooks`` entry when this module is imported, so that
     every pyplot figure of a notebook, panel or not, gets it; a canvas without a header
     (inline, Agg) is left alone.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The new figure.
     """
     canvas = getattr(fig, "canvas", None)
     if canvas is not None and hasattr(canvas, "header_visible"):
