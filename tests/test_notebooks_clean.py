@@ -60,8 +60,7 @@ ALLOWED_TAGS = {"hide-input", "nbval-ignore-output", "nbval-skip", "raises-excep
 #: Notebooks being edited elsewhere that have not had their prose cells hidden yet; the
 #: one-line change is to drop a name here after running
 #: ``python -m nutrunner_helpers.tools.prose_cells notebooks/NN_name.ipynb``.
-PROSE_PENDING = {"13_current_cascade", "14_tightening_program", "15_bolted_joint", "16_capability",
-                 "17_heat_battery"}
+PROSE_PENDING: set = set()
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
