@@ -106,3 +106,18 @@ def test_a_target_reached_at_the_start_stops_there(params):
     res, met = T.clamping_run(params, T.clamping_controller(params, "PI+prefilter"), 5.27e-301, mu=0.5)
     assert res.status == "target reached" and res.stop_time == 0.0
     assert len(res.t) == 1 and res["angle_out"][0] == 0.0
+
+
+def test_an_extremum_of_a_function_is_not_another_functions():
+    """Two throwaway lambdas (which may share an id once the first is gone) give their own extrema."""
+    res, _ = T.speed_pi(load_parameters_for_test(), kp=0.22, ki=6.46)
+    a = res.extremum(lambda r: r["current"], "max")[1]
+    b = res.extremum(lambda r: -r["current"], "max")[1]
+    assert a == pytest.approx(res.extremum("current", "max")[1]) and b == pytest.approx(-res.extremum("current", "min")[1])
+    with pytest.raises(ValueError, match="no part of the run"):
+        res.extremum("current", "max", t_from=1e6, t_to=2e6)
+
+
+def load_parameters_for_test():
+    from nutrunner_helpers.loading.parameters import load_parameters
+    return load_parameters()

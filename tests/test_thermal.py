@@ -263,3 +263,12 @@ def test_pulse_heats_the_housing_as_the_rated_point_does(params, sign):
     p_rated = th.rated_point(params)["p_friction"]
     assert pulse.p_housing == pytest.approx(p_rated, rel=1e-12)
     assert abs(pulse.p_housing - m.Cv * m.n_N ** 2) > 0.3 * p_rated      # the viscous term alone fails
+
+
+def test_a_winding_already_past_its_limit_has_no_time_left():
+    """theta0 above the limit with a steady state below it: 0 s, not "never" (inf)."""
+    net = th.network(load_parameters())
+    rise = net.T_max - net.T_amb
+    i_small = 0.0                                         # no current: it only cools
+    assert th.time_to_limit(net, i_small, theta0=(rise + 5.0, rise)) == 0.0
+    assert th.time_to_limit(net, i_small, theta0=(0.0, 0.0)) == math.inf

@@ -936,13 +936,17 @@ class SimResult:
         best = None
         cache = self.__dict__.setdefault("_extrema_cache", {})
         for p in self._pieces_in(t_from, t_to):
-            key = (signal if isinstance(signal, str) else id(signal), id(p))
+            row = self._row(signal, p)
+            key = (row.tobytes(), id(p))       # by the row itself: a function's id may be reused
             if key not in cache:
-                cache[key] = _pw.extrema(p.M, p.t, p.Z, self._row(signal, p), refined=self._refined(p))
+                cache[key] = _pw.extrema(p.M, p.t, p.Z, row, refined=self._refined(p))
             tx, yx, tn, yn = cache[key]
             t_c, y_c = (tx, yx) if kind == "max" else (tn, yn)
             if best is None or (y_c > best[1] if kind == "max" else y_c < best[1]):
                 best = (t_c, y_c)
+        if best is None:
+            raise ValueError(f"extremum: no part of the run [{self.t[0]}, {self.t[-1]}] s lies in "
+                             f"[{t_from}, {t_to}] s")
         return best
 
     def peak(self, signal) -> float:

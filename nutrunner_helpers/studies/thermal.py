@@ -566,14 +566,14 @@ def time_to_limit(net: ThermalNetwork, i_sq: float, p_housing: float = 0.0,
     """
     T_limit = net.T_max if T_limit is None else T_limit
     th0 = np.asarray(theta0, dtype=float)
-    if net.T_amb + steady_state(net, i_sq, p_housing)[0] <= T_limit:
-        return np.inf
 
     def f(t):
         return net.T_amb + propagate(net, th0, t, i_sq, p_housing)[0] - T_limit
 
-    if f(0.0) >= 0.0:
+    if f(0.0) >= 0.0:               # already at the limit, even if the steady state lies below it
         return 0.0
+    if net.T_amb + steady_state(net, i_sq, p_housing)[0] <= T_limit:
+        return np.inf
     hi = 1.0
     while f(hi) < 0.0:
         hi *= 2.0
