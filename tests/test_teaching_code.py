@@ -9,8 +9,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
 from nutrunner_helpers import tasks
 from nutrunner_helpers.loading.parameters import load_parameters
