@@ -32,12 +32,12 @@ _LAYER_OF = {
     **dict.fromkeys(["units", "schema", "parameters", "precision", "programs"], "loading"),
     **dict.fromkeys(["piecewise", "hybrid"], "solver"),
     **dict.fromkeys(["motor", "drivetrain", "screw", "pi", "cascade", "tightening", "vdi2230", "battery",
-                     "energy", "symbolic", "program", "simulation", "winding"], "models"),
-    **dict.fromkeys(["tasks", "report", "capability", "workshift", "metrics", "thermal", "sweep"], "studies"),
+                     "energy", "symbolic", "program", "simulation", "winding", "loops"], "models"),
+    **dict.fromkeys(["tasks", "report", "capability", "workshift", "metrics", "thermal", "sweep", "margins"], "studies"),
     **dict.fromkeys(["plots", "panel", "widgets", "bolt_view", "heat_view", "tightening_views", "tuning_maps",
-                     "diagrams"], "views"),
+                     "diagrams", "frequency_view"], "views"),
     **dict.fromkeys(["checks", "core", "exercises", "exercises_bolt", "exercises_capability", "exercises_cascade",
-                     "exercises_heat"], "course"),
+                     "exercises_heat", "exercises_frequency"], "course"),
     **dict.fromkeys(["edition", "website"], "tools"),
 }
 

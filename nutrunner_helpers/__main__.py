@@ -1,6 +1,7 @@
 """Command line: ``python -m nutrunner_helpers report [--format ...] [--motor ...] [--data DIR]``,
 ``python -m nutrunner_helpers tighten [--program FILE] [--joint hard|soft|m8] [--final-speed RPM] [--data DIR] [--format table|json]``,
-``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--workers W] [--data DIR] [--format table|json]``.
+``python -m nutrunner_helpers capability [--joint hard|soft] [--n N] [--seed S] [--workers W] [--data DIR] [--format table|json]``,
+``python -m nutrunner_helpers margins [--format table|json] [--motor ...] [--data DIR]`` (notebook 18).
 
 Also ``release --student|--teacher DIR`` (:mod:`.tools.edition`) and ``site DIR`` (:mod:`.tools.website`).
 
@@ -54,6 +55,11 @@ def main(argv=None) -> int:
                           " every 2 s when stderr is not one; never: none)")
     cpb.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     cpb.add_argument("--format", choices=["table", "json"], default="table")
+    mar = sub.add_parser("margins", help="every loop's gain, phase and delay margins and M_s (notebook 18)")
+    mar.add_argument("--format", choices=["table", "json"], default="table")
+    mar.add_argument("--motor", default=None, help="SERIES-WINDING, as for report (default: $NUTRUNNER_MOTOR,"
+                                                   " else data/course.yaml's default_motor)")
+    mar.add_argument("--data", default=None, help="parameter directory (default: the workbook's data/)")
     rel = sub.add_parser("release", help="the notebooks as a student (no solutions) or teacher edition")
     which = rel.add_mutually_exclusive_group(required=True)
     which.add_argument("--student", dest="edition", action="store_const", const="student",
@@ -71,6 +77,8 @@ def main(argv=None) -> int:
         return _capability(args)
     if args.command in ("release", "site"):
         return _edition_command(args)
+    if args.command == "margins":
+        return _margins(args)
     return _report(args)
 
 
@@ -101,6 +109,34 @@ def _report(args) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _margins(args) -> int:
+    """``margins``: every loop's margins; 0 when every loop's closed loop is stable, 1 when one is not, 2 for bad input."""
+    import json
+
+    from .loading.parameters import ParameterError, load_parameters
+    from .studies.margins import loop_rows
+
+    try:
+        params = load_parameters(args.motor, args.data)
+        rows = loop_rows(params)
+    except (ParameterError, KeyError, ValueError, OSError) as exc:
+        return _error(exc)
+    if args.format == "json":
+        print(json.dumps({"motor": params.motor.name, "loops": rows}, indent=2))
+    else:
+        fmt = (lambda x, f, none="inf": none.rjust(int(f.split(".")[0])) if x is None else format(x, f))
+        lines = [f"motor {params.motor.name}",
+                 f"{'loop':<14} {'GM [-]':>8} {'w_pc [rad/s]':>12} {'PM [deg]':>9} {'w_gc [rad/s]':>12}"
+                 f" {'M_s [-]':>8} {'delay margin [ms]':>18}  stable"]
+        for r in rows:
+            dm = r["delay_margin_s"]
+            lines.append(f"{r['loop']:<14} {fmt(r['gain_margin'], '8.3f')} {fmt(r['phase_crossover_rad_s'], '12.1f', 'none')}"
+                         f" {r['phase_margin_deg']:9.2f} {fmt(r['gain_crossover_rad_s'], '12.1f')} {r['peak_sensitivity']:8.3f}"
+                         f" {fmt(None if dm is None else 1e3 * dm, '18.4f')}  {'yes' if r['stable'] else 'NO'}")
+        print("\n".join(lines))
+    return 0 if all(r["stable"] for r in rows) else 1
 
 
 def _input_file(text, option: str):
