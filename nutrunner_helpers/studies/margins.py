@@ -23,7 +23,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 __all__ = ["Margins", "margins", "omega_grid", "frequency_response", "peak_sensitivity", "loop_rows",
-           "second_order_pm", "overshoot_damping", "step_overshoot"]
+           "second_order_pm", "overshoot_damping", "step_overshoot", "with_delay", "closed_loop_growth",
+           "pm_overshoot_grid", "as_dict"]
 
 
 @dataclass(frozen=True)
@@ -264,3 +265,78 @@ def loop_rows(params) -> list:
 def as_dict(m: Margins) -> dict:
     """The fields of :class:`Margins` as a dict (SI)."""
     return asdict(m)
+
+
+def with_delay(L, delay: float, order: int = 6):
+    """The open loop ``L e^{-s delay}``, the delay as python-control's Padé approximant.
+
+    Parameters
+    ----------
+    L : control LTI system
+        The open loop.
+    delay : float
+        Dead time [s].
+    order : int
+        Order of :func:`control.pade` (its phase is exact to ``(ω τ)^(2 order + 1)`` terms).
+
+    Returns
+    -------
+    control.TransferFunction
+    """
+    import control
+
+    num, den = control.pade(float(delay), int(order))
+    return control.tf(L) * control.tf(num, den)
+
+
+def closed_loop_growth(L) -> float:
+    """Largest real part [1/s] of the poles of ``L/(1 + L)``: negative settles, positive grows.
+
+    Parameters
+    ----------
+    L : control LTI system
+    """
+    num, den = _tf_polys(L)
+    return float(np.max(np.roots(np.polyadd(den, num)).real))
+
+
+def pm_overshoot_grid(plant, kp_values, ki_values, t_end: float, n: int = 1500) -> dict:
+    """Phase margin and linear step overshoot of the PI ``(K_p s + K_i)/s`` on ``plant`` over a P-I grid.
+
+    Parameters
+    ----------
+    plant : control LTI system
+        The plant (a Loop's ``plant_tf``).
+    kp_values, ki_values : array_like
+        P [V s/rad] and I [V/rad].
+    t_end : float
+        Step horizon [s].
+    n : int
+        Step samples.
+
+    Returns
+    -------
+    dict
+        ``pm`` [°], ``overshoot`` [-] (NaN where the loop is unstable), ``zeta`` (the
+        second-order damping with that overshoot, :func:`overshoot_damping`; NaN without
+        overshoot), rows I, columns P, and ``kp``, ``ki``.
+    """
+    import control
+    from scipy.signal import lti, step
+
+    p_num, p_den = _tf_polys(plant)
+    kp_values, ki_values = np.asarray(kp_values, float), np.asarray(ki_values, float)
+    shape = (len(ki_values), len(kp_values))
+    pm, os_ = np.full(shape, np.nan), np.full(shape, np.nan)
+    t = np.linspace(0.0, t_end, n)
+    for a, ki in enumerate(ki_values):
+        for b, kp in enumerate(kp_values):
+            num, den = np.polymul([kp, ki], p_num), np.polymul([1.0, 0.0], p_den)
+            cl = np.polyadd(den, num)
+            if np.max(np.roots(cl).real) >= 0:
+                continue
+            pm[a, b] = float(control.stability_margins(control.tf(num, den))[1])
+            _, y = step(lti(num, cl), T=t)
+            os_[a, b] = max(float(np.max(y)) / (num[-1] / cl[-1]) - 1.0, 0.0)
+    zeta = np.vectorize(overshoot_damping)(np.nan_to_num(os_, nan=-1.0))
+    return {"pm": pm, "overshoot": os_, "zeta": zeta, "kp": kp_values, "ki": ki_values}

@@ -19,14 +19,31 @@ from ..studies import margins as _mg
 from .panel import LivePanel, Readout, Slider
 from .plots import NOK_COLOUR, OK_COLOUR, label
 
-__all__ = ["FrequencyPanel", "frequency_view", "LOCUS_GAINS"]
+__all__ = ["FrequencyPanel", "frequency_view", "loops_figure", "LOCUS_GAINS"]
 
 #: Loop gains [-] of the root locus: the slider's controller times each (1 is the slider's).
-LOCUS_GAINS = np.logspace(-2, 2, 81)
+LOCUS_GAINS = np.logspace(-2, 2, 41)
 
 #: The loops a panel can show, with the notebook whose P and I sliders it repeats.
 _SLIDERS = {"speed_pi": ("speed_pi", 2.0, 0.01, 500.0, 0.5),       # (task, P max, P step, I max, I step) as in 03
             "rundown": ("rundown_pi", 5.0, 0.05, 500.0, 1.0)}     # as in 07
+
+
+def _lean(axs, fs: float = 8):
+    """Few ticks, no minor ones, 8 pt text: glyphs are most of a full draw's cost."""
+    from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
+
+    for ax in np.ravel(axs):
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=fs)
+        ax.xaxis.label.set_size(fs)
+        ax.yaxis.label.set_size(fs)
+        if ax.get_xscale() == "log":
+            ax.xaxis.set_major_locator(LogLocator(numticks=5))
+            ax.xaxis.set_minor_locator(NullLocator())
+        else:
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.yaxis.set_major_locator(MaxNLocator(4))
 
 
 class FrequencyPanel(LivePanel):
@@ -41,7 +58,7 @@ class FrequencyPanel(LivePanel):
         Points of the fixed frequency grid.
     """
 
-    def __init__(self, params, which: str = "speed_pi", n_omega: int = 500):
+    def __init__(self, params, which: str = "speed_pi", n_omega: int = 300):
         if which not in _SLIDERS:
             raise ValueError(f"frequency_view: which must be one of {', '.join(_SLIDERS)}, got {which!r}")
         self.params, self.which = params, which
@@ -104,21 +121,10 @@ class FrequencyPanel(LivePanel):
         a_loc.axvline(0.0, c="0.5", lw=0.8)
         r = 4.0 * self.w_ref
         a_loc.set(xlim=(-1.5 * r, 0.5 * r), ylim=(-r, r), xlabel=label("Re s", "1/s"), ylabel=label("Im s", "1/s"))
-        from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
-
-        for ax in axs.flat:                      # lean in text: glyphs are most of a full draw's cost
-            ax.grid(alpha=0.3)
-            ax.tick_params(labelsize=fs)
-            ax.xaxis.label.set_size(fs)
-            ax.yaxis.label.set_size(fs)
-            if ax.get_xscale() == "log":
-                ax.xaxis.set_major_locator(LogLocator(numticks=5))
-                ax.xaxis.set_minor_locator(NullLocator())
-            else:
-                ax.xaxis.set_major_locator(MaxNLocator(4))
-            ax.yaxis.set_major_locator(MaxNLocator(4))
+        _lean(axs)
+        for ax in axs.flat:
             if static and ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=8, loc="best")
+                ax.legend(fontsize=fs, loc="best")
         fig.tight_layout(pad=0.5)
         moving = [art[k] for k in ("mag", "gc_mag", "pc_mag", "phase", "gc_ph", "pc_ph", "pm_bar", "nyq", "nyq_neg",
                                    "ms_circle", "gc_nyq", "S", "T", "ms_pt", "step", "locus", "poles")]
@@ -204,3 +210,57 @@ def frequency_view(params, which: str = "speed_pi") -> FrequencyPanel:
         The loop.
     """
     return FrequencyPanel(params, which)
+
+
+def loops_figure(loops: dict, margins: dict, n: int = 400):
+    """Every loop's open loop on one figure: Bode over ω/ω_gc, the Nyquist curve near -1, and |S|.
+
+    Parameters
+    ----------
+    loops : dict
+        ``name -> Loop`` (:func:`~nutrunner_helpers.models.loops.all_loops`).
+    margins : dict
+        ``name -> Margins`` of the same loops.
+    n : int
+        Points per curve.
+
+    Returns
+    -------
+    fig, axes
+        A bare figure of 8.6 × 5.4 in (826 × 518 px at 96 dpi).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.6, 5.4), dpi=96)
+    FigureCanvasAgg(fig)
+    axs = fig.subplots(2, 2)
+    (a_mag, a_nyq), (a_ph, a_s) = axs
+    x = np.logspace(-2, 2, n)                                   # ω/ω_gc
+    for name, lp in loops.items():
+        mg = margins[name]
+        fr = _mg.frequency_response(lp.open_loop_tf, x * mg.wgc)
+        ph = np.degrees(fr["phase"])
+        ph = ph - 360.0 * np.round(ph[0] / 360.0 + 0.25)
+        lab = f"{name}: PM {mg.pm_deg:.1f}°"
+        line, = a_mag.semilogx(x, 20 * np.log10(fr["mag"]), lw=1.1, label=lab)
+        a_ph.semilogx(x, ph, lw=1.1, c=line.get_color())
+        a_ph.plot([1.0], [mg.pm_deg - 180.0], "o", c=line.get_color(), ms=4)
+        a_nyq.plot(fr["L"].real, fr["L"].imag, lw=1.1, c=line.get_color())
+        a_s.semilogx(x, 20 * np.log10(np.abs(fr["S"])), lw=1.1, c=line.get_color(), label=f"{name}: M_s {mg.ms:.2f}")
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 181))
+    a_nyq.plot(circle.real, circle.imag, c="0.7", lw=0.8)
+    a_nyq.plot([-1], [0], "+", c=NOK_COLOUR, ms=9, mew=1.5)
+    a_mag.axhline(0.0, c="0.5", lw=0.8)
+    a_ph.axhline(-180.0, c="0.5", lw=0.8)
+    a_mag.set(ylim=(-40, 40), ylabel=label("Magnitude |L|", "dB"))
+    a_ph.set(ylim=(-270, 0), xlabel=label("Frequency over the gain crossover ω/ω_gc", "-"), ylabel=label("Phase of L", "°"))
+    a_nyq.set(xlim=(-3, 1.5), ylim=(-2.5, 1.5), xlabel=label("Re L", "-"), ylabel=label("Im L", "-"))
+    a_nyq.set_aspect("equal", adjustable="box")
+    a_s.set(ylim=(-40, 10), xlabel=label("Frequency over the gain crossover ω/ω_gc", "-"),
+            ylabel=label("Sensitivity |S|", "dB"))
+    _lean(axs)
+    a_mag.legend(fontsize=8, loc="lower left")
+    a_s.legend(fontsize=8, loc="lower right")
+    fig.tight_layout(pad=0.5)
+    return fig, axs
