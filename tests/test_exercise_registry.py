@@ -47,6 +47,20 @@ def _current_17(params, reduction=True, hot=True):
     return brentq(f, 0.0, 10 * params.motor.I_N, xtol=1e-12)
 
 
+def _margins_18(p):
+    """Exercise 18 by another route than the check's: the crossovers of the interconnected state space's own
+    frequency response, found by brentq on |L(jω)| = 1 and on arg L(jω) = -180°."""
+    from nutrunner_helpers.models import loops
+
+    L = loops.cascade_full_loop(p).open_loop
+    f = lambda w: complex(np.squeeze(L(1j * w)))                    # noqa: E731
+    w_gc = brentq(lambda lw: abs(f(10 ** lw)) - 1.0, 1.0, 5.0, xtol=1e-14)
+    w_gc = 10 ** w_gc
+    pm = math.pi + np.angle(f(w_gc))
+    w_pc = 10 ** brentq(lambda lw: np.angle(f(10 ** lw) * -1.0), math.log10(w_gc), 5.0, xtol=1e-14)
+    return math.degrees(pm), pm / w_gc, pm, w_pc
+
+
 def _m(p):
     return p.motor
 
@@ -137,6 +151,11 @@ CASES = {
         lambda p: (SAMPLE, *LIMITS, *_cm()),
         {"sigma instead of 6 sigma": lambda p: (SAMPLE, *LIMITS, 6 * _cm()[0], _cm()[1]),
          "the population sigma": lambda p: (SAMPLE, *LIMITS, *_cm(ddof=0))}),
+    "exercise_18_margins": (
+        lambda p: _margins_18(p)[:2],
+        {"degrees confused with radians": lambda p: (_margins_18(p)[2], _margins_18(p)[1]),
+         "the delay margin in rad": lambda p: (_margins_18(p)[0], _margins_18(p)[2]),
+         "the wrong crossover": lambda p: (_margins_18(p)[0], _margins_18(p)[2] / _margins_18(p)[3])}),
     "exercise_17_derated_current": (
         lambda p: (_current_17(p),),
         {"the cold resistance": lambda p: (_current_17(p, hot=False),),

@@ -15,7 +15,7 @@ import pytest
 from test_widgets import test_show_emits_a_static_image_for_exports  # noqa: F401  (run here on these views)
 
 from nutrunner_helpers.loading.parameters import load_bolt
-from nutrunner_helpers.views import bolt_view, heat_view, panel as LP, tightening_views, widgets
+from nutrunner_helpers.views import bolt_view, frequency_view, heat_view, panel as LP, tightening_views, widgets
 from nutrunner_helpers.views.plots import NOK_COLOUR, OK_COLOUR
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The constructor each notebook's ``panel = ...`` cell calls, and the module that holds it.
 VIEWS = {"speed_pi_view": widgets, "rundown_pi_view": widgets, "clamping_view": widgets, "stress_view": widgets,
          "cascade_view": tightening_views, "program_view": tightening_views, "bolt_view": bolt_view,
-         "HeatPanel": heat_view}
+         "HeatPanel": heat_view, "frequency_view": frequency_view}
 
 
 def _panel_constructors():
@@ -46,9 +46,10 @@ def _panel_constructors():
 def test_every_notebook_panel_is_a_live_panel():
     found = list(_panel_constructors())
     names = {n for _, n in found}
-    assert {nb[:2] for nb, _ in found} == {"03", "07", "09", "10", "13", "14", "15", "17"}, found
+    assert {nb[:2] for nb, _ in found} == {"03", "07", "09", "10", "13", "14", "15", "17", "18"}, found
     assert names <= set(VIEWS), f"a notebook builds a panel this test does not know: {names - set(VIEWS)}"
-    classes = {widgets.SliderPanel, tightening_views.TighteningPanel, bolt_view.BoltPanel, heat_view.HeatPanel}
+    classes = {widgets.SliderPanel, tightening_views.TighteningPanel, bolt_view.BoltPanel, heat_view.HeatPanel,
+               frequency_view.FrequencyPanel}
     assert all(issubclass(c, LP.LivePanel) for c in classes)
     for name in names:
         ret = getattr(VIEWS[name], name)

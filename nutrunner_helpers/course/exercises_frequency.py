@@ -25,6 +25,14 @@ def exercise_18_margins(params, phase_margin, delay_margin) -> Answer:
     Named mistakes: the phase margin in radians (degrees confused with radians); the delay
     margin as the phase margin in rad (not divided by the crossover), in degrees over rad/s,
     or divided by the phase crossover (the wrong crossover, python-control's ``wcg``).
+
+    Parameters
+    ----------
+    params : Parameters
+    phase_margin : float
+        The student's phase margin [°].
+    delay_margin : float
+        The student's delay margin [s].
     """
     from ..models import loops
     from ..studies import margins as mg

@@ -206,6 +206,10 @@ def pi_tf(kp: float, ki: float):
 def motor_plant(params: Parameters):
     """The motor with inductance, voltage to speed: :func:`.motor.motor_ss` with its ``omega`` output.
 
+    Parameters
+    ----------
+    params : Parameters
+
     Returns
     -------
     control.StateSpace
@@ -355,6 +359,12 @@ def cascade_speed_loop(params: Parameters, tun=None) -> Loop:
     The closed current loop replaced by ``1/(1 + s T_sub)`` on the rigid inertia ``J_eq``:
     the open loop of :func:`.cascade.speed_loop_tfs`, split into its PI and plant.
 
+    Parameters
+    ----------
+    params : Parameters
+    tun : CascadeTuning, optional
+        Default :func:`.cascade.tuning`.
+
     Returns
     -------
     Loop
@@ -463,6 +473,14 @@ def cascade_full_loop(params: Parameters, tun=None, damping: float | None = None
 
     Its engine is notebook 14's :class:`~.tightening.TighteningModel` (default program, the
     ``hard`` joint, the body held rigidly); :func:`engine_poles` takes its rundown mode.
+
+    Parameters
+    ----------
+    params : Parameters
+    tun : CascadeTuning, optional
+        Default :func:`.cascade.tuning`.
+    damping : float, optional
+        Joint damping [N m s/rad] (default: the ``hard`` joint's).
     """
     from .program import load_joint, load_program
     from .tightening import TighteningModel, tool_body
@@ -479,7 +497,12 @@ def cascade_full_loop(params: Parameters, tun=None, damping: float | None = None
 
 
 def all_loops(params: Parameters) -> dict:
-    """Every loop of :data:`LOOP_NAMES` at the task's gains and the cascade's tuning, by name."""
+    """Every loop of :data:`LOOP_NAMES` at the task's gains and the cascade's tuning, by name.
+
+    Parameters
+    ----------
+    params : Parameters
+    """
     tun = _cascade.tuning(params)
     return {"speed_pi": speed_pi_loop(params), "rundown": rundown_loop(params), "clamping": clamping_loop(params),
             "current": current_loop(params, tun), "cascade_speed": cascade_speed_loop(params, tun),
@@ -495,6 +518,11 @@ def engine_poles(loop: Loop) -> np.ndarray:
     ``phi1, phi2, omega1, omega2, i, u_a, x_i, x_w``; the held body, the prefilter and
     the transducer filter are driven by the loop but do not drive it, so their
     eigenvalues are not the loop's.
+
+    Parameters
+    ----------
+    loop : Loop
+        A loop with an ``engine``.
 
     Raises
     ------

@@ -239,6 +239,10 @@ def step_overshoot(T, t_end: float, n: int = 4000) -> float:
 def loop_rows(params) -> list:
     """Every loop's margins as report-style rows (the ``margins`` command's JSON).
 
+    Parameters
+    ----------
+    params : Parameters
+
     Returns
     -------
     list of dict
@@ -263,7 +267,12 @@ def loop_rows(params) -> list:
 
 
 def as_dict(m: Margins) -> dict:
-    """The fields of :class:`Margins` as a dict (SI)."""
+    """The fields of :class:`Margins` as a dict (SI).
+
+    Parameters
+    ----------
+    m : Margins
+    """
     return asdict(m)
 
 

@@ -195,7 +195,13 @@ class FrequencyPanel(LivePanel):
 
     # -- public ------------------------------------------------------------------------------
     def line_data(self, name: str):
-        """``(x, y)`` arrays currently drawn by one artist of :attr:`art` (for tests)."""
+        """``(x, y)`` arrays currently drawn by one artist of :attr:`art` (for tests).
+
+        Parameters
+        ----------
+        name : str
+            The artist's key in :attr:`art` (``"mag"``, ``"gc_mag"``, ``"poles"`` ...).
+        """
         a = self.art[name]
         return np.asarray(a.get_xdata(), float), np.asarray(a.get_ydata(), float)
 
