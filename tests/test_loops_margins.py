@@ -79,7 +79,7 @@ def test_delay_margin_separates_settling_from_growing(every):
 
 def test_clean_tf_drops_round_off_and_cancels_the_free_angle(params):
     G = loops.rundown_loop(params).plant_tf
-    num, den = G.num[0][0], G.den[0][0]
+    den = G.den[0][0]
     assert den[-1] != 0 and len(den) == 4, "the free angle's s is cancelled"
     raw = ct.tf(loops.rundown_loop(params).plant)
     assert len(raw.den[0][0]) == 5
