@@ -119,11 +119,39 @@ class BoltPanel(LivePanel):
         return self.art["bars"]
 
     def line_data(self, which: str = "elastic"):
-        """``(x, y)`` of the elastic or the VDI-rule utilisation line (for tests)."""
+        """``(x, y)`` of the elastic or the VDI-rule utilisation line (for tests).
+
+        Parameters
+        ----------
+        which : str
+            ``"elastic"`` for the elastic line (full torsion); any other value gives the
+            VDI 2230 rule's line (three quarters of the torsion).
+
+        Returns
+        -------
+        x, y : ndarray
+            Tightening torque [N m] and utilisation σ_red/R_p0.2 [%] as drawn.
+        """
         line = self.art["line_el" if which == "elastic" else "line_vdi"]
         return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
 
 
 def bolt_view(bolt, torque: float, mu: float, torque_max: float = 40.0) -> BoltPanel:
-    """The panel of notebook 15 at ``torque`` [N m] and mu_G = mu_K = ``mu``."""
+    """The panel of notebook 15 at ``torque`` [N m] and mu_G = mu_K = ``mu``.
+
+    Parameters
+    ----------
+    bolt : BoltParams
+        The bolt: thread, grade and the utilisation ``nu`` (:func:`~nutrunner_helpers.loading.parameters.load_bolt`).
+    torque : float
+        Starting tightening torque M_A [N m].
+    mu : float
+        Starting thread and head friction coefficient, mu_G = mu_K [-].
+    torque_max : float
+        Largest torque on the slider and the axes [N m].
+
+    Returns
+    -------
+    BoltPanel
+    """
     return BoltPanel(bolt, torque, mu, torque_max)

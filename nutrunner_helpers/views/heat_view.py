@@ -134,7 +134,20 @@ class HeatPanel(LivePanel):
         return out
 
     def supply(self, resistance_mohm: float):
-        """Tightenings from the pack at half charge with this internal resistance [mΩ]; and the pack."""
+        """Tightenings from the pack at half charge with this internal resistance [mΩ]; and the pack.
+
+        Parameters
+        ----------
+        resistance_mohm : float
+            Internal resistance of the pack [mΩ] (the slider's unit; converted to ohm here).
+
+        Returns
+        -------
+        runs : dict
+            ``"report"`` and ``"cascade"`` -> the tightening from the pack at 50 % charge.
+        pack
+            The pack with that resistance.
+        """
         pk = self.pack.with_resistance(float(convert(float(resistance_mohm), "mohm", "ohm")))
         return {"report": _ws.tightening(self.params, pk, _SOC_SHOWN, n_samples=1500),
                 "cascade": _ws.cascade_tightening(self.params, pk, _SOC_SHOWN)}, pk

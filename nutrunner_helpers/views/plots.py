@@ -80,12 +80,39 @@ SIGNALS = {
 }
 
 def label(quantity: str, unit: str) -> str:
-    """Axis label ``'Quantity [unit]'``, the unit in pint's pretty form (``N·m``, ``rad/s²``; ``-`` for none)."""
+    """Axis label ``'Quantity [unit]'``, the unit in pint's pretty form (``N·m``, ``rad/s²``; ``-`` for none).
+
+    Parameters
+    ----------
+    quantity : str
+        What the axis shows (``"Output torque"``).
+    unit : str
+        Its unit as pint reads it (``"N*m"``, ``"rad/s^2"``); empty for a pure number.
+
+    Returns
+    -------
+    str
+    """
     return f"{quantity} [{pretty_unit(unit, '-')}]"
 
 
 def display(values, si_unit: str, unit: str):
-    """SI values in the display unit (e.g. rad/s to rpm)."""
+    """SI values in the display unit (e.g. rad/s to rpm).
+
+    Parameters
+    ----------
+    values : array_like
+        Values in ``si_unit``.
+    si_unit : str
+        Their unit, as pint reads it (``"rad/s"``).
+    unit : str
+        The unit to show them in (``"rpm"``); equal to ``si_unit`` for no conversion.
+
+    Returns
+    -------
+    ndarray
+        The values in ``unit``, as floats.
+    """
     if si_unit == unit:
         return np.asarray(values, dtype=float)
     return np.asarray(convert(np.asarray(values, dtype=float), si_unit, unit), dtype=float)
@@ -134,7 +161,8 @@ def response_figure(panels, time_unit: str = "ms", figsize=None, title: str | No
         Size [in]; default 5.6 in wide (538 px at 96 dpi, beside the slider column).
     title : str, optional
     dpi : float, optional
-        Dots per inch; with 96 a point of text is a CSS pixel and a third.
+        Resolution [dpi] (dots per inch); with 96 a point of text is a CSS pixel and a third.
+        Default: matplotlib's for a pyplot figure, 96 for a bare one.
     legends : bool
         A legend in each panel with more than one named trace.
     pyplot : bool
@@ -214,6 +242,26 @@ def update_figure(res, panels, axes, lines, time_unit: str = "ms", autoscale: bo
     """Put the signals of ``res`` into the lines; return the limit violations.
 
     With ``autoscale=False`` the limits are left to the caller (see :func:`settle_limits`).
+
+    Parameters
+    ----------
+    res : SimResult
+        The run: ``res.t`` [s] and ``res[signal]`` in SI.
+    panels : list of Panel
+        The panels the figure was drawn for (the same list as for :func:`response_figure`).
+    axes : sequence of matplotlib Axes
+        The full run's axes, one per panel, as :func:`response_figure` returns them.
+    lines : dict
+        The lines of :func:`response_figure` (the zoom's included).
+    time_unit : str
+        Unit of the time axis (the figure's).
+    autoscale : bool
+        Rescale every axes to its data (the zoom's value axes too).
+
+    Returns
+    -------
+    list of str
+        One entry per trace and limit it crossed, e.g. ``"Current above 500 % rated current"``.
     """
     t = display(res.t, "s", time_unit)
     violations = []

@@ -97,6 +97,28 @@ def cascade_run(params, i_max: float, a: float, t_sigma: float, base=None, dt: f
     :func:`tightening.clamping_cascade`, whose program and joint (the report's,
     without thread friction) are used again; ``dt`` [s] is the output grid
     (peaks and events do not depend on it).
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters.
+    i_max : float
+        Current limit of the cascade [A].
+    a : float
+        The symmetrical optimum's ratio ``a`` [-].
+    t_sigma : float
+        Sum of the small delays T_σ [s] (SI; the view's slider is in µs).
+    base : TighteningResult, optional
+        A run of :func:`tightening.clamping_cascade` (default: computed here, with ``dt``).
+    dt : float
+        Output grid [s].
+
+    Returns
+    -------
+    res : TighteningResult
+    metrics : dict
+        SI; besides the peak current and voltage: ``stop_time`` [s], ``final_torque`` and
+        ``peak_torque`` [N m], ``peak_speed_out`` [rad/s] and ``crossover`` = 1/(a T_sub) [rad/s].
     """
     from ..models import tightening
 
@@ -183,6 +205,18 @@ def current_slider(rated_current: float, value: float) -> Slider:
     7.45 A), so every grid value is exact in binary and the browser, which
     snaps a value onto the grid, sends back the value it was given.  The
     range's ends and ``value`` are put on that grid.
+
+    Parameters
+    ----------
+    rated_current : float
+        The motor's rated current I_N [A]; positive and finite, else ``ValueError``.
+    value : float
+        Starting value [A]; put on the grid and clipped into the range.
+
+    Returns
+    -------
+    Slider
+        Named ``i_max``, in A.
     """
     if not (math.isfinite(rated_current) and rated_current > 0):
         raise ValueError(f"rated current must be a positive number of amperes, got {rated_current!r}")
@@ -198,6 +232,18 @@ def cascade_view(params, dt: float = 4e-3) -> TighteningPanel:
     ``I_max`` starts at the report's limit (500 % of the rated current, on the
     slider's grid: see :func:`current_slider`), ``a`` and ``T_sigma`` at
     ``data/drive.yaml``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters.
+    dt : float
+        Output grid of every run [s] (peaks and events do not depend on it).
+
+    Returns
+    -------
+    TighteningPanel
+        Sliders ``i_max`` [A], ``a`` [-] and ``t_sigma_us`` [µs] (shown in µs, passed on in s).
     """
     from ..models import cascade, tightening
     from ..studies import tasks as T
@@ -238,6 +284,16 @@ def target_slider_max(params) -> float:
     (``n k_M I_max``, :func:`cascade.torque_at_current`) rounded up to 5 N m
     when that is more, so that a student can always try a target the current
     limit cannot give.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (motor, drivetrain, drive).
+
+    Returns
+    -------
+    float
+        The slider's upper end [N m], a multiple of 5 N m.
     """
     from ..models import cascade
 
@@ -253,6 +309,30 @@ def program_run(params, final_speed_rpm: float, snug_torque: float, target_torqu
     torque [N m], the overshoot [%], the final angle [deg] and the peak
     reaction torque at the handle [N m].  ``joint`` is a name of
     ``data/joints.yaml`` (its rate follows the target) or a Joint.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters.
+    final_speed_rpm : float
+        Speed of the final step at the output [rpm] (the slider's unit; converted to rad/s here).
+    snug_torque : float
+        Snug torque of the first step [N m].
+    target_torque : float
+        Target torque of the final step [N m].
+    joint : str or Joint
+        ``"hard"``, ``"soft"``, ``"m8"`` or a :class:`Joint`.
+    prog : Program or path, optional
+        The program (default: :func:`tightening.tighten`'s, ``data/programs/two_step.yaml``).
+    dt : float
+        Output grid [s] (events and peaks do not depend on it).
+
+    Returns
+    -------
+    res : TighteningResult
+    metrics : dict
+        The peak current [A] (from the samples) and voltage [V], ``final_torque``,
+        ``peak_torque`` and ``handle_peak`` [N m], ``overshoot_pct`` [%] and ``final_angle_deg`` [deg].
     """
     from ..models import tightening
 
@@ -268,7 +348,25 @@ def program_run(params, final_speed_rpm: float, snug_torque: float, target_torqu
 
 
 def shade_steps(ax, steps, time_unit: str = "s", alpha: float = 1.0, labels: bool = False):
-    """Shade each step's time span on ``ax``; return the patches (x in data, y over the axes)."""
+    """Shade each step's time span on ``ax``; return the patches (x in data, y over the axes).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Axes with a time x-axis in ``time_unit``.
+    steps : sequence of dict
+        Each with ``t_start`` and ``t_end`` [s] and ``name``; coloured from :data:`STEP_COLORS` in turn.
+    time_unit : str
+        Unit of the axes' time axis.
+    alpha : float
+        Opacity of the shading [-].
+    labels : bool
+        Label each patch with its step's name (for a legend).
+
+    Returns
+    -------
+    list of matplotlib.patches.Rectangle
+    """
     from matplotlib.patches import Rectangle
 
     patches = []
@@ -287,6 +385,19 @@ def program_view(params, dt: float = 2e-3) -> TighteningPanel:
 
     Three panels, as notebook 09's (the current is notebook 13's subject): the torque with the
     target, the output speed and the reaction torque at the handle.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters.
+    dt : float
+        Output grid of every run [s].
+
+    Returns
+    -------
+    TighteningPanel
+        Sliders ``final_speed`` [rpm, output], ``snug_torque`` and ``target_torque`` [N m];
+        the choice ``joint``.
     """
     from ..models import program as P
 
@@ -322,6 +433,15 @@ def signature_figure(results, titles=None, angle_unit: str = "deg", time_unit: s
     results : list of TighteningResult
         One column each (hard, soft ...).
     titles : list of str, optional
+    angle_unit : str
+        Unit of the angle axis (the angle is in rad, converted for display).
+    time_unit : str
+        Unit of the time axis.
+
+    Returns
+    -------
+    fig, axes
+        ``axes[0, j]`` torque against time, ``axes[1, j]`` torque against the angle from snug.
     """
     import matplotlib.pyplot as plt
 
@@ -368,6 +488,12 @@ def overshoot_figure(speeds_rpm, curves, target: float, band: float = 0.02):
         ``joint name -> {"peak": [...], "closed": [...], "closed_no_delay": [...]}`` [N m].
     target : float
         The target torque [N m]; the band ``(1 + band) target`` is drawn.
+    band : float
+        Allowed overshoot over the target [-] (0.02: 2 %), drawn as the limit of the right panel.
+
+    Returns
+    -------
+    fig, ax
     """
     import matplotlib.pyplot as plt
 
@@ -436,6 +562,18 @@ def operator_figure(speeds_rpm, curves):
 
     ``curves``: ``joint name -> {"torque": peak reaction torque at the handle [N m],
     "angle": peak handle rotation [rad]}``.
+
+    Parameters
+    ----------
+    speeds_rpm : array
+        Final speeds [rpm at the output].
+    curves : dict
+        ``joint name -> {"torque": [...] [N m], "angle": [...] [rad]}``, one value per speed
+        (the angle is shown in degrees).
+
+    Returns
+    -------
+    fig, ax
     """
     import matplotlib.pyplot as plt
 

@@ -229,6 +229,20 @@ def mask_handles(m, only_present: bool = True, short: bool = False):
 
     A mask on nearly every cell is not hatched (it would hide the colours); its entry
     says so, without a hatch.
+
+    Parameters
+    ----------
+    m : dict
+        A map from :func:`speed_pi_map` or :func:`clamping_map`.
+    only_present : bool
+        Leave out the masks that mark no cell.
+    short : bool
+        The short legend texts (for a map in a caller's axes).
+
+    Returns
+    -------
+    list of matplotlib.patches.Patch
+        One per mask, then the grey of the cells without a value.
     """
     from matplotlib.patches import Patch
 

@@ -171,12 +171,30 @@ class SliderPanel(LivePanel):
         return None if self.last is None else self.last[0]
 
     def line_data(self, panel: int = 0, trace: int = 0):
-        """``(x, y)`` arrays currently drawn by one line (for tests)."""
+        """``(x, y)`` arrays currently drawn by one line (for tests).
+
+        Parameters
+        ----------
+        panel : int
+            Index of the panel (the axes), from the top.
+        trace : int
+            Index of the trace within that panel.
+
+        Returns
+        -------
+        x, y : ndarray
+            Time [``time_unit``] and the signal in the panel's display unit.
+        """
         line = self.lines[(panel, trace)]
         return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
 
     def static_figure(self, values: dict | None = None):
         """A bare figure of the panel at ``values`` (default: the defaults), with legends.
+
+        Parameters
+        ----------
+        values : dict, optional
+            Control values in the units the controls show; those not given keep their defaults.
 
         Returns
         -------
@@ -189,7 +207,20 @@ class SliderPanel(LivePanel):
 
 # -- the four views the notebooks use -----------------------------------------
 def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
-    """Notebook 03: PI speed control of the motor; sliders P, I, reference."""
+    """Notebook 03: PI speed control of the motor; sliders P, I, reference.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (uses ``tasks['speed_pi']`` for the sliders' defaults).
+    n_samples : int
+        Samples of each simulation's output.
+
+    Returns
+    -------
+    SliderPanel
+        Sliders ``kp`` [V·s/rad], ``ki`` [V/rad] and ``reference`` [rad/s], SI.
+    """
     from ..studies import tasks as T
 
     task = params.tasks["speed_pi"]
@@ -222,7 +253,20 @@ def speed_pi_view(params, n_samples: int = 600) -> SliderPanel:
 
 
 def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
-    """Notebook 07: PI on the motor-side speed following the rundown profile."""
+    """Notebook 07: PI on the motor-side speed following the rundown profile.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (uses ``tasks['rundown_pi']`` for the sliders' defaults).
+    n_samples : int
+        Samples of each simulation's output.
+
+    Returns
+    -------
+    SliderPanel
+        Sliders ``kp`` [V·s/rad] and ``ki`` [V/rad], SI.
+    """
     from ..studies import tasks as T
 
     task = params.tasks["rundown_pi"]
@@ -243,7 +287,23 @@ def rundown_pi_view(params, n_samples: int = 800) -> SliderPanel:
 
 
 def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
-    """Notebook 09: hold 3 rad/s until the output torque reaches the target."""
+    """Notebook 09: hold 3 rad/s until the output torque reaches the target.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (uses ``tasks['clamping_control']``: the reference, the target
+        and the sliders' defaults).
+    n_samples : int
+        Samples of each simulation's output.
+    mu : float
+        Thread friction coefficient of the screw [-], fixed for the view.
+
+    Returns
+    -------
+    SliderPanel
+        Sliders ``kp`` [V·s/rad], ``ki`` [V/rad] and the prefilter gain ``kpf`` [-], SI.
+    """
     from ..studies import tasks as T
 
     task = params.tasks["clamping_control"]
@@ -269,7 +329,20 @@ def clamping_view(params, n_samples: int = 600, mu: float = 0.0) -> SliderPanel:
 
 
 def stress_view(params, n_samples: int = 600) -> SliderPanel:
-    """Notebook 10: thread friction and aim torque against the screw's yield."""
+    """Notebook 10: thread friction and aim torque against the screw's yield.
+
+    Parameters
+    ----------
+    params : Parameters
+        The workbook's parameters (the screw, and ``tasks['stress_friction']`` for the aim torque's default).
+    n_samples : int
+        Samples of each simulation's output.
+
+    Returns
+    -------
+    SliderPanel
+        Sliders ``mu`` [-] and ``target`` [N m], SI; the stress is shown in MPa.
+    """
     from ..models import screw as S
     from ..studies import tasks as T
 
