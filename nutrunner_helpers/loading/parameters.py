@@ -983,9 +983,19 @@ def load_values(fname: str, data_dir: Path | str | None = None) -> ValuesFile:
     return out
 
 
+#: Values of ``drive.yaml``'s ``digital`` section that count something: whole numbers.
+WHOLE_DRIVE_VALUES = ("current_samples_per_period", "speed_divider", "computation_delay_periods",
+                      "encoder_counts", "current_adc_bits")
+
+
 def _values_file(f: _File, fname: str) -> ValuesFile:
     """A checked plain data file ``fname`` (of :data:`schema.VALUE_FILES`) in SI, with its notes."""
     values = {sec: MappingProxyType(_values(f, sec, spec)) for sec, spec in QUANTITIES[fname].items()}
+    if fname == "drive.yaml":
+        for key in WHOLE_DRIVE_VALUES:
+            v = values["digital"][key]
+            _require(float(v).is_integer(), f"{f.name}: digital.{key}: {v:g} must be a whole number (it counts"
+                                            " periods, counts or bits)")
     notes = {sec: MappingProxyType({q.attr: (getattr(getattr(f.model, sec), k).note or "")
                                     for k, q in spec.items()})
              for sec, spec in QUANTITIES[fname].items()}

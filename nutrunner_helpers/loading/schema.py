@@ -525,6 +525,13 @@ QUANTITIES: dict[str, dict[str, dict[str, Quantity]]] = {
         "small_delay_periods": _pos("small_delay_periods", "", hi=100.0),
         "symmetrical_optimum_a": _pos("a", "", lo=1.0, hi=10.0),
         "peak_current_ratio": _pos("peak_current_ratio", "", hi=100.0),
+    }, "digital": {
+        "current_samples_per_period": _pos("current_samples_per_period", "", lo=1.0, lo_closed=True, hi=16.0),
+        "speed_divider": _pos("speed_divider", "", lo=1.0, lo_closed=True, hi=1000.0),
+        "computation_delay_periods": _zero_ok("computation_delay_periods", "", hi=1.0),
+        "encoder_counts": _pos("encoder_counts", "", lo=4.0, lo_closed=True, hi=1e6),
+        "current_adc_bits": _pos("current_adc_bits", "", lo=4.0, lo_closed=True, hi=24.0),
+        "current_adc_full_scale": _pos("current_adc_full_scale", "", lo=1.0, lo_closed=True, hi=100.0),
     }},
     "operator.yaml": {"values": {
         "battery_mass": _pos("battery_mass", "kg"),

@@ -40,8 +40,9 @@ slides on the surface with the linear dynamics ``(I - b r / (r b)) M_A``
 its own mode (:class:`Sliding`), not a chatter.
 
 The chattering guards (*Zeno*, *rate*, *cap*, :data:`GUARDS`) stay as a
-safety net, judged from the simulated events alone; no physical case of the
-workbook trips them.  The only clock is ``WALL_LIMIT``: it raises
+safety net, judged from the simulated switching events alone (a clock
+event is scheduled, not a switch: a sampled drive's 20 kHz clock is not
+counted); no physical case of the workbook trips them.  The only clock is ``WALL_LIMIT``: it raises
 :class:`SimulationError` and never changes a result.
 
 ``method="Radau"`` (or another implicit ``solve_ivp`` method) replaces the
@@ -323,8 +324,11 @@ def rows_of(system, mode) -> dict:
 
 
 # -- choosing the mode at an event ---------------------------------------------------------------
-def _settle(view, mode, t, z, events, t_end, came_from=None):
+def _settle(view, mode, t, z, events, t_end, came_from=None, switches=None):
     """Fire every event that the dynamics of the entered mode fires at once.
+
+    ``switches``: the run's switching events (every event but the clock's), which the
+    chattering guards judge; the events fired here are appended to it and to ``events``.
 
     ``came_from``: ``(mode, event)`` the run was in before the event that
     entered ``mode``.  When the entered mode sends the state straight back
@@ -353,6 +357,8 @@ def _settle(view, mode, t, z, events, t_end, came_from=None):
             return mode, floors, False, None
         new, stop = view.apply(fire, t, z, mode)
         events.append((float(t), fire, new))
+        if switches is not None:
+            switches.append(events[-1])
         if stop:
             return new, {}, True, None
         if (len(trail) >= 2 and new != mode and new == trail[-2] and through[-1] is not None
@@ -364,11 +370,13 @@ def _settle(view, mode, t, z, events, t_end, came_from=None):
                     return new, {}, False, (f"chattering: the modes {new} and {mode} send the state back and "
                                             f"forth across one surface at t = {t:.9g} s, and cannot slide on it")
                 events.append((float(t), "slide", s))
+                if switches is not None:
+                    switches.append(events[-1])
                 new = s
         trail.append(new)
         through.append(fire)
         mode = new
-        status = guard(events, t_end)
+        status = guard(events if switches is None else switches, t_end)
         if status is not None:
             return mode, {}, False, status
 
@@ -386,15 +394,18 @@ def _piece(M, z0, t0, t1, h, phis: dict):
 
     k0 = math.floor(t0 / h * (1 + 1e-12)) + 1
     k1 = math.ceil(t1 / h * (1 - 1e-12)) - 1
-    inner = h * np.arange(k0, k1 + 1) if k1 >= k0 else np.empty(0)
+    if k1 < k0:                 # one step (a sampled controller's period on its own grid)
+        Z = np.empty((z0.shape[0], 2))
+        Z[:, 0] = z0
+        Z[:, 1] = step(t1 - t0) @ z0
+        Z[-2] = (t0, t1)
+        return np.array([t0, t1]), Z
+    inner = h * np.arange(k0, k1 + 1)
     times = np.concatenate([[t0], inner, [t1]])
-    if inner.size == 0:
-        Z = np.column_stack([z0, step(t1 - t0) @ z0])
-    else:
-        z_first = step(inner[0] - t0) @ z0
-        Z_in = _pw.powers(Phi, z_first, inner.size - 1)
-        z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
-        Z = np.column_stack([z0, Z_in, z_last])
+    z_first = step(inner[0] - t0) @ z0
+    Z_in = _pw.powers(Phi, z_first, inner.size - 1)
+    z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
+    Z = np.column_stack([z0, Z_in, z_last])
     Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift)
     return times, Z
 
@@ -538,11 +549,13 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
     z = np.asarray(z0, dtype=float).copy()
     t0 = float(z[-2])
     pieces, events = [], []
+    switches = []           # the events the chattering guards judge: all but the clock's (a sampled
+                            # drive's 20 kHz clock is no chattering)
     status = "horizon"
     wall0 = _time.perf_counter()
     phis = {}
     start = mode
-    mode, floors, stop, status_g = _settle(view, mode, t0, z, events, t_end)
+    mode, floors, stop, status_g = _settle(view, mode, t0, z, events, t_end, switches=switches)
     if stop or status_g is not None:            # done at the start: one sample, the initial state
         m0 = mode if not stop else start
         return [Piece(view.matrix(m0), np.array([t0]), z[:, None].copy(), m0)], events, \
@@ -563,7 +576,27 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             z, t0 = z1, t1
             entered = True                      # the clock event at t1 (if any) is found at once
             continue
-        if method == "exact":
+        if method == "exact" and evs and all(e.clock for e in evs):
+            # only clock events (a sampled controller's period): the mode runs to the next one, no search
+            t_p = min(float(-e.row[-1] / e.row[-2]) for e in evs)
+            t1 = min(t_p, t_end)
+            with np.errstate(over="ignore", invalid="ignore"):
+                tgrid, Z = _piece(M, z, t0, t1, h, phis)
+            if not np.abs(Z[:-2]).max() < 1e12:            # NaN compares False too
+                finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:-2]), axis=0) < 1e12)
+                K = max(1, int(np.argmin(finite)) - 1)
+                _add(pieces, Piece(M, tgrid[: K + 1], Z[:, : K + 1], mode), entered)
+                status = "unstable"
+                break
+            _add(pieces, Piece(M, tgrid, Z, mode), entered)
+            entered = False
+            if t1 < t_p:
+                z, t0 = Z[:, -1], t1
+                continue
+            te, name = t_p, next(e.name for e in evs if float(-e.row[-1] / e.row[-2]) == t_p)
+            ze = Z[:, -1].copy()
+            ze[-2] = te
+        elif method == "exact":
             t1 = min(h * (math.floor(t0 / h * (1 + 1e-12)) + window), t_end)    # on the output grid
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
@@ -603,17 +636,21 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 z, t0 = ze, te
                 continue
         before = mode
+        clock = any(e.clock and e.name == name for e in evs)
         mode, stop = view.apply(name, float(te), ze, mode)
         events.append((float(te), name, mode))
+        if not clock:
+            switches.append(events[-1])
         z, t0 = ze, float(te)
         if stop:
             status = "stopped"
             break
-        g = guard(events, t_end)
+        g = guard(switches, t_end)
         if g is not None:
             status = g
             break
-        mode, floors, stop, g = _settle(view, mode, t0, z, events, t_end, came_from=(before, name))
+        mode, floors, stop, g = _settle(view, mode, t0, z, events, t_end, came_from=(before, name),
+                                        switches=switches)
         if stop:
             status = "stopped"
             break

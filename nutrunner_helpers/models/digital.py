@@ -1,0 +1,578 @@
+"""The digital drive: the cascade of notebook 13 sampled, held, delayed and quantised (notebook 19).
+
+The controller
+--------------
+* **current PI** every ``T_c = 1/(f_S m)`` (``m`` samples per PWM period, ``data/drive.yaml``),
+  on the current the ADC reads, with the back-EMF fed forward from the measured speed;
+* **speed PI** every ``T_w = N T_c`` (``N``: the speed divider), on the speed the encoder gives:
+  the difference of two counts over ``T_w`` (the mean speed over the period);
+* **discretisation**: each PI ``K_p + K_i/s`` by python-control's
+  ``sample_system(..., method="zoh")``, which for a PI is the forward-rectangle integral
+  ``x_{k+1} = x_k + K_i T e_k``, ``u_k = K_p e_k + x_k`` (:func:`pi_discrete` builds it, a test holds
+  the implementation to it); back-calculation anti-windup in the same form,
+  ``x_{k+1} += T (u_sat - u)/T_t`` with ``T_t`` the PI's integral time;
+* **zero-order hold**: each output is held over its period (the voltage: the PWM's mean over the period);
+* **computation delay** ``d`` periods (0 or 1): an output computed from the samples at ``t_k``
+  acts from ``t_{k+d}``;
+* **quantisers**: the encoder counts ``floor(phi N_enc/2 pi)``; the ADC rounds to its LSB
+  ``2 I_FS/2^b`` and clips to its codes.
+
+The plant between samples
+-------------------------
+The rigid drivetrain seen from the motor (notebook 13's ``J_eq = J_1 + J_2/n^2``) and, for a
+tightening, a joint of rate ``k`` at the output from ``phi = 0`` on::
+
+    phi'  = omega
+    J_eq omega' = k_M i - C_v omega - k phi/n^2
+    L i'  = u_h - R i - k_E omega
+
+Between two samples the input ``u_h`` is held, so the loop is linear: :class:`SampledDrive` is a
+system of the one exact engine (:mod:`~nutrunner_helpers.solver.hybrid`) whose sample instants
+are clock events; the controller, the quantisers and the shut-off act in its ``apply`` at
+those instants.  Every controller state sits in the augmented state ``z`` as a constant between
+samples, so the engine's ``method="Radau"`` path integrates the same held input.
+
+The other routes
+----------------
+:func:`lifted_loop` assembles the same controller, unquantised and unsaturated, as matrices
+on python-control's zoh-discretised plant, lifted to the speed loop's period (a linear
+discrete system for ``control.forced_response``); :func:`current_open_loop` and
+:func:`speed_open_loop` give the sampled loops' open-loop transfer functions for
+``control.stability_margins``; :func:`phase_lost_rule` is the rule of thumb.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+
+from ..loading.parameters import Parameters
+from ..solver import hybrid
+from .cascade import CascadeTuning, tuning as cascade_tuning
+
+__all__ = ["DigitalSettings", "settings", "speed_tuning", "SampledDrive", "Mode", "simulate_drive",
+           "encoder_angle", "adc_current", "pi_discrete", "lifted_loop", "current_open_loop",
+           "speed_open_loop", "continuous_margins", "phase_lost_rule", "speed_lag_sum", "STATES"]
+
+#: Order of the state ``x``: the plant, then the controller's memory (constant between samples).
+STATES = ("phi", "omega", "i", "u_h", "u_next", "x_i", "x_w", "iref_h", "iref_next", "phi_prev", "w_meas")
+_I = {name: k for k, name in enumerate(STATES)}
+NX = len(STATES)
+IT, I1 = NX, NX + 1
+N = NX + 2
+
+
+@dataclass(frozen=True)
+class DigitalSettings:
+    """The sampled controller's timing and resolution, in SI.
+
+    Attributes
+    ----------
+    t_current : float
+        Current PI period ``T_c`` [s].
+    divider : int
+        The speed PI runs every ``divider`` current periods: ``T_w = divider T_c``.
+    delay : int
+        Computation delay in periods of each loop (0 or 1).
+    counts : int or None
+        Encoder counts per motor revolution (None: an ideal angle sensor).
+    adc_bits : int or None
+        Current ADC resolution (None: an ideal current sensor).
+    adc_full_scale : float
+        The ADC reads ``-I_FS .. +I_FS`` [A].
+    """
+
+    t_current: float
+    divider: int
+    delay: int
+    counts: int | None
+    adc_bits: int | None
+    adc_full_scale: float
+
+    @property
+    def t_speed(self) -> float:
+        """Speed PI period ``T_w = N T_c`` [s]."""
+        return self.divider * self.t_current
+
+    @property
+    def lsb(self) -> float:
+        """One ADC step [A] (``inf`` for an ideal sensor: no step)."""
+        return math.inf if self.adc_bits is None else 2.0 * self.adc_full_scale / 2 ** self.adc_bits
+
+    @property
+    def count_angle(self) -> float:
+        """One encoder count [rad] (``0`` for an ideal sensor)."""
+        return 0.0 if self.counts is None else 2.0 * math.pi / self.counts
+
+
+def settings(params: Parameters, f_current: float | None = None, divider: int | None = None,
+             delay: int | None = None, counts: int | None = None, adc_bits: int | None = None,
+             ideal: bool = False) -> DigitalSettings:
+    """The drive's sampling and resolution from ``data/drive.yaml``, any of them overridden.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (``params.drive``: sections ``values`` and ``digital``).
+    f_current : float, optional
+        Current PI rate [Hz] (default: the PWM frequency times its samples per period).
+    divider : int, optional
+        Current periods per speed period.
+    delay : int, optional
+        Computation delay in periods, 0 or 1.
+    counts : int, optional
+        Encoder counts per revolution.
+    adc_bits : int, optional
+        Current ADC bits.
+    ideal : bool
+        Ideal sensors (no quantisation); ``counts`` and ``adc_bits`` are then ignored.
+
+    Returns
+    -------
+    DigitalSettings
+    """
+    v, g = params.drive.section("values"), params.drive.section("digital")
+    f_c = v["f_switch"] * g["current_samples_per_period"] if f_current is None else float(f_current)
+    if not (f_c > 0 and math.isfinite(f_c)):
+        raise ValueError(f"digital drive: the current loop's rate must be a positive frequency, got {f_current!r} Hz")
+    div = int(g["speed_divider"]) if divider is None else divider
+    d = int(g["computation_delay_periods"]) if delay is None else delay
+    cnt = int(g["encoder_counts"]) if counts is None else counts
+    bits = int(g["current_adc_bits"]) if adc_bits is None else adc_bits
+    for name, value, lo in (("speed divider", div, 1), ("encoder counts", cnt, 4), ("ADC bits", bits, 2)):
+        if isinstance(value, bool) or float(value) != int(value) or int(value) < lo:
+            raise ValueError(f"digital drive: the {name} must be a whole number of at least {lo}, got {value!r}")
+    if d not in (0, 1):
+        raise ValueError(f"digital drive: the computation delay is 0 or 1 period, got {delay!r}")
+    i_max = v["peak_current_ratio"] * params.motor.I_N
+    return DigitalSettings(t_current=1.0 / f_c, divider=int(div), delay=int(d),
+                           counts=None if ideal else int(cnt), adc_bits=None if ideal else int(bits),
+                           adc_full_scale=g["current_adc_full_scale"] * i_max)
+
+
+def speed_lag_sum(tun: CascadeTuning, params: Parameters, s: DigitalSettings) -> float:
+    """The speed loop's small lags, summed [s]: the closed current loop and every sampling delay.
+
+    ``L/k_p,i`` (the closed continuous current loop, ``1/(1 + s L/k_p,i)``), plus the current
+    loop's hold and delay ``(1/2 + d) T_c``, plus the speed loop's hold, delay and the encoder's
+    mean over a period ``(1/2 + d + 1/2) T_w``.
+
+    Parameters
+    ----------
+    tun : CascadeTuning
+        Notebook 13's tuning (its current PI is kept).
+    params : Parameters
+        The loaded parameters (the motor's ``L``).
+    s : DigitalSettings
+        The sampling.
+    """
+    return params.motor.L / tun.kp_i + (0.5 + s.delay) * s.t_current + (1.0 + s.delay) * s.t_speed
+
+
+def speed_tuning(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None) -> CascadeTuning:
+    """Notebook 13's cascade with the speed PI tuned again for the sampled loop.
+
+    The current PI stays (modulus optimum on ``T_sigma`` of ``data/drive.yaml``); the speed PI is
+    the symmetrical optimum on the sum of the speed loop's small lags (:func:`speed_lag_sum`)
+    instead of ``T_sub``: ``k_p,w = J_eq/(a T_sum k_M)``, ``T_i,w = a^2 T_sum``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    s : DigitalSettings
+        The sampling.
+    tun : CascadeTuning, optional
+        The continuous tuning to start from (default: :func:`cascade.tuning`).
+    """
+    tun = cascade_tuning(params) if tun is None else tun
+    t_sum = speed_lag_sum(tun, params, s)
+    return replace(tun, kp_w=tun.j_eq / (tun.a * t_sum * params.motor.kM), ti_w=tun.a ** 2 * t_sum,
+                   t_prefilter=tun.a ** 2 * t_sum)
+
+
+def encoder_angle(phi: float, s: DigitalSettings) -> float:
+    """The angle [rad] an incremental encoder reports for the true angle ``phi`` [rad]: whole counts."""
+    if s.counts is None:
+        return float(phi)
+    return math.floor(phi / s.count_angle + 1e-12) * s.count_angle
+
+
+def adc_current(i: float, s: DigitalSettings) -> float:
+    """The current [A] the ADC reports for the true current ``i`` [A]: rounded to its LSB, clipped to its codes."""
+    if s.adc_bits is None:
+        return float(i)
+    half = 2 ** (s.adc_bits - 1)
+    code = min(max(round(i / s.lsb), -half), half - 1)
+    return code * s.lsb
+
+
+class Mode(NamedTuple):
+    """``k``: the index of the next sample (at ``k T_c``); ``phase``: ``"run"`` or ``"off"`` (shut off)."""
+
+    k: int
+    phase: str
+
+
+def _e(name: str) -> np.ndarray:
+    r = np.zeros(N)
+    r[_I[name] if name in _I else {"t": IT, "one": I1}[name]] = 1.0
+    return r
+
+
+class SampledDrive:
+    """The sampled cascade on the rigid drivetrain, a system of the exact engine (module docstring).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        The gains and limits (:func:`speed_tuning`).
+    s : DigitalSettings
+        The sampling and the quantisers.
+    speed : float
+        Motor-speed reference [rad/s], a step at ``t = 0``.
+    joint_rate : float
+        The joint's rate at the output [N m/rad] from ``phi = 0`` on (0: no joint).
+    target : float, optional
+        Shut off when a torque sample (taken with the speed PI) reaches it [N m]; then the
+        current reference is 0 and the run stops when the rotor stops (the torque's peak).
+    saturate : bool
+        Limit the current reference to ``+-I_max`` and the voltage to ``+-U`` (False: the linear loop).
+    """
+
+    kind = "sampled drive"
+
+    def __init__(self, params: Parameters, tun: CascadeTuning, s: DigitalSettings, speed: float,
+                 joint_rate: float = 0.0, target: float | None = None, saturate: bool = True):
+        self.params, self.tun, self.s = params, tun, s
+        self.speed, self.k, self.target, self.saturate = float(speed), float(joint_rate), target, saturate
+        self.state_names, self.nx, self.x0 = STATES, NX, None
+        m, n = params.motor, tun.n
+        M = np.zeros((N, N))
+        M[_I["phi"]] = _e("omega")
+        M[_I["omega"]] = (m.kM * _e("i") - m.Cv * _e("omega") - self.k / n ** 2 * _e("phi")) / tun.j_eq
+        M[_I["i"]] = (_e("u_h") - m.R * _e("i") - m.kE * _e("omega")) / m.L
+        M[IT] = _e("one")
+        M.setflags(write=False)
+        self.M = M
+        self.t_release = None
+        self.t_detect = None
+        self._rows = {
+            "time": _e("t"), "angle_motor": _e("phi"), "speed_motor": _e("omega"), "current": _e("i"),
+            "voltage": _e("u_h"), "current_reference": _e("iref_h"), "speed_measured": _e("w_meas"),
+            "integral_current": _e("x_i"), "integral_speed": _e("x_w"),
+            "torque_joint": self.k / n * _e("phi"), "speed_out": _e("omega") / n,
+            "speed_error": self.speed * _e("one") - _e("omega"),
+            "angle_error": self.speed * _e("t") - _e("phi"),
+        }
+
+    # -- the engine's protocol ---------------------------------------------------------------
+    def matrix(self, mode: Mode) -> np.ndarray:
+        return self.M
+
+    def events(self, mode: Mode) -> list:
+        row = np.zeros(N)
+        row[IT], row[I1] = 1.0, -mode.k * self.s.t_current
+        evs = [hybrid.Event("sample", row, +1, clock=True)]
+        if mode.phase == "off":
+            evs.append(hybrid.Event("rotor_stops", _e("omega"), -1))
+        return evs
+
+    def signal_rows(self, mode: Mode) -> dict:
+        return self._rows
+
+    def reference_matrix(self) -> np.ndarray:
+        return self.M
+
+    def describe(self) -> str:
+        s = self.s
+        return (f"sampled drive (T_c = {1e6 * s.t_current:.4g} us, T_w = {1e6 * s.t_speed:.4g} us, delay {s.delay}, "
+                f"{s.counts or 'ideal'} counts, {s.adc_bits or 'ideal'} bits)")
+
+    def apply(self, name: str, t: float, z: np.ndarray, mode: Mode):
+        """At a sample: measure, update the PIs (speed first when it is due), hold the outputs."""
+        if name == "rotor_stops":
+            return mode, True
+        s, tun, c = self.s, self.tun, _I
+        d = s.delay
+        if mode.k % s.divider == 0:                           # the speed loop's sample
+            phi_m = encoder_angle(z[c["phi"]], s)
+            w_m = (phi_m - z[c["phi_prev"]]) / s.t_speed
+            z[c["phi_prev"]], z[c["w_meas"]] = phi_m, w_m
+            if mode.phase == "run" and self.target is not None and self.t_detect is None \
+                    and self.k / tun.n * z[c["phi"]] >= self.target:
+                self.t_detect = t                            # the torque sample reaches the target
+                mode = mode._replace(phase="off")
+            if mode.phase == "off":
+                iref = 0.0
+                z[c["x_w"]] = 0.0
+            else:
+                e = self.speed - w_m
+                u = tun.kp_w * e + z[c["x_w"]]
+                iref = min(max(u, -tun.i_max), tun.i_max) if self.saturate else u
+                z[c["x_w"]] += s.t_speed * (tun.kp_w / tun.ti_w * e + (iref - u) / tun.ti_w)
+            if d:
+                z[c["iref_h"]], z[c["iref_next"]] = z[c["iref_next"]], iref
+            else:
+                z[c["iref_h"]] = iref
+            if mode.phase == "off" and self.t_release is None and (not d or z[c["iref_h"]] == 0.0):
+                self.t_release = t
+        i_m = adc_current(z[c["i"]], s)
+        e = z[c["iref_h"]] - i_m
+        u = tun.kp_i * e + z[c["x_i"]] + self.params.motor.kE * z[c["w_meas"]]
+        u_max = tun.u_max
+        u_sat = min(max(u, -u_max), u_max) if self.saturate else u
+        z[c["x_i"]] += s.t_current * (tun.kp_i / tun.ti_i * e + (u_sat - u) / tun.ti_i)
+        if d:
+            z[c["u_h"]], z[c["u_next"]] = z[c["u_next"]], u_sat
+        else:
+            z[c["u_h"]] = u_sat
+        return mode._replace(k=mode.k + 1), False
+
+    # -- a start ---------------------------------------------------------------------------
+    def initial(self, phi0: float = 0.0, omega0: float = 0.0) -> tuple[np.ndarray, Mode]:
+        """``(z0, mode)`` at ``t = 0`` after the first sample, from a steady run at ``omega0`` [rad/s] at
+        the motor angle ``phi0`` [rad] (the controller's memory consistent with it)."""
+        m, tun, c = self.params.motor, self.tun, _I
+        z = np.zeros(N)
+        z[I1] = 1.0
+        torque = self.k / tun.n * phi0
+        i0 = (torque / tun.n + m.Cv * omega0) / m.kM
+        phi_m = encoder_angle(phi0, self.s)
+        z[c["phi"]], z[c["omega"]], z[c["i"]] = phi0, omega0, i0
+        z[c["phi_prev"]] = encoder_angle(phi0 - omega0 * self.s.t_speed, self.s)
+        z[c["w_meas"]] = (phi_m - z[c["phi_prev"]]) / self.s.t_speed
+        z[c["x_w"]] = i0
+        z[c["iref_h"]] = z[c["iref_next"]] = i0
+        u0 = m.R * i0 + m.kE * omega0
+        z[c["u_h"]] = z[c["u_next"]] = u0
+        z[c["x_i"]] = u0 - m.kE * z[c["w_meas"]]
+        mode, _ = self.apply("sample", 0.0, z, Mode(0, "run"))
+        return z, mode
+
+
+def simulate_drive(drive: SampledDrive, t_end: float, phi0: float = 0.0, omega0: float = 0.0,
+                   method: str = "exact", rtol: float = 1e-10, atol: float = 1e-12) -> hybrid.SimResult:
+    """Run a :class:`SampledDrive` from ``(phi0, omega0)`` for ``t_end`` on the one engine.
+
+    Parameters
+    ----------
+    drive : SampledDrive
+        The system (it keeps its shut-off instants: build a new one per run).
+    t_end : float
+        Horizon [s].
+    phi0, omega0 : float
+        Motor angle [rad] and speed [rad/s] at ``t = 0`` (a steady run there).
+    method : str
+        ``"exact"``, or ``"Radau"`` for the engine's reference path with the same held inputs.
+    rtol, atol : float
+        Tolerances of the reference path.
+
+    Returns
+    -------
+    SimResult
+        Signals ``angle_motor``, ``speed_motor``, ``current``, ``voltage``, ``current_reference``,
+        ``speed_measured``, ``torque_joint``, ``speed_out``, ``speed_error``, ``angle_error`` ...; its
+        status is ``"stopped"`` when the rotor stopped after a shut-off.
+    """
+    if not (t_end > 0 and math.isfinite(t_end)):
+        raise ValueError(f"simulate_drive: the horizon must be a positive time, got {t_end!r} s")
+    z0, mode = drive.initial(phi0, omega0)
+    pieces, events, status = hybrid.run(drive, z0, mode, t_end, drive.s.t_current, method=method,
+                                        rtol=rtol, atol=atol, describe=drive.describe())
+    t, Z, sig = hybrid.assemble(drive, pieces)
+    return hybrid.SimResult(t=t, x=Z[:NX], signals_=sig, status=status, flags=[], events=events,
+                            method=method, stop_time=float(t[-1]), loop=drive, pieces=pieces)
+
+
+# -- the other routes: python-control ---------------------------------------------------------
+def pi_discrete(kp: float, ti: float, T: float):
+    """A PI ``k_p (1 + 1/(s T_i))`` discretised by python-control's ``sample_system`` (zoh).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain (its unit is the loop's, e.g. V/A).
+    ti : float
+        Integral time [s].
+    T : float
+        Sampling period [s].
+    """
+    import control
+
+    return control.sample_system(control.tf([kp * ti, kp], [ti, 0.0]), T, method="zoh")
+
+
+def _plant_ss(params: Parameters, tun: CascadeTuning, joint_rate: float = 0.0):
+    import control
+
+    m, n = params.motor, tun.n
+    A = np.array([[0.0, 1.0, 0.0],
+                  [-joint_rate / n ** 2 / tun.j_eq, -m.Cv / tun.j_eq, m.kM / tun.j_eq],
+                  [0.0, -m.kE / m.L, -m.R / m.L]])
+    B = np.array([[0.0], [0.0], [1.0 / m.L]])
+    return control.ss(A, B, np.eye(3), np.zeros((3, 1)))
+
+
+def lifted_loop(params: Parameters, tun: CascadeTuning, s: DigitalSettings, joint_rate: float = 0.0,
+                open_at: str | None = None):
+    """The sampled cascade without quantisers or limits, as a linear discrete system at ``T_w``.
+
+    The plant is python-control's ``sample_system(..., "zoh")`` at ``T_c``; the controller's
+    difference equations (the module docstring) are matrices over the state ``x = STATES``;
+    one speed period is the speed update followed by ``N`` current updates and plant steps
+    (lifting).  The state is the one just before a speed sample.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        Gains (the limits are not applied).
+    s : DigitalSettings
+        The sampling (its quantisers are ignored).
+    joint_rate : float
+        Joint rate at the output [N m/rad].
+    open_at : str, optional
+        ``"speed"``: break the loop at the speed PI's output (input: the current reference the
+        speed PI would give, output: the one it gives), for the margins; default the closed loop
+        with input the speed reference [rad/s] and the plant's states as outputs.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete, ``dt = T_w``.
+    """
+    import control
+
+    Pd = control.sample_system(_plant_ss(params, tun, joint_rate), s.t_current, method="zoh")
+    m, d = params.motor, s.delay
+    nz = NX + 2                                      # x, the reference r and the broken loop's input v
+    ir, iv = NX, NX + 1
+
+    def e(name):
+        r = np.zeros(nz)
+        r[_I[name] if name in _I else {"r": ir, "v": iv}[name]] = 1.0
+        return r
+
+    def update(rows):
+        U = np.eye(nz)
+        for name, row in rows.items():
+            U[_I[name]] = row
+        return U
+
+    # the speed sample (the angle is measured; mean speed over the period)
+    w_m = (e("phi") - e("phi_prev")) / s.t_speed
+    err = e("r") - w_m
+    u_w = tun.kp_w * err + e("x_w")
+    iref = e("v") if open_at == "speed" else u_w
+    S = update({"phi_prev": e("phi"), "w_meas": w_m, "x_w": e("x_w") + s.t_speed * tun.kp_w / tun.ti_w * err,
+                **({"iref_h": e("iref_next"), "iref_next": iref} if d else {"iref_h": iref})})
+    # one current sample, then the plant over T_c with the held voltage
+    e_i = e("iref_h") - e("i")
+    u = tun.kp_i * e_i + e("x_i") + m.kE * e("w_meas")
+    C = update({"x_i": e("x_i") + s.t_current * tun.kp_i / tun.ti_i * e_i,
+                **({"u_h": e("u_next"), "u_next": u} if d else {"u_h": u})})
+    P = np.eye(nz)
+    ip = [_I["phi"], _I["omega"], _I["i"]]
+    P[np.ix_(ip, ip)] = Pd.A
+    P[ip, _I["u_h"]] = Pd.B[:, 0]
+    F = np.linalg.matrix_power(P @ C, s.divider) @ S
+    A = F[:NX, :NX]
+    if open_at == "speed":
+        B = F[:NX, [iv]]
+        Cy = u_w[None, :NX]
+        return control.ss(A, B, -Cy, np.zeros((1, 1)), s.t_speed)
+    B = F[:NX, [ir]]
+    return control.ss(A, B, np.eye(NX)[ip], np.zeros((3, 1)), s.t_speed)
+
+
+def current_open_loop(params: Parameters, tun: CascadeTuning, T: float, delay: int):
+    """The sampled current loop's open loop ``C(z) z^-d P(z)`` at the period ``T`` [s].
+
+    ``P`` is ``1/(R + s L)`` (the back-EMF fed forward) discretised with zoh, ``C`` the PI
+    (:func:`pi_discrete`), ``d`` the computation delay in periods.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        The current PI's gains.
+    T : float
+        Sampling period [s].
+    delay : int
+        Computation delay in periods.
+    """
+    import control
+
+    m = params.motor
+    P = control.sample_system(control.tf([1.0], [m.L, m.R]), T, method="zoh")
+    z = control.tf([1.0, 0.0], [1.0], T)
+    return pi_discrete(tun.kp_i, tun.ti_i, T) * P / z ** delay
+
+
+def speed_open_loop(params: Parameters, tun: CascadeTuning, s: DigitalSettings):
+    """The sampled speed loop broken at the speed PI's output, exact (lifted: :func:`lifted_loop`).
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        The gains.
+    s : DigitalSettings
+        The sampling.
+    """
+    return lifted_loop(params, tun, s, open_at="speed")
+
+
+def continuous_margins(params: Parameters, tun: CascadeTuning, loop: str = "current") -> tuple[float, float]:
+    """``(phase margin [rad], crossover [rad/s])`` of the continuous loop without any small delay.
+
+    ``"current"``: the PI on ``1/(R + s L)``; ``"speed"``: the speed PI on the closed
+    continuous current loop ``1/(1 + s L/k_p,i)`` and ``k_M/(s J_eq)``.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        The gains.
+    loop : str
+        ``"current"`` or ``"speed"``.
+    """
+    import control
+
+    m = params.motor
+    s = control.tf("s")
+    if loop == "current":
+        L = tun.kp_i * (1 + s * tun.ti_i) / (s * tun.ti_i) / (m.R + s * m.L)
+    elif loop == "speed":
+        L = (tun.kp_w * (1 + s * tun.ti_w) / (s * tun.ti_w) / (1 + s * m.L / tun.kp_i)
+             * m.kM / (s * tun.j_eq + m.Cv))
+    else:
+        raise ValueError(f"continuous_margins: loop is 'current' or 'speed', got {loop!r}")
+    _, pm, _, _, wpc, _ = control.stability_margins(L)
+    return math.radians(pm), float(wpc)
+
+
+def phase_lost_rule(w_gc: float, T: float, delay_periods: float) -> float:
+    """The rule of thumb for the phase a sampled loop loses at its crossover [rad].
+
+    ``w_gc T/2`` for the zero-order hold plus ``w_gc T_d`` for the computation delay ``T_d = d T``.
+
+    Parameters
+    ----------
+    w_gc : float
+        Gain crossover [rad/s].
+    T : float
+        Sampling period [s].
+    delay_periods : float
+        Computation delay ``d`` in periods.
+    """
+    return w_gc * T / 2 + w_gc * delay_periods * T
