@@ -47,6 +47,25 @@ def _current_17(params, reduction=True, hot=True):
     return brentq(f, 0.0, 10 * params.motor.I_N, xtol=1e-12)
 
 
+F_19 = 10e3          # notebook 19's exercise: the current loop sampled at 10 kHz [Hz]
+
+
+def _pm_19(p, hold=True, delays=1):
+    """The rule's phase margin [deg] by another route: python-control's crossover and phase of the
+    continuous current loop's frequency response, less the hold's and the delays' phase at it."""
+    import control
+
+    from nutrunner_helpers.models.cascade import tuning
+
+    tun, m = tuning(p), p.motor
+    s = control.tf("s")
+    L = tun.kp_i * (1 + s * tun.ti_i) / (s * tun.ti_i) / (m.R + s * m.L)
+    w = control.stability_margins(L)[4]
+    T = 1 / F_19
+    phase = np.angle(complex(L(1j * w)))
+    return math.degrees(math.pi + phase - w * ((T / 2 if hold else 0.0) + delays * T))
+
+
 def _m(p):
     return p.motor
 
@@ -137,6 +156,10 @@ CASES = {
         lambda p: (SAMPLE, *LIMITS, *_cm()),
         {"sigma instead of 6 sigma": lambda p: (SAMPLE, *LIMITS, 6 * _cm()[0], _cm()[1]),
          "the population sigma": lambda p: (SAMPLE, *LIMITS, *_cm(ddof=0))}),
+    "exercise_19_phase_margin": (
+        lambda p: (F_19, _pm_19(p)),
+        {"T/2 forgotten": lambda p: (F_19, _pm_19(p, hold=False)),
+         "the delay counted twice": lambda p: (F_19, _pm_19(p, delays=2))}),
     "exercise_17_derated_current": (
         lambda p: (_current_17(p),),
         {"the cold resistance": lambda p: (_current_17(p, hot=False),),

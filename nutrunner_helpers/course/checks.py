@@ -32,6 +32,7 @@ from .exercises import (
 from .exercises_bolt import exercise_15_torque
 from .exercises_capability import exercise_16_capability
 from .exercises_cascade import exercise_13_cascade_gains, exercise_14_final_speed
+from .exercises_digital import exercise_19_phase_margin
 from .exercises_heat import exercise_17_derated_current
 
 __all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies", "NOT_APPLICABLE", "said",
@@ -39,7 +40,8 @@ __all__ = ["assert_close", "compare", "tolerance_text", "report_check", "applies
            "exercise_01_dc_gain", "exercise_02_no_load_current", "exercise_03_gains", "exercise_04_reduction_error",
            "exercise_05_gear_set", "exercise_06_time_constant", "exercise_07_gains", "exercise_08_angle",
            "exercise_09_gains", "exercise_10_aim_torque", "exercise_11_nuts", "exercise_13_cascade_gains",
-           "exercise_14_final_speed", "exercise_15_torque", "exercise_16_capability", "exercise_17_derated_current"]
+           "exercise_14_final_speed", "exercise_15_torque", "exercise_16_capability", "exercise_17_derated_current",
+           "exercise_19_phase_margin"]
 
 
 def assert_close(what: str, value: float, expected: float, rel: float | None = None,

@@ -1,7 +1,7 @@
 """The exercise core: answers, common mistakes, numeric parsing, the guard and the registry.
 
 Every exercise check of the workbook (modules ``exercises``, ``exercises_bolt``,
-``exercises_capability``, ``exercises_cascade``, ``exercises_heat``) is built on
+``exercises_capability``, ``exercises_cascade``, ``exercises_heat``, ``exercises_digital``) is built on
 this public API:
 
 * :class:`Answer`: what a check returns, truthy when the answer passes, with a
@@ -288,7 +288,8 @@ class Exercise:
 _REGISTRY: dict[str, Exercise] = {}
 
 #: The modules that hold the exercises, each registering its own.
-EXERCISE_MODULES = ("exercises", "exercises_bolt", "exercises_capability", "exercises_cascade", "exercises_heat")
+EXERCISE_MODULES = ("exercises", "exercises_bolt", "exercises_capability", "exercises_cascade", "exercises_heat",
+                    "exercises_digital")
 
 
 def exercise(notebook: str, context: str = "params"):

@@ -54,7 +54,7 @@ from .cascade import CascadeTuning, tuning as cascade_tuning
 
 __all__ = ["DigitalSettings", "settings", "speed_tuning", "SampledDrive", "Mode", "simulate_drive",
            "encoder_angle", "adc_current", "pi_discrete", "lifted_loop", "current_open_loop",
-           "speed_open_loop", "continuous_margins", "phase_lost_rule", "speed_lag_sum", "STATES"]
+           "speed_open_loop", "continuous_margins", "phase_lost_rule", "pi_phase_lag", "speed_lag_sum", "STATES"]
 
 #: Order of the state ``x``: the plant, then the controller's memory (constant between samples).
 STATES = ("phi", "omega", "i", "u_h", "u_next", "x_i", "x_w", "iref_h", "iref_next", "phi_prev", "w_meas")
@@ -576,3 +576,25 @@ def phase_lost_rule(w_gc: float, T: float, delay_periods: float) -> float:
         Computation delay ``d`` in periods.
     """
     return w_gc * T / 2 + w_gc * delay_periods * T
+
+
+def pi_phase_lag(kp: float, ti: float, T: float, w: float) -> float:
+    """The phase [rad] the zoh-discretised PI (:func:`pi_discrete`) lags the continuous one at ``w``.
+
+    The forward-rectangle integral ``K_i T/(z - 1)`` is ``K_i/(j w)`` times ``e^{-j w T/2}`` times a real
+    gain, so the PI's integral part lags by ``w T/2``; the PI as a whole by less, by its share.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain (the loop's unit).
+    ti : float
+        Integral time [s].
+    T : float
+        Sampling period [s].
+    w : float
+        Frequency [rad/s].
+    """
+    c = kp * (1 + 1 / (1j * w * ti))
+    cd = complex(pi_discrete(kp, ti, T)(np.exp(1j * w * T)))
+    return float(np.angle(c) - np.angle(cd))

@@ -1,0 +1,264 @@
+"""Notebook 19's studies of the digital drive: margins, the shut-off's overshoot, the quantisers' cycles.
+
+Each is a function of the parameters and the sampling (:class:`~nutrunner_helpers.models.digital.DigitalSettings`),
+used alike by the notebook, its live panel and the benchmark.
+"""
+from __future__ import annotations
+
+import math
+
+from ..loading.parameters import Parameters
+from ..models import digital as D
+from ..models.cascade import CascadeTuning
+from ..models.digital import DigitalSettings
+from ..models.program import load_joint
+from ..models.tightening import energy_overshoot
+
+__all__ = ["margins", "gain_margin", "phase_margin", "shutoff", "limit_cycle", "adc_ripple", "START_SHARE"]
+
+#: The shut-off runs start at this share of the target torque, turning steadily (the torque still rises).
+START_SHARE = 0.95
+
+
+def margins(params: Parameters, tun: CascadeTuning, s: DigitalSettings) -> dict:
+    """Exact margins of the sampled current and speed loops (python-control), and the rule beside them.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    tun : CascadeTuning
+        The gains.
+    s : DigitalSettings
+        The sampling.
+
+    Returns
+    -------
+    dict
+        Per loop (``"current"``, ``"speed"``): ``pm`` [rad], ``gm`` [-], ``w_gc`` [rad/s], ``delay_margin``
+        ``pm/w_gc`` [s], the continuous loop's ``pm_continuous`` [rad] and ``w_continuous`` [rad/s], and
+        ``pm_rule`` [rad], the continuous margin less the rule's phase lost (every hold and delay of the loop).
+    """
+    out = {}
+    for loop, L, lags in (
+            ("current", D.current_open_loop(params, tun, s.t_current, s.delay), (0.5 + s.delay) * s.t_current),
+            ("speed", D.speed_open_loop(params, tun, s),
+             (0.5 + s.delay) * s.t_current + (1.0 + s.delay) * s.t_speed)):
+        pm, w_gc = phase_margin(L)
+        gm = gain_margin(L)
+        pm_c, w_c = D.continuous_margins(params, tun, loop)
+        out[loop] = {"pm": pm, "gm": float(gm), "w_gc": float(w_gc),
+                     "delay_margin": pm / w_gc if w_gc > 0 else math.nan,
+                     "pm_continuous": pm_c, "w_continuous": w_c, "pm_rule": pm_c - w_c * lags}
+    return out
+
+
+def gain_margin(L) -> float:
+    """The gain margin of a discrete open loop from its crossings of the negative real axis on ``(0, pi/T]``.
+
+    python-control 0.10.2's ``stability_margins`` reports a phase crossover at ``w = 0`` with a
+    gain margin of about 1e-14 for a sampled PI on a first-order plant (the loop's pole at
+    ``z = 1``), so the crossings are found here: ``Im L(e^{j w T}) = 0`` with ``Re L < 0`` on a grid of
+    4001 points, each refined by Brent's method, and Nyquist's ``z = -1`` itself.
+
+    Parameters
+    ----------
+    L : control.TransferFunction or control.StateSpace
+        A discrete SISO open loop (``L.dt > 0``).
+
+    Returns
+    -------
+    float
+        ``1/|L|`` at the crossing of the largest ``|L|`` (``inf`` when there is none).
+    """
+    import numpy as np
+    from scipy.optimize import brentq
+
+    f, w, v = _response(L)
+    gains = []
+    for k in np.flatnonzero(np.sign(v.imag[:-1]) * np.sign(v.imag[1:]) < 0):
+        wc = brentq(lambda x: f(x).imag, w[k], w[k + 1], xtol=1e-12 * w[k + 1])
+        if f(wc).real < 0:
+            gains.append(abs(f(wc)))
+    if v[-1].real < 0 and abs(v[-1].imag) <= 1e-9 * abs(v[-1]):
+        gains.append(abs(v[-1]))
+    return 1.0 / max(gains) if gains else math.inf
+
+
+def phase_margin(L) -> tuple[float, float]:
+    """``(phase margin [rad], crossover [rad/s])`` of a discrete open loop, at its first ``|L| = 1`` on ``(0, pi/T]``.
+
+    The crossing is bracketed on the grid of :func:`gain_margin` and refined by Brent's method; the
+    phase is ``arg L + pi`` wrapped to ``(-pi, pi]`` (python-control 0.10.2 returns an unwrapped
+    phase of thousands of degrees for a fast-sampled PI without delay).
+
+    Parameters
+    ----------
+    L : control.TransferFunction or control.StateSpace
+        A discrete SISO open loop (``L.dt > 0``).
+    """
+    import numpy as np
+    from scipy.optimize import brentq
+
+    f, w, v = _response(L)
+    g = np.abs(v) - 1.0
+    ks = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)
+    if not ks.size:
+        return math.inf, math.nan
+    k = int(ks[0])
+    wc = brentq(lambda x: abs(f(x)) - 1.0, w[k], w[k + 1], xtol=1e-12 * w[k + 1])
+    pm = math.remainder(float(np.angle(f(wc))) + math.pi, 2 * math.pi)
+    return pm, wc
+
+
+def _response(L):
+    """``(f, w, v)``: ``f(w)`` the frequency response of a discrete loop, and its values ``v`` on a grid ``w`` of (0, pi/T]."""
+    import numpy as np
+
+    T = float(L.dt)
+    if hasattr(L, "A"):             # a state space: C (zI - A)^-1 B + D, all points at once
+        A, B, C, Dm = (np.asarray(x, dtype=float) for x in (L.A, L.B, L.C, L.D))
+
+        def resp(zs):
+            zs = np.atleast_1d(zs)
+            M = zs[:, None, None] * np.eye(A.shape[0]) - A
+            x = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (zs.size,) + B.shape))
+            return (C @ x)[:, 0, 0] + Dm[0, 0]
+    else:
+        def resp(zs):
+            return np.asarray(L(np.atleast_1d(zs))).reshape(-1)
+    f = (lambda w: complex(resp(np.exp(1j * w * T))[0]))
+    w = np.linspace(0.0, math.pi / T, 4001)[1:]
+    return f, w, resp(np.exp(1j * w * T))
+
+
+def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None, joint: str = "hard",
+            speed: float | None = None, target: float | None = None) -> dict:
+    """One shut-off of the sampled drive on a joint, exact, and the energy closed form with the wait added.
+
+    The run starts at :data:`START_SHARE` of the target, turning steadily at the final speed; the
+    torque is sampled with the speed PI, and the shut-off (current reference 0) acts a computation
+    delay after the sample that reached the target.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (the default program's final step: speed and target).
+    s : DigitalSettings
+        The sampling.
+    tun : CascadeTuning, optional
+        The gains (default: :func:`digital.speed_tuning` for ``s``).
+    joint : str
+        A joint of ``data/joints.yaml``.
+    speed : float, optional
+        Final speed at the output [rad/s].
+    target : float, optional
+        Target torque [N m].
+
+    Returns
+    -------
+    dict
+        ``result`` (the run), ``peak`` [N m], ``overshoot`` [-], ``t_cross`` [s] (the true crossing),
+        ``wait`` [s] (crossing to release), ``speed_at_cross`` [rad/s], ``closed`` (the closed form with the
+        wait) and ``closed_lag`` (with the closed current loop's time ``L/k_p,i`` added) [N m].
+    """
+    prog = params.program
+    target = prog.final.target_torque if target is None else float(target)
+    speed = prog.final.speed if speed is None else float(speed)
+    j = load_joint(params, joint, target_torque=target)
+    tun = D.speed_tuning(params, s) if tun is None else tun
+    n = tun.n
+    drive = D.SampledDrive(params, tun, s, speed=n * speed, joint_rate=j.rate, target=target)
+    res = D.simulate_drive(drive, 1.0, phi0=START_SHARE * target / j.rate * n, omega0=n * speed)
+    if res.status != "stopped" or drive.t_release is None:
+        raise ValueError(f"digital shut-off: the run did not shut off and stop ({res.status})")
+    t_cross = res.crossings("torque_joint", target)[0][0]
+    w_c = res.at("speed_out", t_cross)
+    wait = drive.t_release - t_cross
+    peak = res.extremum("torque_joint", "max")[1]
+    lag = params.motor.L / tun.kp_i
+    return {"result": res, "peak": peak, "overshoot": peak / target - 1.0, "t_cross": t_cross, "wait": wait,
+            "speed_at_cross": w_c, "target": target, "joint": j,
+            "closed": energy_overshoot(params, j, w_c, target, delay=wait),
+            "closed_lag": energy_overshoot(params, j, w_c, target, delay=wait + lag)}
+
+
+def limit_cycle(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None,
+                counts_per_period: float = 0.65, t_end: float = 0.02) -> dict:
+    """The cycle the encoder's counts make with the speed PI's integral, ADC ideal.
+
+    The reference is a slow speed, ``counts_per_period`` counts per speed period (not a whole
+    number, so the measured speed cannot equal it); the angle error ``r t - phi`` is read over the
+    second half of the run.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    s : DigitalSettings
+        The sampling (its ADC is taken ideal).
+    tun : CascadeTuning, optional
+        The gains (default: :func:`digital.speed_tuning` for ``s``).
+    counts_per_period : float
+        The reference in counts per speed period [-].
+    t_end : float
+        Horizon [s].
+
+    Returns
+    -------
+    dict
+        ``result``, ``speed`` [rad/s], ``count`` [rad], ``angle_pp`` [counts] and ``angle_max``,
+        ``angle_min`` [counts] of the angle error, ``speed_pp`` [rad/s], ``current_pp`` [A], ``t_from`` [s].
+    """
+    if s.counts is None:
+        raise ValueError("limit_cycle: an ideal encoder makes no cycle; give the encoder's counts")
+    s = D.DigitalSettings(**{**s.__dict__, "adc_bits": None})
+    tun = D.speed_tuning(params, s) if tun is None else tun
+    w = counts_per_period * s.count_angle / s.t_speed
+    res = D.simulate_drive(D.SampledDrive(params, tun, s, speed=w), t_end, omega0=w)
+    t0 = t_end / 2
+    hi, lo = res.extremum("angle_error", "max", t_from=t0)[1], res.extremum("angle_error", "min", t_from=t0)[1]
+
+    def pp(name):
+        return res.extremum(name, "max", t_from=t0)[1] - res.extremum(name, "min", t_from=t0)[1]
+
+    return {"result": res, "speed": w, "count": s.count_angle, "angle_pp": (hi - lo) / s.count_angle,
+            "angle_max": hi / s.count_angle, "angle_min": lo / s.count_angle, "speed_pp": pp("speed_motor"),
+            "current_pp": pp("current"), "t_from": t0}
+
+
+def adc_ripple(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None, speed: float | None = None,
+               t_end: float = 0.016) -> dict:
+    """The current's ripple from the ADC's steps alone (encoder ideal), running steadily.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters.
+    s : DigitalSettings
+        The sampling (its encoder is taken ideal).
+    tun : CascadeTuning, optional
+        The gains.
+    speed : float, optional
+        Motor speed [rad/s] (default: the program's final speed times the gear ratio).
+    t_end : float
+        Horizon [s]; the ripple is read over its second half.
+
+    Returns
+    -------
+    dict
+        ``result``, ``lsb`` [A], ``current_pp`` [A], ``pp_lsb`` [-], the ``codes`` the ADC reads at the
+        samples of the second half, and the loop's step per code ``step_lsb`` ``k_p,i T_c/L`` [-].
+    """
+    if s.adc_bits is None:
+        raise ValueError("adc_ripple: an ideal ADC makes no ripple; give its bits")
+    s = D.DigitalSettings(**{**s.__dict__, "counts": None})
+    tun = D.speed_tuning(params, s) if tun is None else tun
+    w = tun.n * params.program.final.speed if speed is None else float(speed)
+    res = D.simulate_drive(D.SampledDrive(params, tun, s, speed=w), t_end, omega0=w)
+    t0 = t_end / 2
+    pp = res.extremum("current", "max", t_from=t0)[1] - res.extremum("current", "min", t_from=t0)[1]
+    at = [t for t in res.t if t >= t0 and abs(t / s.t_current - round(t / s.t_current)) < 1e-6]
+    codes = sorted({round(D.adc_current(res.at("current", t), s) / s.lsb) for t in at})
+    return {"result": res, "lsb": s.lsb, "current_pp": pp, "pp_lsb": pp / s.lsb, "codes": codes,
+            "step_lsb": tun.kp_i * s.t_current / params.motor.L, "t_from": t0}
