@@ -24,6 +24,15 @@ def exercise_19_phase_margin(params, f_sample, answer) -> Answer:
 
     Named mistakes: ``T/2`` forgotten (the hold left out), the delay counted twice, the delay
     left out, the crossover in Hz (``w_gc/2 pi``) used as if in rad/s.
+
+    Parameters
+    ----------
+    params : Parameters
+        The loaded parameters (the motor's ``L``, notebook 13's current PI).
+    f_sample : float
+        The current loop's rate [Hz].
+    answer : float
+        The student's phase margin [deg].
     """
     from ..models import digital as D
     from ..models.cascade import tuning

@@ -194,14 +194,30 @@ def speed_tuning(params: Parameters, s: DigitalSettings, tun: CascadeTuning | No
 
 
 def encoder_angle(phi: float, s: DigitalSettings) -> float:
-    """The angle [rad] an incremental encoder reports for the true angle ``phi`` [rad]: whole counts."""
+    """The angle an incremental encoder reports for the true angle: whole counts.
+
+    Parameters
+    ----------
+    phi : float
+        True angle [rad].
+    s : DigitalSettings
+        Its counts (None: the angle itself).
+    """
     if s.counts is None:
         return float(phi)
     return math.floor(phi / s.count_angle + 1e-12) * s.count_angle
 
 
 def adc_current(i: float, s: DigitalSettings) -> float:
-    """The current [A] the ADC reports for the true current ``i`` [A]: rounded to its LSB, clipped to its codes."""
+    """The current the ADC reports for the true current: rounded to its LSB, clipped to its codes.
+
+    Parameters
+    ----------
+    i : float
+        True current [A].
+    s : DigitalSettings
+        Its bits and range (None bits: the current itself).
+    """
     if s.adc_bits is None:
         return float(i)
     half = 2 ** (s.adc_bits - 1)
@@ -272,9 +288,23 @@ class SampledDrive:
 
     # -- the engine's protocol ---------------------------------------------------------------
     def matrix(self, mode: Mode) -> np.ndarray:
+        """The one matrix of every mode: the plant with the held voltage (the controller acts in :meth:`apply`).
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode (it does not change the matrix).
+        """
         return self.M
 
     def events(self, mode: Mode) -> list:
+        """The next sample, a clock event; after the shut-off also the rotor's stop (the torque's peak).
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode: the next sample's index and the phase.
+        """
         row = np.zeros(N)
         row[IT], row[I1] = 1.0, -mode.k * self.s.t_current
         evs = [hybrid.Event("sample", row, +1, clock=True)]
@@ -283,6 +313,13 @@ class SampledDrive:
         return evs
 
     def signal_rows(self, mode: Mode) -> dict:
+        """Every named signal as a row over ``z`` (the same in every mode).
+
+        Parameters
+        ----------
+        mode : Mode
+            The mode.
+        """
         return self._rows
 
     def reference_matrix(self) -> np.ndarray:
@@ -294,7 +331,24 @@ class SampledDrive:
                 f"{s.counts or 'ideal'} counts, {s.adc_bits or 'ideal'} bits)")
 
     def apply(self, name: str, t: float, z: np.ndarray, mode: Mode):
-        """At a sample: measure, update the PIs (speed first when it is due), hold the outputs."""
+        """At a sample: measure, update the PIs (speed first when it is due), hold the outputs.
+
+        Parameters
+        ----------
+        name : str
+            ``"sample"`` or ``"rotor_stops"`` (the run ends).
+        t : float
+            The sample's instant [s].
+        z : ndarray
+            The augmented state, changed in place (the controller's memory).
+        mode : Mode
+            The mode before the sample.
+
+        Returns
+        -------
+        (Mode, bool)
+            The mode after it, and whether the run stops.
+        """
         if name == "rotor_stops":
             return mode, True
         s, tun, c = self.s, self.tun, _I
@@ -335,8 +389,15 @@ class SampledDrive:
 
     # -- a start ---------------------------------------------------------------------------
     def initial(self, phi0: float = 0.0, omega0: float = 0.0) -> tuple[np.ndarray, Mode]:
-        """``(z0, mode)`` at ``t = 0`` after the first sample, from a steady run at ``omega0`` [rad/s] at
-        the motor angle ``phi0`` [rad] (the controller's memory consistent with it)."""
+        """``(z0, mode)`` at ``t = 0`` after the first sample, the controller's memory consistent with the start.
+
+        Parameters
+        ----------
+        phi0 : float
+            Motor angle [rad] (the joint's torque follows from it).
+        omega0 : float
+            Motor speed [rad/s], steady.
+        """
         m, tun, c = self.params.motor, self.tun, _I
         z = np.zeros(N)
         z[I1] = 1.0
@@ -370,7 +431,7 @@ def simulate_drive(drive: SampledDrive, t_end: float, phi0: float = 0.0, omega0:
     method : str
         ``"exact"``, or ``"Radau"`` for the engine's reference path with the same held inputs.
     rtol, atol : float
-        Tolerances of the reference path.
+        Tolerances of the reference path [-] (relative) and [the states' units] (absolute).
 
     Returns
     -------
@@ -396,7 +457,7 @@ def pi_discrete(kp: float, ti: float, T: float):
     Parameters
     ----------
     kp : float
-        Proportional gain (its unit is the loop's, e.g. V/A).
+        Proportional gain [the loop's unit, e.g. V/A].
     ti : float
         Integral time [s].
     T : float
@@ -573,7 +634,7 @@ def phase_lost_rule(w_gc: float, T: float, delay_periods: float) -> float:
     T : float
         Sampling period [s].
     delay_periods : float
-        Computation delay ``d`` in periods.
+        Computation delay ``d`` in periods [-].
     """
     return w_gc * T / 2 + w_gc * delay_periods * T
 
@@ -587,7 +648,7 @@ def pi_phase_lag(kp: float, ti: float, T: float, w: float) -> float:
     Parameters
     ----------
     kp : float
-        Proportional gain (the loop's unit).
+        Proportional gain [the loop's unit, e.g. V/A].
     ti : float
         Integral time [s].
     T : float

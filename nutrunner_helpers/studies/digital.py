@@ -159,8 +159,10 @@ def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = 
     -------
     dict
         ``result`` (the run), ``peak`` [N m], ``overshoot`` [-], ``t_cross`` [s] (the true crossing),
-        ``wait`` [s] (crossing to release), ``speed_at_cross`` [rad/s], ``closed`` (the closed form with the
-        wait) and ``closed_lag`` (with the closed current loop's time ``L/k_p,i`` added) [N m].
+        ``wait`` [s] (crossing to release), ``speed_at_cross``, ``speed_set`` and ``speed_max_after`` (the
+        largest output speed after the crossing) [rad/s]; the energy closed form [N m] with the wait
+        (``closed``), without it (``closed_energy``), and at the set speed with the wait and the closed current
+        loop's time ``L/k_p,i`` added (``closed_upper``).
     """
     prog = params.program
     target = prog.final.target_torque if target is None else float(target)
@@ -178,9 +180,11 @@ def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = 
     peak = res.extremum("torque_joint", "max")[1]
     lag = params.motor.L / tun.kp_i
     return {"result": res, "peak": peak, "overshoot": peak / target - 1.0, "t_cross": t_cross, "wait": wait,
-            "speed_at_cross": w_c, "target": target, "joint": j,
+            "speed_at_cross": w_c, "target": target, "joint": j, "speed_set": speed,
+            "speed_max_after": res.extremum("speed_out", "max", t_from=t_cross)[1],
             "closed": energy_overshoot(params, j, w_c, target, delay=wait),
-            "closed_lag": energy_overshoot(params, j, w_c, target, delay=wait + lag)}
+            "closed_energy": energy_overshoot(params, j, w_c, target),
+            "closed_upper": energy_overshoot(params, j, max(speed, w_c), target, delay=wait + lag)}
 
 
 def limit_cycle(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None,

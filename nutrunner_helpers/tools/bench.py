@@ -177,6 +177,59 @@ def tightening_cases(repeat: int = 15) -> dict:
     return {"case": "tightening program data/programs/two_step.yaml with the cascade", "rows": rows}
 
 
+def digital_cases(repeat: int = 5, horizon: float = 0.5, short_horizon: float = 0.01) -> dict:
+    """Notebook 19's sampled drive on the report's clamping task (its joint rate, its speed), side by side.
+
+    The exact engine over ``horizon`` with every sample a clock event (both loops, both quantisers);
+    the engine's Radau path with the same held inputs, measured on ``short_horizon`` and scaled;
+    python-control's ``forced_response`` of the lifted zoh loop (linear: no quantisers, no limits)
+    beside the exact engine on that same linear loop.  Medians of this run; nothing passes or fails.
+
+    Parameters
+    ----------
+    repeat : int
+        Runs per median.
+    horizon : float
+        The run's length [s].
+    short_horizon : float
+        The Radau path's length [s], scaled to ``horizon``.
+    """
+    import control
+
+    from ..loading.parameters import load_parameters
+    from ..models import digital as D
+    from ..models.screw import joint_stiffness
+
+    params = load_parameters()
+    s = D.settings(params)
+    lin = D.DigitalSettings(**{**s.__dict__, "counts": None, "adc_bits": None})
+    tun = D.speed_tuning(params, s)
+    k_j = joint_stiffness(params.screw)
+    w = tun.n * params.tasks["clamping_control"]["reference"]
+
+    def exact(settings, t_end, method="exact", saturate=True):
+        return D.simulate_drive(D.SampledDrive(params, tun, settings, speed=w, joint_rate=k_j, saturate=saturate),
+                                t_end, method=method)
+
+    exact(s, 10 * s.t_speed)                                        # warm the caches once
+    t_ex, res = _median_time(lambda: exact(s, horizon), repeat)
+    t_lin, res_lin = _median_time(lambda: exact(lin, horizon, saturate=False), repeat)
+    t_rad, _ = _median_time(lambda: exact(s, short_horizon, method="Radau"), 1)
+    sysd = D.lifted_loop(params, tun, lin, joint_rate=k_j)
+    k = np.arange(int(round(horizon / lin.t_speed)) + 1)
+    t_pc, out = _median_time(lambda: control.forced_response(sysd, k * lin.t_speed, np.full(k.size, w)), repeat)
+    dev = float(np.max(np.abs(out.outputs[0] - np.array([res_lin.at("angle_motor", t) for t in k * lin.t_speed]))))
+    scale = horizon / short_horizon
+    return {"case": (f"sampled drive, report's clamping (k_j = {k_j:.4g} N m/rad, {w:.4g} rad/s at the motor), "
+                     f"{horizon:g} s: current PI at {1 / s.t_current:.4g} Hz, speed PI at {1 / s.t_speed:.4g} Hz, "
+                     f"{s.counts} counts, {s.adc_bits} bits"),
+            "speed_samples": int(round(horizon / s.t_speed)), "events": len(res.events),
+            "exact_ms": 1e3 * t_ex, "exact_linear_ms": 1e3 * t_lin,
+            "radau_ms_scaled": 1e3 * t_rad * scale, "radau_note": f"measured on {short_horizon} s, scaled x{scale:.0f}",
+            "forced_response_ms": 1e3 * t_pc, "forced_response_vs_exact_linear_max_angle_rad": dev,
+            "target_ms": 20.0}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m nutrunner_helpers.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--format", choices=["table", "json"], default="table")
@@ -187,6 +240,7 @@ def main(argv=None) -> int:
     out = run(args.repeat)
     out["tightening"] = tightening_cases(args.repeat)
     out["capability"] = capability_timing()
+    out["digital"] = digital_cases(max(1, min(args.repeat, 5)))
     if args.format == "json":
         print(json.dumps(out, indent=1))
         return 0
@@ -212,6 +266,15 @@ def main(argv=None) -> int:
     c = out["capability"]
     print(f"{c['name']}: {c['wall_s']:.2f} s wall, {c['ms_per_tightening']:.2f} ms each"
           f" ({c['ms_per_tightening'] / wb:.1f} x the workbook clamping run)")
+    g = out["digital"]
+    print(g["case"])
+    print(f"  exact engine: {g['exact_ms']:.1f} ms for {g['events']} clock events ({g['speed_samples']} speed samples; "
+          f"the issue's aim: {g['target_ms']:g} ms); the linear loop {g['exact_linear_ms']:.1f} ms")
+    print(f"  engine's Radau path: {g['radau_ms_scaled']:.0f} ms ({g['radau_note']}), "
+          f"x{g['radau_ms_scaled'] / g['exact_ms']:.0f} the exact engine")
+    print(f"  python-control forced_response, lifted zoh loop (linear): {g['forced_response_ms']:.2f} ms, "
+          f"x{g['forced_response_ms'] / g['exact_linear_ms']:.3f} the exact engine on the same linear loop "
+          f"(largest angle difference {g['forced_response_vs_exact_linear_max_angle_rad']:.1e} rad)")
     return 0
 
 

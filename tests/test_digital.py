@@ -1,0 +1,83 @@
+"""Notebook 19's digital drive: the engine's sampled run against python-control, the quantisers, the guards."""
+import math
+
+import numpy as np
+import pytest
+
+from nutrunner_helpers.loading.parameters import load_parameters
+from nutrunner_helpers.models import digital as D
+from nutrunner_helpers.studies import digital as SD
+
+
+@pytest.fixture(scope="module")
+def setup():
+    params = load_parameters()
+    s = D.settings(params)
+    return params, s, D.speed_tuning(params, s)
+
+
+def test_the_engine_equals_python_controls_lifted_zoh_loop(setup):
+    import control
+
+    params, s, tun = setup
+    lin = D.DigitalSettings(**{**s.__dict__, "counts": None, "adc_bits": None})
+    w = 50.0
+    res = D.simulate_drive(D.SampledDrive(params, tun, lin, speed=w, saturate=False), 12 * lin.t_speed)
+    k = np.arange(12)
+    out = control.forced_response(D.lifted_loop(params, tun, lin), k * lin.t_speed, np.full(k.size, w))
+    eng = np.array([res.at("speed_motor", t) for t in k * lin.t_speed])
+    assert np.max(np.abs(eng - out.outputs[1])) <= 1e-9 * np.max(np.abs(eng))
+    assert len(res.events) == 12 * lin.divider and res.status == "horizon"      # 20 kHz clock: no guard trips
+
+
+def test_the_zoh_pi_is_the_forward_rectangle_the_drive_runs(setup):
+    import control
+
+    params, s, tun = setup
+    num, den = control.tfdata(D.pi_discrete(tun.kp_i, tun.ti_i, s.t_current))
+    assert np.allclose(num[0][0], [tun.kp_i, tun.kp_i * (s.t_current / tun.ti_i - 1)], rtol=1e-12, atol=0)
+    assert np.allclose(den[0][0], [1.0, -1.0], rtol=1e-12, atol=0)
+
+
+def test_the_quantisers(setup):
+    _, s, _ = setup
+    q = s.count_angle
+    assert D.encoder_angle(2.5 * q, s) == 2 * q and D.encoder_angle(-0.5 * q, s) == -q     # whole counts, below
+    assert D.adc_current(0.6 * s.lsb, s) == s.lsb and D.adc_current(0.4 * s.lsb, s) == 0.0
+    assert D.adc_current(10 * s.adc_full_scale, s) == (2 ** (s.adc_bits - 1) - 1) * s.lsb  # clipped to the codes
+    ideal = D.settings(load_parameters(), ideal=True)
+    assert D.encoder_angle(0.123, ideal) == 0.123 and D.adc_current(0.123, ideal) == 0.123
+
+
+@pytest.mark.parametrize("kw, word", [({"divider": 2.5}, "speed divider"), ({"counts": 3}, "encoder counts"),
+                                      ({"delay": 2}, "delay"), ({"f_current": -1.0}, "rate")])
+def test_settings_refuse_in_one_line(kw, word):
+    with pytest.raises(ValueError, match=word) as err:
+        D.settings(load_parameters(), **kw)
+    assert "\n" not in str(err.value)
+
+
+def test_the_margins_agree_with_python_control_where_it_works(setup):
+    import control
+
+    params, s, tun = setup
+    L = D.current_open_loop(params, tun, s.t_current, 1)
+    gm, pm, *_ = control.stability_margins(L)
+    assert SD.gain_margin(L) == pytest.approx(gm, rel=1e-6)
+    assert math.degrees(SD.phase_margin(L)[0]) == pytest.approx(pm, rel=1e-6)
+    L0 = D.current_open_loop(params, tun, s.t_current, 0)                  # no delay: python-control's gm is ~1e-14
+    assert SD.gain_margin(L0) == pytest.approx(1 / abs(complex(L0(-1.0))), rel=1e-9)
+
+
+def test_the_drive_yaml_counts_are_whole(tmp_path):
+    import shutil
+
+    from nutrunner_helpers.loading.parameters import TREE_DATA_DIR
+    from nutrunner_helpers.loading.schema import ParameterError
+
+    data = tmp_path / "data"
+    shutil.copytree(TREE_DATA_DIR, data)
+    f = data / "drive.yaml"
+    f.write_text(f.read_text().replace("encoder_counts:             {value: 4096,", "encoder_counts:             {value: 4096.5,"))
+    with pytest.raises(ParameterError, match="digital.encoder_counts: 4096.5 must be a whole number"):
+        load_parameters(data_dir=data)
