@@ -89,8 +89,8 @@ def phase_margin(L) -> tuple[float, float]:
     """``(phase margin [rad], crossover [rad/s])`` of a discrete open loop, at its first ``|L| = 1`` on ``(0, pi/T]``.
 
     The crossing is bracketed on the grid of :func:`gain_margin` and refined by Brent's method; the
-    phase is ``arg L + pi`` wrapped to ``(-pi, pi]`` (python-control 0.10.2 returns an unwrapped
-    phase of thousands of degrees for a fast-sampled PI without delay).
+    phase is ``arg L + pi`` wrapped to ``(-pi, pi]``; it is the same grid as :func:`gain_margin`'s, so
+    both margins come from one frequency response.
 
     Parameters
     ----------
