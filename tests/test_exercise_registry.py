@@ -59,6 +59,23 @@ def _margins_18(p):
     pm = math.pi + np.angle(f(w_gc))
     w_pc = 10 ** brentq(lambda lw: np.angle(f(10 ** lw) * -1.0), math.log10(w_gc), 5.0, xtol=1e-14)
     return math.degrees(pm), pm / w_gc, pm, w_pc
+F_19 = 10e3          # notebook 19's exercise: the current loop sampled at 10 kHz [Hz]
+
+
+def _pm_19(p, hold=True, delays=1):
+    """The rule's phase margin [deg] by another route: python-control's crossover and phase of the
+    continuous current loop's frequency response, less the hold's and the delays' phase at it."""
+    import control
+
+    from nutrunner_helpers.models.cascade import tuning
+
+    tun, m = tuning(p), p.motor
+    s = control.tf("s")
+    L = tun.kp_i * (1 + s * tun.ti_i) / (s * tun.ti_i) / (m.R + s * m.L)
+    w = control.stability_margins(L)[4]
+    T = 1 / F_19
+    phase = np.angle(complex(L(1j * w)))
+    return math.degrees(math.pi + phase - w * ((T / 2 if hold else 0.0) + delays * T))
 
 
 def _m(p):
@@ -162,6 +179,10 @@ CASES = {
         {"degrees confused with radians": lambda p: (_margins_18(p)[2], _margins_18(p)[1]),
          "the delay margin in rad": lambda p: (_margins_18(p)[0], _margins_18(p)[2]),
          "the wrong crossover": lambda p: (_margins_18(p)[0], _margins_18(p)[2] / _margins_18(p)[3])}),
+    "exercise_19_phase_margin": (
+        lambda p: (F_19, _pm_19(p)),
+        {"T/2 forgotten": lambda p: (F_19, _pm_19(p, hold=False)),
+         "the delay counted twice": lambda p: (F_19, _pm_19(p, delays=2))}),
     "exercise_17_derated_current": (
         lambda p: (_current_17(p),),
         {"the cold resistance": lambda p: (_current_17(p, hot=False),),

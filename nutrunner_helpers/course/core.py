@@ -2,7 +2,7 @@
 
 Every exercise check of the workbook (modules ``exercises``, ``exercises_bolt``,
 ``exercises_capability``, ``exercises_cascade``, ``exercises_heat``,
-``exercises_frequency``) is built on
+``exercises_frequency``, ``exercises_digital``) is built on
 this public API:
 
 * :class:`Answer`: what a check returns, truthy when the answer passes, with a
@@ -343,7 +343,7 @@ _REGISTRY: dict[str, Exercise] = {}
 
 #: The modules that hold the exercises, each registering its own.
 EXERCISE_MODULES = ("exercises", "exercises_bolt", "exercises_capability", "exercises_cascade", "exercises_heat",
-                    "exercises_frequency")
+                    "exercises_frequency", "exercises_digital")
 
 
 def exercise(notebook: str, context: str = "params"):
