@@ -60,6 +60,19 @@ def main(argv=None) -> int:
                        help="remove every worked solution")
     which.add_argument("--teacher", dest="edition", action="store_const", const="teacher",
                        help="keep the solutions")
+    which.add_argument("--otter", dest="edition", action="store_const", const="otter",
+                       help="an otter-grader assignment: every exercise a question, built by otter assign")
+    rel.add_argument("--roster", default=None, help="with --otter: a CSV of student ids (column 'student'); each"
+                                                    " gets a personal motor and a hand-out folder")
+    rel.add_argument("--cell-time-limit", type=float, default=300.0,
+                     help="with --otter: seconds one cell may run when graded (default 300)")
+    rel.add_argument("--notebooks", default=None, help="with --otter: only these notebooks, comma-separated stems")
+    grd = sub.add_parser("grade", help="grade a folder of submitted notebooks with the otter assignment")
+    grd.add_argument("assignment", help="the folder release --otter wrote")
+    grd.add_argument("submissions", help="one folder per student id, holding the submitted notebooks")
+    grd.add_argument("out", help="a new folder: gradebook.csv and feedback/<student>.md")
+    grd.add_argument("--time-limit", type=float, default=900.0, help="seconds for one notebook (default 900)")
+    grd.add_argument("--jobs", type=int, default=1, help="notebooks graded at once (default 1)")
     rel.add_argument("dir", help="folder to write the notebooks into")
     site = sub.add_parser("site", help="execute every notebook and write the HTML pages")
     site.add_argument("dir", help="folder to write the site into (index.html and one page per notebook)")
@@ -69,9 +82,40 @@ def main(argv=None) -> int:
         return _tighten(args)
     if args.command == "capability":
         return _capability(args)
+    if args.command == "release" and args.edition == "otter":
+        return _otter_release(args)
+    if args.command == "grade":
+        return _grade(args)
     if args.command in ("release", "site"):
         return _edition_command(args)
     return _report(args)
+
+
+def _otter_release(args) -> int:
+    """``release --otter DIR [--roster CSV]``: 0 when built, 2 for bad input (one line)."""
+    from .tools.assignment import build_course
+    from .tools.edition import ReleaseError
+
+    notebooks = [n.strip() for n in args.notebooks.split(",")] if args.notebooks else None
+    try:
+        info = build_course(args.dir, args.roster, notebooks=notebooks, cell_seconds=args.cell_time_limit)
+    except (ReleaseError, ValueError, OSError) as exc:
+        return _error(exc)
+    print(f"{len(info['questions'])} questions, {len(info['motors'])} hand-outs in {args.dir}")
+    return 0
+
+
+def _grade(args) -> int:
+    """``grade ASSIGNMENT SUBMISSIONS OUT``: 0 when every notebook was graded, 2 for bad input (one line)."""
+    from .tools.grading import grade_folder
+
+    try:
+        rows = grade_folder(args.assignment, args.submissions, args.out, args.time_limit, args.jobs)
+    except (ValueError, OSError, KeyError) as exc:
+        return _error(exc)
+    total = sum(r["points"] for r in rows)
+    print(f"{len({r['student'] for r in rows})} students, {len(rows)} rows, {total:g} points: {args.out}/gradebook.csv")
+    return 0
 
 
 def _error(exc) -> int:
