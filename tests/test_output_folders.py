@@ -65,11 +65,17 @@ class StubPages:
                                      f"<h1>{path.stem}</h1><p>build {self.build}</p>")
 
 
+#: A stand-in for MathJax's files (600 of them, 12 MB): files two and four folders deep, as the site writes them.
+MATHJAX = {"mathjax/MathJax.js": b"/* MathJax */\n", "mathjax/config/Safe.js": b"/* Safe */\n",
+           "mathjax/jax/output/HTML-CSS/jax.js": b"/* jax */\n"}
+
+
 @pytest.fixture()
 def ran(monkeypatch):
     """The stub page builder of ``site``; ``ran.names`` are the notebooks it ran."""
     stub = StubPages()
     monkeypatch.setattr(site_module, "_page", stub)
+    monkeypatch.setattr(site_module, "mathjax_files", lambda: dict(MATHJAX))
     return stub
 
 
@@ -421,12 +427,12 @@ def test_refused_a_foreign_file_added_while_building(tool, world, capsys):
 def expected_names(tool: str) -> set:
     names = {p.name for p in notebook_paths()}
     if tool == "site":
-        names = {Path(n).stem + ".html" for n in names} | {"index.html", ".nojekyll"}
+        names = {Path(n).stem + ".html" for n in names} | {"index.html", ".nojekyll"} | set(MATHJAX)
     return names
 
 
 def assert_written(target: Path, tool: str):
-    names = set(os.listdir(target)) - {MANIFEST}
+    names = {p.relative_to(target).as_posix() for p in target.rglob("*") if not p.is_dir()} - {MANIFEST}
     css = {n for n in names if n.startswith("style-") and n.endswith(".css")}
     assert names - css == expected_names(tool) and len(css) == (tool == "site")
     manifest = json.loads((target / MANIFEST).read_text())
@@ -479,6 +485,27 @@ def test_allowed_re_run_replaces_only_its_files(tool, world, capsys, ran):
     assert set(snapshot(target)) == set(first)
     assert snapshot(target) != first, "the re-run did not write"
     assert sorted(os.listdir(world)) == ["canary.txt", "out"], "the swap left a folder behind"
+
+
+def test_refused_a_foreign_file_or_link_in_its_subfolder(world, capsys, ran):
+    """A file the user put into the site's mathjax/ folder, or a link in its place, is not the site's to remove."""
+    target = world / "out"
+    assert run("site", str(target), capsys)[0] == 0
+    (target / "mathjax" / "config" / "mine.txt").write_bytes(CANARY)
+    before = snapshot(world)
+    status, out, err = run("site", str(target), capsys)
+    assert (status, out) == (2, "")
+    assert_one_line(err, "site", str(target), "did not write (mathjax/config/mine.txt)")
+    assert snapshot(world) == before, "a refused run changed a file"
+    (target / "mathjax" / "config" / "mine.txt").unlink()
+    elsewhere = world / "elsewhere"
+    (target / "mathjax" / "jax").rename(elsewhere)                      # its files, now behind a link
+    os.symlink(elsewhere, target / "mathjax" / "jax")
+    before = snapshot(world)
+    status, out, err = run("site", str(target), capsys)
+    assert (status, out) == (2, "")
+    assert_one_line(err, "site", str(target), "did not write (mathjax/jax)")
+    assert snapshot(world) == before, "a refused run changed a file"
 
 
 @pytest.mark.parametrize("tool", TOOLS)

@@ -37,6 +37,11 @@ that has changed since.  The files are written into a temporary folder beside
 the target, which then takes the target's place by rename; the previous run's
 folder is removed file by file, only the files its manifest lists
 (:func:`write_output`).  A failure leaves the target as it was.
+
+A file may lie in a subfolder (the site's ``mathjax/...``): its name is then a
+relative path with ``/``, each part a plain name.  The subfolders count as the
+tool's own only while they hold nothing but its files (no link, no other file),
+and are removed with the files when they are left empty.
 """
 from __future__ import annotations
 
@@ -208,20 +213,24 @@ def _owned_files(target: Path, info: os.stat_result, tool: str, refuse) -> dict:
     if not stat.S_ISDIR(info.st_mode):
         refuse("exists and is not a directory; name a folder")
     try:
-        names = set(os.listdir(target))
+        names = _tree(target)
     except OSError as exc:
         refuse(exc.strerror)
     if not names:
         return {}
     if MANIFEST not in names:
-        refuse(f"the folder holds files that {tool} did not write ({_few(names)}); "
+        refuse(f"the folder holds files that {tool} did not write ({_few(n for n in names if '/' not in n)}); "
                "choose an empty or new folder")
     owned = _read_manifest(target / MANIFEST, tool, refuse)
-    foreign = names - set(owned) - {MANIFEST}
+    folders = {f for f in _folders_of(owned) & names if _real_folder(target / f)}
+    foreign = names - set(owned) - folders - {MANIFEST}          # a link where a subfolder was is foreign
+    above = foreign | set(owned)                 # name the top of a foreign tree; a folder where a file was is "changed"
+    foreign = {n for n in foreign if not _folders_of([n]) & above}
     if foreign:
         refuse(f"the folder holds files that {tool} did not write ({_few(foreign)}); "
                "move them away or choose an empty or new folder")
-    changed = [name for name in sorted(names & set(owned)) if not _is_as_written(target / name, owned[name])]
+    changed = [name for name in sorted(names & set(owned))
+               if not _is_as_written(target / name, owned[name], target)]
     if changed:
         it = "it" if len(changed) == 1 else "them"
         refuse(f"{_few(changed)}: changed since {tool} wrote {it}; move {it} away or choose another folder")
@@ -251,14 +260,51 @@ def _read_manifest(path: Path, tool: str, refuse) -> dict:
 
 
 def _plain(name) -> bool:
-    """A file name of the folder itself: no path, not the manifest."""
-    return (isinstance(name, str) and name not in ("", ".", "..", MANIFEST)
-            and "/" not in name and os.sep not in name and "\0" not in name)
+    """A file's name in the folder: a plain name or a relative path of plain names joined by ``/``; not the manifest."""
+    if not isinstance(name, str) or name == MANIFEST or "\0" in name or (os.sep != "/" and os.sep in name):
+        return False
+    return all(part not in ("", ".", "..") for part in name.split("/"))
 
 
-def _is_as_written(path: Path, digest: str) -> bool:
-    """``path`` is a regular file (no link) with the SHA-256 ``digest``."""
+def _folders_of(names) -> set:
+    """The subfolders (``a``, ``a/b``) the relative file names ``names`` lie in."""
+    folders = set()
+    for name in names:
+        parts = name.split("/")[:-1]
+        folders.update("/".join(parts[: k + 1]) for k in range(len(parts)))
+    return folders
+
+
+def _tree(folder: Path) -> set:
+    """Every entry under ``folder`` as a relative ``/`` path: files, links and subfolders (links not followed)."""
+    names = set()
+    for root, dirs, files in os.walk(folder, onerror=_raise):
+        rel = Path(root).relative_to(folder).as_posix()
+        prefix = "" if rel == "." else rel + "/"
+        names.update(prefix + n for n in files)
+        names.update(prefix + d for d in dirs)   # a link to a folder is listed, never entered
+    return names
+
+
+def _real_folder(path: Path) -> bool:
+    """``path`` is a folder, not a link to one."""
     try:
+        return stat.S_ISDIR(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _raise(exc: OSError):
+    raise exc
+
+
+def _is_as_written(path: Path, digest: str, top: Path | None = None) -> bool:
+    """``path`` is a regular file (no link, nor a link on the way from ``top``) with the SHA-256 ``digest``."""
+    try:
+        if top is not None:
+            for folder in list(path.relative_to(top).parents)[:-1]:
+                if not stat.S_ISDIR(os.lstat(top / folder).st_mode):
+                    return False
         if not stat.S_ISREG(os.lstat(path).st_mode):
             return False
         with open(path, "rb") as f:
@@ -319,6 +365,8 @@ def _fill(folder: Path, files: dict, tool: str) -> None:
         if not _plain(name):
             raise ReleaseError(f"{name!r}: not a plain file name")
         data = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+        if "/" in name:
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
         with open(folder / name, "xb") as f:
             f.write(data)
         digests[name] = hashlib.sha256(data).hexdigest()
@@ -355,8 +403,14 @@ def _remove_owned(folder: Path, owned: dict) -> None:
     A file that is not as written (changed in the meantime) is left, and so is the folder.
     """
     for name, digest in owned.items():
-        if _is_as_written(folder / name, digest):
+        if _is_as_written(folder / name, digest, folder):
             os.unlink(folder / name)
+    for sub in sorted(_folders_of(owned), key=lambda f: -f.count("/")):     # the deepest first
+        if _real_folder(folder / sub):
+            try:
+                os.rmdir(folder / sub)
+            except OSError:                      # not empty: what is left is not ours
+                pass
     try:
         os.unlink(folder / MANIFEST)
     except FileNotFoundError:                    # an empty folder had none
