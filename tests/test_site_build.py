@@ -78,3 +78,32 @@ def test_site_command_refuses_a_file(tmp_path, capsys):
     (tmp_path / "file").write_text("")
     assert main(["site", str(tmp_path / "file")]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_a_page_loads_nothing_from_another_host():
+    import re
+
+    from nutrunner_helpers.tools.website import MATHJAX_DIR, render_page
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell("# T\n\n$x^2$ and\n\n```mermaid\ngraph TD; A-->B\n```")]
+    page = render_page(nb, "T")
+    loads = re.findall(r'<(?:script|link|img|iframe)\b[^>]*\b(?:src|href)="([^"]+)"', page)
+    assert loads and all(not re.match(r"[a-z][a-z0-9+.-]*:|//", url) for url in loads), loads
+    assert f'src="{MATHJAX_DIR}/MathJax.js?config=' in page
+    assert not re.search(r"import\(\s*[\"']https?:", page), "a module is imported from another host (mermaid)"
+
+
+def test_the_site_ships_the_mathjax_its_pages_ask_for():
+    import re
+
+    from nutrunner_helpers.tools.website import _MATHJAX_CONFIG, _TEMPLATE, MATHJAX_DIR, mathjax_files
+
+    files = mathjax_files()
+    assert all(name.startswith(f"{MATHJAX_DIR}/") for name in files)
+    for config in _MATHJAX_CONFIG.split(","):
+        assert f"{MATHJAX_DIR}/config/{config}.js" in files, config
+    font = re.search(r'webFont: "([^"]+)"', _TEMPLATE).group(1)
+    woff = [n for n in files if n.startswith(f"{MATHJAX_DIR}/fonts/HTML-CSS/{font}/woff/")]
+    assert len(woff) > 20, f"the web font {font} the template asks for is not shipped"
+    assert b"MathJax.version=\"2.7" in files[f"{MATHJAX_DIR}/MathJax.js"], "nbconvert's template configures MathJax 2"

@@ -12,10 +12,17 @@ What a page holds
 * ipympl figures (``%matplotlib widget``): the canvas widget also carries a PNG
   of the figure as drawn at the end of its cell; the page shows that PNG.
 * Slider panels: the live panel is a widget, which a static page cannot run;
-  the page shows the static figure that :meth:`panel.LivePanel.show`
-  emits beside it, at the sliders' default values.
-* No widget state and no JavaScript from a CDN, except MathJax, which renders
-  the LaTeX (without a network the formulas show as their TeX source).
+  the page shows the static figure and readout that :meth:`panel.LivePanel.show`
+  emits beside it, at the sliders' default values, and says that the sliders
+  need a running kernel.
+* Nothing from another host: no widget state, no require.js, no mermaid loader,
+  and MathJax (2.7, the version nbconvert's template configures) served from the
+  site's own ``mathjax/`` folder, copied from the ``jupyter-server-mathjax``
+  package (pinned in environment.txt).  A page typesets its formulas offline.
+
+The build is quiet: each kernel talks to the build over local IPC sockets (so
+ipykernel has no reason to warn of unencrypted TCP) and is shut down as soon as its
+notebook has run (not left to notice that its parent exited).
 
 The notebooks' committed text is not changed: the build only post-processes
 the executed outputs.
@@ -29,11 +36,26 @@ from pathlib import Path
 
 from .edition import NOTEBOOK_DIR, ReleaseError, notebook_paths, prepare_output, write_output  # noqa: F401
 
-__all__ = ["MATHJAX_HOST", "SiteError", "build_site", "execute_notebook", "static_outputs"]
+__all__ = ["MATHJAX_DIR", "SiteError", "build_site", "execute_notebook", "mathjax_files", "render_page",
+           "static_outputs"]
 
 WIDGET_MIME = "application/vnd.jupyter.widget-view+json"
-#: The one host a page loads from (MathJax, for the formulas).
-MATHJAX_HOST = "cdnjs.cloudflare.com"
+#: The site's folder of MathJax's files; a page loads ``MATHJAX_DIR/MathJax.js`` from it.
+MATHJAX_DIR = "mathjax"
+#: The combined configuration that jupyter-server-mathjax ships (TeX and MathML in, HTML-CSS out) and Safe mode.
+_MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
+#: The page template: nbconvert's ``lab`` one, with everything that would load from another host
+#: replaced; MathJax's HTML-CSS output uses the STIX-Web fonts, the web fonts the package ships.
+_TEMPLATE = """{%- extends 'lab/index.html.j2' -%}
+{%- block html_head_js_requirejs -%}{%- endblock html_head_js_requirejs -%}
+{%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
+{%- block html_head_js_mathjax -%}
+<script type="text/x-mathjax-config">
+MathJax.Hub.Config({"HTML-CSS": {availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null}});
+</script>
+{{ super() }}
+{%- endblock html_head_js_mathjax -%}
+"""
 _LINK = re.compile(r'href="(?![a-z][a-z0-9+.-]*:|//|#)([^"#?]+)\.ipynb(#[^"]*)?"', re.I)
 _STYLE = re.compile(r'<style type="text/css">(.*?)</style>', re.S)
 _SHARED_CSS = 10_000      # characters: a style block this large goes into a shared file
@@ -85,7 +107,26 @@ def _kernel_manager():
             return KernelSpec(argv=[sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
                               display_name="Python (this environment)", language="python")
 
-    return AsyncKernelManager(kernel_name="python3", kernel_spec_manager=ThisPython())
+    # IPC: the kernel's sockets are files beside its connection file, in the user's runtime folder (as
+    # jupyter_client's MultiKernelManager names them), so that no TCP port is open and none goes in the clear
+    import uuid
+
+    from jupyter_core.paths import jupyter_runtime_dir
+
+    runtime = Path(jupyter_runtime_dir())
+    runtime.mkdir(mode=0o700, parents=True, exist_ok=True)
+    return AsyncKernelManager(kernel_name="python3", kernel_spec_manager=ThisPython(), transport="ipc",
+                              connection_file=str(runtime / f"kernel-{uuid.uuid4()}.json"))
+
+
+def _shut_down(km, now: bool) -> None:
+    """Shut the kernel of ``km`` down and remove its connection and socket files."""
+    from jupyter_core.utils import run_sync
+
+    if km.has_kernel:
+        run_sync(km.shutdown_kernel)(now=now)    # also removes the connection and IPC files
+    else:
+        km.cleanup_resources()
 
 
 def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
@@ -102,26 +143,76 @@ def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
 
     path = Path(path)
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, km=_kernel_manager(), timeout=timeout, allow_errors=False,
+    km = _kernel_manager()
+    client = NotebookClient(nb, km=km, timeout=timeout, allow_errors=False,
                             resources={"metadata": {"path": str(path.parent)}})
+    failed = True
     try:
         client.execute(env=_kernel_env())
+        failed = False
     except (CellExecutionError, CellTimeoutError, DeadKernelError) as exc:
         cell = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code"
                      and any(o.get("output_type") == "error" for o in c.get("outputs", []))), "?")
         last = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
         raise SiteError(f"{path.name}: cell {cell}: {last}") from None
+    finally:
+        # nbclient ends only a kernel it started itself: this one is ours to end, now, not when the
+        # build's process exits (each kernel would sit idle till then, and warn that its parent left)
+        _shut_down(km, now=failed)
     return nb
 
 
 def _page(path: Path) -> tuple[str, str]:
     """Execute ``path`` and render its HTML page; ``(page name, html)``."""
+    nb = static_outputs(execute_notebook(path))
+    return path.stem + ".html", render_page(nb, _title(nb, path))
+
+
+def render_page(nb, title: str) -> str:
+    """The HTML page of the executed (and :func:`static_outputs`) notebook ``nb``.
+
+    Parameters
+    ----------
+    nb : NotebookNode
+    title : str
+        The page's title.
+
+    Returns
+    -------
+    str
+        nbconvert's ``lab`` page, with links between notebooks pointing at the
+        pages and MathJax from :data:`MATHJAX_DIR`: nothing loads from another host.
+    """
+    from jinja2 import DictLoader
     from nbconvert import HTMLExporter
 
-    nb = static_outputs(execute_notebook(path))
-    exporter = HTMLExporter(template_name="lab")
-    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": _title(nb, path)}})
-    return path.stem + ".html", _offline(body, exporter)
+    exporter = HTMLExporter(template_name="lab", extra_loaders=[DictLoader({"nutrunner_site.html.j2": _TEMPLATE})],
+                            template_file="nutrunner_site.html.j2",
+                            mathjax_url=f"{MATHJAX_DIR}/MathJax.js?config={_MATHJAX_CONFIG}")
+    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
+    return _offline(body, exporter)
+
+
+def mathjax_files() -> dict:
+    """``{"mathjax/<path>": bytes}``: every file of the MathJax that jupyter-server-mathjax ships.
+
+    Raises
+    ------
+    SiteError
+        If the package is not installed (one line saying how to install it).
+    """
+    import importlib.util
+
+    spec = importlib.util.find_spec("jupyter_server_mathjax")      # found, not imported (that loads jupyter_server)
+    if spec is None or not spec.submodule_search_locations:
+        raise SiteError("MathJax for the site comes from the package jupyter-server-mathjax, which is not installed:"
+                        " pip install -r environment.txt")
+    root = Path(next(iter(spec.submodule_search_locations))) / "static"
+    files = {f"{MATHJAX_DIR}/{p.relative_to(root).as_posix()}": p.read_bytes()
+             for p in sorted(root.rglob("*")) if p.is_file()}
+    if f"{MATHJAX_DIR}/MathJax.js" not in files:
+        raise SiteError(f"{root}: no MathJax.js among jupyter-server-mathjax's files; reinstall it")
+    return files
 
 
 def _title(nb, path: Path) -> str:
@@ -183,7 +274,7 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     Returns
     -------
     list of Path
-        The pages written, ``index.html`` first.
+        The pages written, ``index.html`` first (not MathJax's files nor the style sheets).
 
     Raises
     ------
@@ -195,10 +286,11 @@ def build_site(out_dir: Path | str, source: Path | str = NOTEBOOK_DIR, jobs: int
     """
     paths = notebook_paths(source)
     out = prepare_output(out_dir, "site", source)
+    mathjax = mathjax_files()                    # before any notebook runs: a missing package fails at once
     pages = _execute_all(paths, jobs, log)
     styles = _share_styles(pages)
     index = pages[paths[0].stem + ".html"]
-    files = {**styles, **pages, "index.html": index,
+    files = {**styles, **pages, "index.html": index, **mathjax,
              ".nojekyll": ""}                    # GitHub Pages: serve the files as they are
     write_output(out, files)
     return [Path(out_dir) / "index.html", *(Path(out_dir) / name for name in pages)]
