@@ -143,6 +143,15 @@ def test_show_emits_a_static_image_for_exports(panel, monkeypatch):
     bundle, kw = shown[1]
     assert kw.get("raw") and "<img src='data:image/png;base64," in bundle["text/html"]
     assert "nutrunner-static" in bundle["text/html"] and "nutrunner-static" in panel.header.value
+    # the static copy carries the readout at the defaults (as the live panel showed it there) and says why it is static
+    from nutrunner_helpers.views.panel import STATIC_NOTE, readout_html
+
+    at_defaults = panel.static_readout()
+    assert panel.values == panel.defaults and panel.readout.value == readout_html(at_defaults), \
+        "the static readout differs from the live one at the defaults"
+    assert readout_html(at_defaults) in bundle["text/html"]
+    assert at_defaults.rows and "nutrunner-metrics" in bundle["text/html"], "the static copy has no readout table"
+    assert STATIC_NOTE.replace("(", "").split(":")[0] in bundle["text/html"] and "running kernel" in STATIC_NOTE
     png = base64.b64decode(bundle["image/png"])
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = struct.unpack(">II", png[16:24])

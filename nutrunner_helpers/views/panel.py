@@ -13,7 +13,8 @@ subclass of :class:`LivePanel`, which holds what they share:
   is the one copy of the ipympl workaround (see :meth:`LivePanel._redraw`);
 * the readout (:class:`Readout`, :func:`readout_html`) and the status line on the
   figure, in the status colours of :mod:`~nutrunner_helpers.views.plots`;
-* :meth:`~LivePanel.show`: the live panel, then a static image at the default values
+* :meth:`~LivePanel.show`: the live panel, then a static copy at the default values
+  (the figure, the readout and a line saying that the sliders need a running kernel)
   that an exported HTML page or PDF shows in its place.
 
 A subclass implements three hooks, each of which knows nothing of widgets:
@@ -44,10 +45,14 @@ from dataclasses import dataclass, field
 
 from .plots import status_colour
 
-__all__ = ["Slider", "Choice", "Readout", "readout_html", "LivePanel", "COLUMN_PX", "in_kernel"]
+__all__ = ["Slider", "Choice", "Readout", "readout_html", "LivePanel", "COLUMN_PX", "STATIC_NOTE", "in_kernel"]
 
 #: Width [px] of the controls-and-readout column beside the figure.
 COLUMN_PX = 320
+
+#: The line above a static copy of a panel (an exported page has no kernel to move the sliders).
+STATIC_NOTE = ("A static copy at the default values: the sliders need a running kernel "
+               "(open this notebook in JupyterLab and run it to move them).")
 
 #: Hides the export-only static image wherever the live panel is rendered (JupyterLab with
 #: a kernel); an exported HTML page, a PDF or a notebook reopened without a kernel shows it.
@@ -135,7 +140,7 @@ def readout_html(r: Readout) -> str:
     if flags:
         head += "<br>" + "<br>".join(html.escape(f) for f in flags)
     head += "</div>"
-    rows = "".join(f"<tr><td>{html.escape(text)}</td><td style='text-align:right;padding-left:6px'>"
+    rows = "".join(f"<tr><td style='text-align:left'>{html.escape(text)}</td><td style='text-align:right;padding-left:6px'>"
                    f"<b>{_shown(value)}</b>&nbsp;{html.escape(unit)}</td></tr>" for text, value, unit in r.rows)
     foot = f"<div style='color:#555'>{html.escape(r.foot)}</div>" if r.foot else ""
     return ("<div style='font-size:12px;line-height:1.25'>" + head
@@ -317,11 +322,12 @@ class LivePanel:
         self.timings.append((t1 - t0, time.perf_counter() - t0))
 
     def show(self):
-        """Display the live panel, then the static figure at the default values.
+        """Display the live panel, then its static copy at the default values.
 
-        The static figure is an HTML ``<img>`` (with a PNG beside it for PDF export)
-        that the live panel's style sheet hides, so JupyterLab shows one figure,
-        while nbconvert's HTML and PDF, which cannot run the widget, show the static one.
+        The static copy (:meth:`static_bundle`: the readout and the figure as HTML, with a
+        PNG of the figure beside it for PDF export) is hidden by the live panel's style
+        sheet, so JupyterLab shows one panel, while nbconvert's HTML and PDF, which cannot
+        run the widget, show the static one.
         """
         from IPython.display import display
 
@@ -341,6 +347,15 @@ class LivePanel:
         fig, art
             The figure, titled with the values it shows, and its artists (as :meth:`_build` returns them).
         """
+        fig, art, _ = self._static(values)
+        return fig, art
+
+    def static_readout(self, values: dict | None = None) -> Readout:
+        """The readout of :meth:`static_figure` at ``values`` (default: the defaults)."""
+        return self._static(values)[2]
+
+    def _static(self, values: dict | None):
+        """``(fig, art, readout)`` of the static figure at ``values``."""
         values = {**self.defaults, **(values or {})}
         at_defaults = values == self.defaults and self._at_defaults is not None
         result = self._at_defaults if at_defaults else self._compute(values)
@@ -354,24 +369,43 @@ class LivePanel:
         fig.suptitle("\n".join(([self.title] if self.title else [])
                                + textwrap.wrap(f"static figure at {', '.join(shown)}", 70)), fontsize=10)
         fig.tight_layout(pad=0.4)
-        return fig, art
+        return fig, art, readout
 
     def static_png(self, values: dict | None = None) -> bytes:
         """PNG bytes of :meth:`static_figure`."""
+        return self._png(self.static_figure(values)[0])
+
+    @staticmethod
+    def _png(fig) -> bytes:
         import io
 
-        fig, _ = self.static_figure(values)
         with io.BytesIO() as buf:
             fig.savefig(buf, format="png")
             return buf.getvalue()
 
     def static_bundle(self) -> dict:
-        """The display bundle of the static figure: ``text/html`` (an ``<img>``), ``image/png``, text."""
+        """The display bundle of the static copy at the default values.
+
+        Returns
+        -------
+        dict
+            ``text/html``: the panel as a static page shows it, laid out as the live one
+            (a column with :data:`STATIC_NOTE`, the title and the readout, beside the
+            figure as an ``<img>``); ``image/png``: the figure alone (PDF export);
+            ``text/plain``: one line.
+        """
         import base64
 
-        b64 = base64.b64encode(self.static_png()).decode("ascii")
+        fig, _, readout = self._static(None)
+        b64 = base64.b64encode(self._png(fig)).decode("ascii")
         alt = html.escape(f"{self.title or 'slider figure'} at the default slider values")
-        return {"text/html": f"<div class='nutrunner-static'><img src='data:image/png;base64,{b64}' "
+        title = f"<b>{html.escape(self.title)}</b><br>" if self.title else ""
+        column = (f"<div class='nutrunner-static-column' style='width:{self.column_px}px'>"
+                  f"<p class='nutrunner-static-note' style='margin:0 0 6px 0;font-size:12px;color:#555'>"
+                  f"<i>{html.escape(STATIC_NOTE)}</i></p>{title}{self._key_html()}"
+                  f"<div class='nutrunner-static-readout'>{readout_html(readout)}</div></div>")
+        return {"text/html": "<div class='nutrunner-static' style='display:flex;flex-wrap:wrap;gap:8px 16px;"
+                             f"align-items:flex-start'>{column}<img src='data:image/png;base64,{b64}' "
                              f"alt='{alt}' style='max-width:100%'></div>",
                 "image/png": b64,
                 "text/plain": f"<static figure: {alt}>"}
