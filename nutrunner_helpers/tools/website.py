@@ -46,10 +46,13 @@ MATHJAX_DIR = "mathjax"
 _MATHJAX_CONFIG = "TeX-AMS-MML_HTMLorMML-full,Safe"
 #: The page template: nbconvert's ``lab`` one, with everything that would load from another host
 #: replaced; MathJax's HTML-CSS output uses the STIX-Web fonts, the web fonts the package ships.
+#: The hidden MathML that MathJax adds for screen readers (AssistiveMML) keeps the page's font: its
+#: ``mathvariant`` rules would ask for TeX fonts (MathJax_Script for \\mathcal) that are not shipped.
 _TEMPLATE = """{%- extends 'lab/index.html.j2' -%}
 {%- block html_head_js_requirejs -%}{%- endblock html_head_js_requirejs -%}
 {%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
 {%- block html_head_js_mathjax -%}
+<style>.MJX_Assistive_MathML [mathvariant] {font-family: inherit !important;}</style>
 <script type="text/x-mathjax-config">
 MathJax.Hub.Config({"HTML-CSS": {availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null}});
 </script>

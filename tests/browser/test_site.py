@@ -1,13 +1,18 @@
 """The static site (``python -m nutrunner_helpers site DIR``) in Chromium.
 
 The site is built once per session, into a temporary folder, and served from
-localhost as a static host (GitHub Pages, say) would serve it.  Every request
-to another host is refused and recorded: the pages may only ask for MathJax.
+localhost as a static host (GitHub Pages, say) would serve it.  The network is
+blocked: every request to another host is refused and recorded, and a page that
+makes one fails.  The formulas must be typeset all the same (MathJax is served
+from the site), and every slider panel must show its static figure and readout.
+Screenshots of the panels go to tests/browser/artifacts/site_<page>_panel<k>.png.
 """
 from __future__ import annotations
 
 import functools
 import http.server
+import json
+import re
 import subprocess
 import sys
 import threading
@@ -16,23 +21,52 @@ from urllib.parse import urljoin, urlparse
 
 import pytest
 
+from conftest import ARTIFACTS
 from nutrunner_helpers.tools.edition import notebook_paths
-from nutrunner_helpers.tools.website import MATHJAX_HOST
+from nutrunner_helpers.views.panel import STATIC_NOTE
 
 NOTEBOOKS = [p.stem for p in notebook_paths()]
 EXERCISES = {p.stem for p in notebook_paths() if "checks.exercise_" in p.read_text()}
 INDEX = NOTEBOOKS[0]                 # 00_index: the series map, and the site's index.html
 PAGES = ["index", *NOTEBOOKS]
 WIDGET_TEXT = ("HBox(children", "Canvas(toolbar", "VBox(children")
+#: TeX left as text: $...$, \(, \[ or a control word such as \frac (after MathJax, none should be left)
+RAW_TEX = re.compile(r"\$[^$\n]{1,300}\$|\\\(|\\\[|\\[A-Za-z]{2,}")
+_SHOWN = re.compile(r"^\s*panel\.show\(\)", re.M)
+
+
+def _sources(name):
+    cells = json.loads((notebook_paths()[NOTEBOOKS.index(name)]).read_text(encoding="utf-8"))["cells"]
+    return {kind: ["".join(c["source"]) for c in cells if c["cell_type"] == kind] for kind in ("markdown", "code")}
+
+
+#: Per page: whether its markdown has formulas, and how many slider panels it shows.
+MATH = {name: any("$" in s for s in _sources(name)["markdown"]) for name in NOTEBOOKS}
+PANELS = {name: sum(len(_SHOWN.findall(s)) for s in _sources(name)["code"]) for name in NOTEBOOKS}
 
 
 @pytest.fixture(scope="session")
-def site(tmp_path_factory):
+def site_build(tmp_path_factory):
+    """``(folder, completed process)`` of one ``python -m nutrunner_helpers site`` run."""
     out = tmp_path_factory.mktemp("site") / "site"
     run = subprocess.run([sys.executable, "-m", "nutrunner_helpers", "site", str(out)],
                          capture_output=True, text=True, timeout=1200)
     assert run.returncode == 0, run.stderr[-3000:]
-    return out
+    return out, run
+
+
+@pytest.fixture(scope="session")
+def site(site_build):
+    return site_build[0]
+
+
+def test_the_build_is_quiet(site_build):
+    """No warning from the kernels or the exporter: stderr is empty, stdout one line per page and the summary."""
+    _, run = site_build
+    print(run.stdout)
+    assert not run.stderr.strip(), f"the build wrote to stderr:\n{run.stderr[-3000:]}"
+    lines = run.stdout.strip().splitlines()
+    assert sorted(lines[:-1]) == sorted(f"executed {n}.html" for n in NOTEBOOKS) and lines[-1].startswith("site: "), lines
 
 
 @pytest.fixture(scope="session")
@@ -106,7 +140,66 @@ def test_page_loads_without_errors(site_page, site_url, name):
     rules = page.evaluate("() => Array.from(document.styleSheets).filter(s => s.href)"
                           ".map(s => s.cssRules.length)")
     assert rules and all(rules) and sum(rules) > 100, f"{name}: the shared style sheets did not load: {rules}"
-    assert set(page.outside) <= {MATHJAX_HOST}, f"{name}: asked other hosts: {sorted(set(page.outside))}"
+    assert not page.outside, f"{name}: asked other hosts: {sorted(set(page.outside))}"
+
+
+TYPESET = """() => new Promise((done, fail) => {
+  if (!window.MathJax || !MathJax.Hub) { fail(new Error('MathJax did not load')); return; }
+  MathJax.Hub.Queue(() => done(true));
+})"""
+
+MARKDOWN_TEXT = """() => Array.from(document.querySelectorAll('.jp-RenderedMarkdown, .jp-RenderedHTMLCommon'))
+  .filter(e => !e.closest('.jp-RenderedMarkdown .jp-RenderedMarkdown'))
+  .map(e => { const c = e.cloneNode(true);
+              c.querySelectorAll('script, code, pre, .MJX_Assistive_MathML').forEach(x => x.remove());
+              return c.textContent; }).join('\\n')"""
+
+
+@pytest.mark.parametrize("name", PAGES)
+def test_formulas_are_typeset_offline(site_page, site_url, name):
+    page = site_page
+    _open(page, f"{site_url}{name}.html")
+    page.evaluate(TYPESET)                      # after MathJax's queue: every formula typeset, or failed
+    page.wait_for_load_state("networkidle")     # and its fonts fetched
+    nb = NOTEBOOKS[0] if name == "index" else name
+    typeset = page.locator(".MathJax, .MathJax_Display").count()
+    if MATH[nb]:
+        assert typeset > 0, f"{name}: no formula typeset (no MathJax output element)"
+    errors = page.locator(".MathJax_Error, .merror").count()
+    assert errors == 0, f"{name}: {errors} formulas MathJax could not typeset"
+    raw = sorted(set(RAW_TEX.findall(page.evaluate(MARKDOWN_TEXT))))
+    assert not raw, f"{name}: TeX shown as text: {raw[:5]}"
+    assert not page.outside, f"{name}: asked other hosts: {sorted(set(page.outside))}"
+    assert not page.failed, f"{name}: {page.failed}"
+    assert not page.errors, f"{name}: JavaScript errors {page.errors}"
+
+
+PANEL_STATE = """() => Array.from(document.querySelectorAll('.nutrunner-static')).map(p => {
+  const img = p.querySelector('img'), box = p.getBoundingClientRect();
+  const text = (sel) => { const e = p.querySelector(sel); return e ? e.innerText : ''; };
+  return {shown: box.width > 0 && box.height > 0, width: img ? img.naturalWidth : 0,
+          shownWidth: img ? img.getBoundingClientRect().width : 0,
+          readout: text('.nutrunner-static-readout'), note: text('.nutrunner-static-note')};
+})"""
+
+
+@pytest.mark.parametrize("name", [n for n in NOTEBOOKS if PANELS[n]])
+def test_every_panel_shows_its_figure_and_readout(site_page, site_url, name):
+    page = site_page
+    _open(page, f"{site_url}{name}.html")
+    page.evaluate(TYPESET)
+    panels = page.evaluate(PANEL_STATE)
+    ARTIFACTS.mkdir(exist_ok=True)
+    for k in range(len(panels)):
+        page.locator(".nutrunner-static").nth(k).screenshot(path=str(ARTIFACTS / f"site_{name}_panel{k}.png"))
+    assert len(panels) == PANELS[name], f"{name}: {len(panels)} static panels on the page, the notebook shows {PANELS[name]}"
+    for k, p in enumerate(panels):
+        assert p["shown"], f"{name}: panel {k} is hidden"
+        assert p["width"] > 100 and p["shownWidth"] > 100, f"{name}: panel {k} shows no figure ({p})"
+        assert "status:" in p["readout"] and len(p["readout"].splitlines()) >= 3, \
+            f"{name}: panel {k} shows no readout: {p['readout']!r}"
+        assert p["note"] == STATIC_NOTE, f"{name}: panel {k} does not say that the sliders need a kernel: {p['note']!r}"
+    assert not page.outside, f"{name}: asked other hosts: {sorted(set(page.outside))}"
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS[1:])          # the index is a map of the series, no figure
