@@ -14,11 +14,14 @@ whole-notebook run is test_sliders' job) cannot hold the measurement up.
 
 This is a printed measurement, not a timing assertion: the machine is shared
 and its load moves the numbers.  The test fails only when a press draws no
-frame at all.  Run with ``pytest --browser tests/browser -s -k latency``.
+frame at all.  Every notebook that shows a slider panel is measured (a test
+checks the list against the notebooks), and after the last one a table of
+every median is printed.  Run with ``pytest -n 0 --browser -rP tests/browser/test_latency.py``.
 """
 from __future__ import annotations
 
 import json
+import re
 import statistics
 
 import pytest
@@ -60,6 +63,27 @@ async (code) => {
 """
 
 RESULTS = {}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _summary():
+    """After the module: one line per notebook measured (printed with -rP, under the last test)."""
+    yield
+    if RESULTS:
+        print("\n[latency] key press to next canvas frame, median and worst of "
+              f"{PRESSES} presses, per slider notebook:")
+        for name in NOTEBOOKS:
+            med, worst = RESULTS.get(name, (None, None))
+            print(f"[latency]   {name:28s} " + ("not measured" if med is None else f"median {med:4.0f} ms, worst {worst:4.0f} ms"))
+
+
+def test_every_slider_notebook_is_measured():
+    """The notebooks measured are exactly those that show a slider panel."""
+    shown = re.compile(r"^\s*panel\.show\(\)", re.M)
+    with_panel = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")
+                        if any(c["cell_type"] == "code" and shown.search("".join(c["source"]))
+                               for c in json.loads(p.read_text(encoding="utf-8"))["cells"]))
+    assert with_panel and sorted(NOTEBOOKS) == with_panel, f"measured {NOTEBOOKS}, slider notebooks {with_panel}"
 
 
 def _panel_notebook(name: str) -> str:
