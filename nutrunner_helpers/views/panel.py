@@ -389,7 +389,13 @@ class LivePanel:
         return fig, art
 
     def static_readout(self, values: dict | None = None) -> Readout:
-        """The readout of :meth:`static_figure` at ``values`` (default: the defaults)."""
+        """The readout of :meth:`static_figure` at ``values`` (default: the defaults).
+
+        Parameters
+        ----------
+        values : dict, optional
+            The controls' values (units as the sliders show them); the defaults if None.
+        """
         return self._static(values)[2]
 
     def _static(self, values: dict | None):
