@@ -78,3 +78,9 @@ def test_flow_taylor_reaches_round_off():
     d = 0.5 * flow._TAYLOR_REACH / float(np.linalg.norm(M, np.inf))
     ref = scipy.linalg.expm(M * d) @ z0
     assert np.allclose(fl(d), ref, rtol=2e-16, atol=2e-16)
+
+
+def test_a_time_before_the_first_point_is_a_clear_error():
+    fl = flow.Flow(np.array([[-1.2e6, 0.0], [0.0, 0.0]]), 1e-3, np.array([1.0, 1.0]))
+    with pytest.raises(ValueError, match="before the first known point"):
+        fl(0.0)

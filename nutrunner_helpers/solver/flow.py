@@ -125,7 +125,11 @@ class Flow:
         else:
             # forward only, from the latest known point before s: backward, a stiff
             # mode (-1.2e6 1/s) would grow by e^(1.2e6 |d|)
-            k = max((i for i in range(len(self.s)) if self.s[i] <= s), key=lambda i: self.s[i])
+            before = [i for i in range(len(self.s)) if self.s[i] <= s]
+            if not before:
+                raise ValueError(f"Flow: s = {s!r} s lies before the first known point {self.s[0]!r} s "
+                                 "(the flow only steps forward)")
+            k = max(before, key=lambda i: self.s[i])
             z = expm(self.M * (s - self.s[k])) @ self.z[k]
         self.s.append(s)
         self.z.append(z)

@@ -346,7 +346,7 @@ def per_charge(params, pk: "_bat.Pack", socs, controller: str = "report", execut
 
 
 def soc_target_lost(params, pk: "_bat.Pack", n_samples: int = 1500, controller: str = "report") -> float:
-    """Highest state of charge [-] at which the tightening no longer reaches the target (0: never).
+    """Edge of the state of charge [-] below which the tightening misses its target (0: it never misses).
 
     The pack's table points (``pk.soc``) are run first.  Along them the
     tightening must reach the target above one state of charge and miss it

@@ -24,7 +24,8 @@ ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 collect_ignore_glob = ["artifacts/*"]
 
 NOTEBOOKS = ["03_speed_pi", "07_rundown_speed_control", "09_clamping_control", "10_stress_friction",
-             "13_current_cascade", "14_tightening_program", "15_bolted_joint", "17_heat_battery"]
+             "13_current_cascade", "14_tightening_program", "15_bolted_joint", "17_heat_battery",
+             "18_frequency_domain", "19_digital_drive"]
 CHROMIUM = os.environ.get("NUTRUNNER_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 
 
