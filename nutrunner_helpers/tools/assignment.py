@@ -58,12 +58,14 @@ NAMED_MISTAKES = {
     "exercise_08_angle": ("degrees", "the motor angle"),
     "exercise_09_gains": ("no prefilter", "inverted"),
     "exercise_10_aim_torque": ("stress in MPa", "report's aim torque"),
-    "exercise_11_nuts": ("the unhalved count", "the count halved"),
+    "exercise_11_nuts": ("the unchanged count", "the copper share off the count"),
     "exercise_13_cascade_gains": ("L/T_σ", "a torque gain"),
     "exercise_14_final_speed": ("the motor speed", "no delay"),
     "exercise_15_torque": ("nu = 1", "no head friction"),
     "exercise_16_capability": ("sigma instead of 6 sigma", "the population sigma"),
     "exercise_17_derated_current": ("the cold resistance", "R_th2 as printed"),
+    "exercise_18_margins": ("degrees confused with radians", "the delay margin in rad", "the wrong crossover"),
+    "exercise_19_phase_margin": ("T/2 forgotten", "the delay counted twice"),
 }
 #: The file of an assignment folder that lists the class's motors and data folder, for the grader.
 CLASS_FILE = "class.json"
