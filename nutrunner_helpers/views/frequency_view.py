@@ -80,7 +80,9 @@ class FrequencyPanel(LivePanel):
 
     # -- the hooks ------------------------------------------------------------------------
     def _build(self, static: bool):
-        fig = self._new_figure(static, (8.6, 5.6))
+        # 7.2 in x 96 dpi = 691 px: beside the 320 px column within JupyterLab's 1070 px notebook area
+        # at 1400 px with the file browser open (tests/browser/test_layout.py), not wrapped below it
+        fig = self._new_figure(static, (7.2, 5.0))
         axs = fig.subplots(2, 3)
         (a_mag, a_nyq, a_loc), (a_ph, a_step, a_st) = axs
         w, fs = self.omega, 8
