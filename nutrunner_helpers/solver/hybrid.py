@@ -938,6 +938,35 @@ class SimResult:
             cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
         return cache[key]
 
+    def _bounds(self, pieces, rows):
+        """``(hi, lo)``: for each piece, bounds of ``row @ z`` over it (arrays, one entry a piece).
+
+        From the piece's refined samples and the tangent reach of each step (the bound by which
+        :func:`piecewise.extrema` prunes its steps), taken twice, plus 1e-9 of the signal's size:
+        the exact extremum of a piece lies within.
+        The pieces of one matrix and one row are bounded together, in a few array operations.
+        """
+        hi, lo = np.empty(len(pieces)), np.empty(len(pieces))
+        groups: dict = {}
+        for i, (p, row) in enumerate(zip(pieces, rows)):
+            groups.setdefault((id(p.M), row.tobytes()), []).append(i)
+        for idx in groups.values():
+            M, row = pieces[idx[0]].M, rows[idx[0]]
+            parts = [self._refined(pieces[i]) for i in idx]
+            sizes = np.array([tf.size for tf, _ in parts])
+            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            tc = np.concatenate([tf for tf, _ in parts])
+            Zc = np.concatenate([Zf for _, Zf in parts], axis=1)
+            G = row @ Zc
+            D = np.abs((row @ M) @ Zc)
+            r = np.zeros(tc.size)
+            r[:-1] = 0.5 * np.diff(tc) * np.maximum(D[:-1], D[1:])
+            r[starts + sizes - 1] = 0.0                      # no step from one piece into the next
+            g_hi, g_lo = np.maximum.reduceat(G, starts), np.minimum.reduceat(G, starts)
+            pad = 2.0 * np.maximum.reduceat(r, starts) + 1e-9 * np.maximum(np.abs(g_hi), np.abs(g_lo)) + 1e-300
+            hi[idx], lo[idx] = g_hi + pad, g_lo - pad
+        return hi, lo
+
     def extremum(self, signal, kind: str = "max", t_from: float = -np.inf, t_to: float = np.inf):
         """Exact extremum of a signal: ``(t, value)``.
 
@@ -972,12 +1001,32 @@ class SimResult:
             return float(self.t[mask][k]), float(y[mask][k])
         best = None
         cache = self.__dict__.setdefault("_extrema_cache", {})
-        for p in self._pieces_in(t_from, t_to):
+        sign = 1.0 if kind == "max" else -1.0
+        pieces = list(self._pieces_in(t_from, t_to))
+        keys = []
+        for p in pieces:
             row = self._row(signal, p)
-            key = (row.tobytes(), id(p))       # by the row itself: a function's id may be reused
-            if key not in cache:
-                cache[key] = _pw.extrema(p.M, p.t, p.Z, row, refined=self._refined(p))
-            tx, yx, tn, yn = cache[key]
+            keys.append((row.tobytes(), id(p), row))       # by the row itself: a function's id may be reused
+        # Branch and bound over the pieces: a piece's refined samples and the tangents at them
+        # bound its exact extremum; pieces are solved best bound first until no bound can beat
+        # the best exact value.  The pieces left out cannot hold the extremum, so the result is
+        # that of solving every piece, in time order (the same strict comparison below).
+        hi, lo = self._bounds(pieces, [k[2] for k in keys])
+        bound = hi if kind == "max" else -lo
+        bounds = [(math.inf if keys[i][:2] in cache else float(bound[i]), i) for i in range(len(pieces))]
+        bounds.sort(key=lambda b: (-b[0], b[1]))
+        solved, top = [], -math.inf
+        for bound, i in bounds:
+            if bound < top:
+                break
+            p, (rk, pk, row) = pieces[i], keys[i]
+            if (rk, pk) not in cache:
+                cache[(rk, pk)] = _pw.extrema(p.M, p.t, p.Z, row, refined=self._refined(p))
+            tx, yx, tn, yn = cache[(rk, pk)]
+            top = max(top, sign * (yx if kind == "max" else yn))
+            solved.append(i)
+        for i in sorted(solved):
+            tx, yx, tn, yn = cache[keys[i][:2]]
             t_c, y_c = (tx, yx) if kind == "max" else (tn, yn)
             if best is None or (y_c > best[1] if kind == "max" else y_c < best[1]):
                 best = (t_c, y_c)
@@ -1022,8 +1071,12 @@ class SimResult:
                 out.append((tc, 1 if y[k + 1] > y[k] else -1))
             return out
         out = []
-        for p in self.pieces:
-            for tc, d in _pw.crossings(p.M, p.t, p.Z, self._row(signal, p), level, refined=self._refined(p)):
+        rows = [self._row(signal, p) for p in self.pieces]
+        hi, lo = self._bounds(self.pieces, rows)
+        for p, row, above, below in zip(self.pieces, rows, lo > level, hi < level):
+            if above or below:                  # the signal stays on one side of the level
+                continue
+            for tc, d in _pw.crossings(p.M, p.t, p.Z, row, level, refined=self._refined(p)):
                 if not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc)):
                     out.append((tc, d))
         return out

@@ -56,9 +56,7 @@ def propagator(M, tau: float):
     if hit is not None and hit[0] is M:
         return hit[1]
     P = expm(M * tau)
-    if len(_PROPAGATORS) >= _PROPAGATORS_MAX:
-        _PROPAGATORS.clear()
-    _PROPAGATORS[key] = (M, P)
+    _remember(key, M, P)
     return P
 
 
@@ -148,13 +146,31 @@ def log_points(M, z0, dt, levels: int = _LOG_LEVELS, anchor: int = _ANCHOR):
     anchor : int, optional
         Levels between two propagators computed by ``expm`` (default 10).
     """
+    taus, P = _log_propagators(M, float(dt), int(levels), int(anchor))
+    with np.errstate(over="ignore", invalid="ignore"):
+        return taus, (P @ z0).T
+
+
+def _log_propagators(M, dt: float, levels: int, anchor: int):
+    """``(taus, P)`` of :func:`log_points`: the propagators ``P[i] = expm(M taus[i])``, stacked,
+    remembered per matrix and first step (a sampled run meets the same pair at every sample)."""
+    key = ("log", id(M), dt, levels, anchor)
+    hit = _PROPAGATORS.get(key)
+    if hit is not None and hit[0] is M:
+        return hit[1]
     taus = dt * 2.0 ** (np.arange(-levels, 1))
-    cols = []
+    P = np.empty((levels + 1,) + M.shape)
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(levels + 1):
-            P = expm(M * taus[i]) if i % anchor == 0 else P @ P
-            cols.append(P @ z0)
-    return taus, np.column_stack(cols)
+            P[i] = expm(M * taus[i]) if i % anchor == 0 else P[i - 1] @ P[i - 1]
+    _remember(key, M, (taus, P))
+    return taus, P
+
+
+def _remember(key, M, value) -> None:
+    if len(_PROPAGATORS) >= _PROPAGATORS_MAX:
+        _PROPAGATORS.clear()
+    _PROPAGATORS[key] = (M, value)
 
 
 def piece(M, z0, t0, t1, h):
@@ -481,6 +497,13 @@ def refine(M, times, Z, h_max):
     K = dts.size
     if K == 0:
         return times, Z
+    if K == 1 and dts[0] > 0:                 # one step (a sampled controller's period): one product
+        offsets, order, Q = _one_step_refinement(M, float(dts[0]))
+        inner = np.matmul(Q, Z[:, 0]).T
+        t_all = np.concatenate([times, times[0] + offsets])
+        with np.errstate(over="ignore", invalid="ignore"):
+            Z_all = np.concatenate([Z, inner], axis=1)
+        return t_all[order], Z_all[:, order]
     with np.errstate(divide="ignore", invalid="ignore"):
         m = np.where(np.arange(K) < _FAST_STEPS, _SUB,
                      np.maximum(1, np.ceil(dts / h_max - 1e-9) if math.isfinite(h_max) else 1)).astype(int)
@@ -495,11 +518,7 @@ def refine(M, times, Z, h_max):
         idx = todo[(keys[todo] == key_m[0]) & (m[todo] == key_m[1])]
         mm = key_m[1]
         sub = float(dts[idx[0]]) / mm
-        Phi = propagator(M, sub)
-        P = [Phi]
-        for _ in range(mm - 2):
-            P.append(Phi @ P[-1])
-        P = np.stack(P)                                    # (mm-1, N, N)
+        P = _sub_powers(M, sub, mm)                        # (mm-1, N, N)
         Zs = np.einsum("jab,bk->jak", P, Z[:, idx])        # (mm-1, N, len(idx))
         ts = times[idx][None, :] + sub * np.arange(1, mm)[:, None]
         t_parts.append(ts.ravel())
@@ -508,6 +527,40 @@ def refine(M, times, Z, h_max):
     Z_all = np.concatenate(z_parts, axis=1)
     order = np.argsort(t_all, kind="stable")
     return t_all[order], Z_all[:, order]
+
+
+def _one_step_refinement(M, dt: float):
+    """What :func:`refine` adds to a one-step piece of length ``dt``, remembered per matrix and step:
+    the offsets [s] of the log-spaced and the sub-step points, the order that sorts the samples
+    ``[start, end, offsets...]``, and the propagators from the start to each offset, stacked."""
+    key = ("one", id(M), dt)
+    hit = _PROPAGATORS.get(key)
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    taus, P_log = _log_propagators(M, dt, log_levels(M, dt), _ANCHOR)
+    sub = dt / _SUB
+    P_sub = _sub_powers(M, sub, _SUB)
+    offsets = np.concatenate([taus[:-1], sub * np.arange(1, _SUB)])
+    Q = np.concatenate([P_log[:-1], P_sub])
+    order = np.argsort(np.concatenate([[0.0, dt], offsets]), kind="stable")
+    value = (offsets, order, Q)
+    _remember(key, M, value)
+    return value
+
+
+def _sub_powers(M, sub: float, mm: int):
+    """``expm(M sub)**j`` for j = 1 .. mm-1, stacked; remembered per matrix and sub-step."""
+    key = ("sub", id(M), sub, mm)
+    hit = _PROPAGATORS.get(key)
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    Phi = propagator(M, sub)
+    P = [Phi]
+    for _ in range(mm - 2):
+        P.append(Phi @ P[-1])
+    P = np.stack(P)
+    _remember(key, M, P)
+    return P
 
 
 def _hermite_root(d0, d1, s0, s1, h):

@@ -20,7 +20,7 @@ __all__ = ["margins", "gain_margin", "phase_margin", "shutoff", "limit_cycle", "
 START_SHARE = 0.95
 
 
-def margins(params: Parameters, tun: CascadeTuning, s: DigitalSettings) -> dict:
+def margins(params: Parameters, tun: CascadeTuning, s: DigitalSettings, continuous: dict | None = None) -> dict:
     """Exact margins of the sampled current and speed loops (python-control), and the rule beside them.
 
     Parameters
@@ -31,6 +31,9 @@ def margins(params: Parameters, tun: CascadeTuning, s: DigitalSettings) -> dict:
         The gains.
     s : DigitalSettings
         The sampling.
+    continuous : dict, optional
+        ``{"current": (pm, w_gc), "speed": (pm, w_gc)}`` of the continuous loops [rad, rad/s], if the
+        caller keeps them (they do not depend on ``s``); default :func:`digital.continuous_margins`.
 
     Returns
     -------
@@ -44,9 +47,10 @@ def margins(params: Parameters, tun: CascadeTuning, s: DigitalSettings) -> dict:
             ("current", D.current_open_loop(params, tun, s.t_current, s.delay), (0.5 + s.delay) * s.t_current),
             ("speed", D.speed_open_loop(params, tun, s),
              (0.5 + s.delay) * s.t_current + (1.0 + s.delay) * s.t_speed)):
-        pm, w_gc = phase_margin(L)
-        gm = gain_margin(L)
-        pm_c, w_c = D.continuous_margins(params, tun, loop)
+        response = _response(L)                     # one frequency response for both margins
+        pm, w_gc = _phase_margin(response)
+        gm = _gain_margin(response)
+        pm_c, w_c = continuous[loop] if continuous else D.continuous_margins(params, tun, loop)
         out[loop] = {"pm": pm, "gm": float(gm), "w_gc": float(w_gc),
                      "delay_margin": pm / w_gc if w_gc > 0 else math.nan,
                      "pm_continuous": pm_c, "w_continuous": w_c, "pm_rule": pm_c - w_c * lags}
@@ -71,10 +75,14 @@ def gain_margin(L) -> float:
     float
         ``1/|L|`` at the crossing of the largest ``|L|`` (``inf`` when there is none).
     """
+    return _gain_margin(_response(L))
+
+
+def _gain_margin(response) -> float:
     import numpy as np
     from scipy.optimize import brentq
 
-    f, w, v = _response(L)
+    f, w, v = response
     gains = []
     for k in np.flatnonzero(np.sign(v.imag[:-1]) * np.sign(v.imag[1:]) < 0):
         wc = brentq(lambda x: f(x).imag, w[k], w[k + 1], xtol=1e-12 * w[k + 1])
@@ -97,10 +105,14 @@ def phase_margin(L) -> tuple[float, float]:
     L : control.TransferFunction or control.StateSpace
         A discrete SISO open loop (``L.dt > 0``).
     """
+    return _phase_margin(_response(L))
+
+
+def _phase_margin(response) -> tuple[float, float]:
     import numpy as np
     from scipy.optimize import brentq
 
-    f, w, v = _response(L)
+    f, w, v = response
     g = np.abs(v) - 1.0
     ks = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)
     if not ks.size:

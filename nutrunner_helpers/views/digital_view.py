@@ -34,6 +34,7 @@ class DigitalPanel(LivePanel):
         self.params = params
         self.base = D.settings(params)
         self.tun = D.speed_tuning(params, self.base)
+        self._continuous = {loop: D.continuous_margins(params, self.tun, loop) for loop in ("current", "speed")}
         f_kHz = float(convert(1 / self.base.t_current, "Hz", "kHz"))
         controls = [Slider("f_current", "f_c", "kHz", 4.0, 40.0, 1.0, round(f_kHz), ".0f"),
                     Choice("delay", "delay", ("on", "off"), "on" if self.base.delay else "off"),
@@ -69,7 +70,7 @@ class DigitalPanel(LivePanel):
 
     def _compute(self, values: dict):
         s = self._settings(values)
-        return {"margins": SD.margins(self.params, self.tun, s), "shutoff": SD.shutoff(self.params, s, self.tun),
+        return {"margins": SD.margins(self.params, self.tun, s, self._continuous), "shutoff": SD.shutoff(self.params, s, self.tun),
                 "cycle": SD.limit_cycle(self.params, s, self.tun), "settings": s}
 
     def _show(self, result, art: dict, static: bool) -> Readout:

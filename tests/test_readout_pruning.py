@@ -1,0 +1,72 @@
+"""The read-outs over many pieces skip the pieces that cannot matter, and that changes nothing.
+
+``SimResult.extremum`` solves the pieces best bound first and stops when no bound can beat the
+best exact value; ``SimResult.crossings`` skips a piece that stays on one side of the level.
+Here both are set against the plain route, every piece solved by ``piecewise.extrema`` and
+``piecewise.crossings``, on runs of many pieces (a sampled drive's 420 periods, a shut-off, a
+whole tightening): the same instants and values, bit for bit.
+"""
+import numpy as np
+import pytest
+
+from nutrunner_helpers.models import digital as D
+from nutrunner_helpers.models.tightening import tighten
+from nutrunner_helpers.solver import piecewise as pw
+from nutrunner_helpers.studies import digital as SD
+
+
+def _every_piece_extremum(res, name, kind, t_from=-np.inf):
+    best = None
+    for p in res.pieces:
+        if p.t[-1] < t_from:
+            continue
+        row = res._row(name, p)
+        tx, yx, tn, yn = pw.extrema(p.M, p.t, p.Z, row, refined=res._refined(p))
+        t_c, y_c = (tx, yx) if kind == "max" else (tn, yn)
+        if best is None or (y_c > best[1] if kind == "max" else y_c < best[1]):
+            best = (t_c, y_c)
+    return best
+
+
+def _every_piece_crossings(res, name, level):
+    out = []
+    for p in res.pieces:
+        for tc, d in pw.crossings(p.M, p.t, p.Z, res._row(name, p), level, refined=res._refined(p)):
+            if not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc)):
+                out.append((tc, d))
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(params):
+    s = D.settings(params)
+    tun = D.speed_tuning(params, s)
+    cycle = SD.limit_cycle(params, s, tun)["result"]
+    shut = SD.shutoff(params, s, tun)
+    tight = tighten(params, joint="hard").sim
+    return {"cycle": (cycle, ["angle_error", "current", "speed_motor"], 0.01),
+            "shutoff": (shut["result"], ["torque_joint", "speed_out", "current"], -np.inf),
+            "tightening": (tight, ["current", "speed_motor"], -np.inf)}
+
+
+@pytest.mark.parametrize("case", ["cycle", "shutoff", "tightening"])
+def test_pruned_extrema_are_those_of_every_piece(runs, case):
+    res, names, t_from = runs[case]
+    assert len(res.pieces) >= 10, f"{case}: only {len(res.pieces)} pieces, nothing to prune"
+    for name in names:
+        for kind in ("max", "min"):
+            fresh = type(res)(**{k: getattr(res, k) for k in res.__dataclass_fields__})   # no caches
+            got = fresh.extremum(name, kind, t_from=t_from)
+            want = _every_piece_extremum(res, name, kind, t_from)
+            assert got == want, f"{case} {name} {kind}: pruned {got}, every piece {want}"
+
+
+@pytest.mark.parametrize("case", ["cycle", "shutoff", "tightening"])
+def test_pruned_crossings_are_those_of_every_piece(runs, case):
+    res, names, _ = runs[case]
+    for name in names:
+        y = res[name]
+        for level in np.quantile(y, [0.1, 0.5, 0.9]):
+            got = res.crossings(name, float(level))
+            want = _every_piece_crossings(res, name, float(level))
+            assert got and got == want, f"{case} {name} at {level:.6g}: pruned {got[:3]}, every piece {want[:3]}"
