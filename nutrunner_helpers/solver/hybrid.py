@@ -300,6 +300,7 @@ class _View:
     def __init__(self, system):
         self.system = system
         self._cache = {}
+        self._events = (None, None)     # the last mode's events, until the next event is applied
 
     def _sliding(self, s: Sliding):
         hit = self._cache.get(s)
@@ -315,9 +316,15 @@ class _View:
     def events(self, mode):
         if isinstance(mode, Sliding):
             return _sliding_events(self.system, mode, self._sliding(mode))
-        return self.system.events(mode)
+        last, evs = self._events
+        if evs is not None and last is mode:
+            return evs
+        evs = self.system.events(mode)
+        self._events = (mode, evs)
+        return evs
 
     def apply(self, name, t, z, mode):
+        self._events = (None, None)     # an event may change what the system's events are
         if isinstance(mode, Sliding):
             if name == "slide_a":
                 return mode.a, False
@@ -430,9 +437,11 @@ def _settle(view, mode, t, z, events, t_end, came_from=None, switches=None):
     if came_from is not None:
         trail, through = [came_from[0], mode], [None, came_from[1]]
     while True:
-        M = view.matrix(mode)
         fire, floors = None, {}
         evs = [ev for ev in view.events(mode) if not ev.clock]
+        if not evs:                             # a clock-only mode (a sampled controller's period)
+            return mode, floors, False, None
+        M = view.matrix(mode)
         if evs:
             sign, on, floor = sides(M, np.array([ev.direction * ev.row for ev in evs]), z)
             leave = np.flatnonzero(sign > 0)
@@ -732,7 +741,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
         if stop:
             status = "stopped"
             break
-        g = guard(switches, t_end)
+        g = None if clock else guard(switches, t_end)      # a clock event leaves the switches as they were
         if g is not None:
             status = g
             break
