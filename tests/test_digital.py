@@ -81,3 +81,36 @@ def test_the_drive_yaml_counts_are_whole(tmp_path):
     f.write_text(f.read_text().replace("encoder_counts:             {value: 4096,", "encoder_counts:             {value: 4096.5,"))
     with pytest.raises(ParameterError, match="digital.encoder_counts: 4096.5 must be a whole number"):
         load_parameters(data_dir=data)
+
+
+def test_the_sample_to_sample_path_is_the_engines_general_loop(setup, monkeypatch):
+    """The engine's clock path (one product with expm(M T) per period, round-off of the instants by a
+    Taylor term) against its general loop (expm of each period as it comes), over 0.1 s at 20 kHz:
+    the same events, the same modes, the same states to 1e-12 of each state's largest value, and the
+    linear loop against python-control's lifted zoh loop over the whole run (late samples included,
+    where k T - (k-1) T is no longer T in floating point)."""
+    import control
+
+    from nutrunner_helpers.solver import hybrid
+
+    params, s, tun = setup
+    lin = D.DigitalSettings(**{**s.__dict__, "counts": None, "adc_bits": None})
+    t_end = 2000 * lin.t_current
+
+    def run():
+        return D.simulate_drive(D.SampledDrive(params, tun, lin, speed=50.0, saturate=False), t_end)
+
+    fast = run()
+    calls = []
+    monkeypatch.setattr(hybrid, "_clock_steps", lambda *a: calls.append(1) or (_ for _ in ()).throw(AssertionError))
+    monkeypatch.setattr(hybrid, "_one_step", lambda *a: False)
+    slow = run()
+    assert not calls
+    assert [e[1:] for e in fast.events] == [e[1:] for e in slow.events] and fast.status == slow.status == "horizon"
+    assert np.allclose([e[0] for e in fast.events], [e[0] for e in slow.events], rtol=0, atol=1e-15)
+    scale = np.max(np.abs(slow.x), axis=1, keepdims=True)
+    assert np.max(np.abs(fast.x - slow.x) / scale) <= 1e-12
+    k = np.arange(int(round(t_end / lin.t_speed)))
+    out = control.forced_response(D.lifted_loop(params, tun, lin), k * lin.t_speed, np.full(k.size, 50.0))
+    eng = np.array([fast.at("speed_motor", t) for t in k * lin.t_speed])
+    assert np.max(np.abs(eng - out.outputs[1])) <= 1e-9 * np.max(np.abs(eng))

@@ -62,7 +62,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import piecewise as _pw
-from .flow import expm
+from .flow import _norm, _taylor, expm
 
 __all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "Status", "status_kind", "GUARDS",
            "run", "rows_of",
@@ -506,6 +506,70 @@ def _piece(M, z0, t0, t1, h, phis: dict):
     return times, Z
 
 
+def _one_step(t0: float, evs, h: float, t_end: float) -> bool:
+    """The next clock event lies one output step ``h`` [s] after ``t0`` (to 1e-12 of ``h``), within
+    one grid step, and before the horizon ``t_end`` [s]."""
+    t_p = min(float(-e.row[-1] / e.row[-2]) for e in evs)
+    k0 = math.floor(t0 / h * (1 + 1e-12)) + 1
+    k1 = math.ceil(t_p / h * (1 - 1e-12)) - 1
+    return t_p < t_end and k1 < k0 and abs((t_p - t0) - h) <= _PERIOD_SLACK * h
+
+
+#: A sample period may differ from the output step ``h`` by this much of it (``k T - (k-1) T`` is not
+#: ``T`` in floating point: at t = 0.5 s and T = 50 us they differ by 2e-12 of T); the rest of the
+#: step is taken by a Taylor series (:func:`_clock_steps`), so the flow stays exact to round-off.
+_PERIOD_SLACK = 1e-9
+
+
+def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
+    """A clock-only mode from sample to sample: each period one product with ``expm(M h)``.
+
+    The same pieces and events as the engine's general loop gives a clock-only mode (a piece
+    per period, the event applied at its instant; clock events trip no chattering guard), in
+    fewer steps.  It returns when the horizon is reached, the run stops or blows up, or a
+    sample leaves a mode that is not clock-only in ``M`` with one-step periods:
+    ``(mode, z, t0, end, came_from)``, ``end`` the run's status if it ended, else None, and
+    ``came_from`` the mode before the last event and its name (for :func:`_settle`).
+    """
+    key = id(M)
+    if key not in phis or phis[key][0] is not M:
+        phis[key] = (M, expm(M * h))
+    Phi = phis[key][1]
+    n = z.shape[0]
+    norm = _norm(M)
+    while True:
+        t_p = min(float(-e.row[-1] / e.row[-2]) for e in evs)
+        d = (t_p - t0) - h                                  # round-off of the instants: |d| <= 1e-9 h
+        with np.errstate(over="ignore", invalid="ignore"):
+            if d == 0.0:
+                z1 = Phi @ z
+            elif norm * abs(d) <= 1e-5:                     # two terms: the third is below round-off
+                Mz = M @ z
+                z1 = Phi @ (z + d * (Mz + (0.5 * d) * (M @ Mz)))
+            else:
+                z1 = Phi @ _taylor(M, z, d)
+        z1[-2] = t_p
+        Z = np.empty((n, 2))
+        Z[:, 0], Z[:, 1] = z, z1
+        Z[-2] = (t0, t_p)
+        pieces.append(Piece(M, np.array([t0, t_p]), Z, mode))
+        if not np.abs(z1[:-2]).max() < 1e12:               # NaN compares False too
+            return mode, z1, t_p, "unstable", None
+        name = next(e.name for e in evs if float(-e.row[-1] / e.row[-2]) == t_p)
+        ze = z1.copy()
+        before = mode
+        mode, stop = view.apply(name, t_p, ze, mode)
+        events.append((t_p, name, mode))
+        z, t0 = ze, t_p
+        if stop:
+            return mode, z, t0, "stopped", None
+        if view.matrix(mode) is not M:
+            return mode, z, t0, None, (before, name)
+        evs = view.events(mode)
+        if not evs or not all(e.clock for e in evs) or not _one_step(t0, evs, h, t_end):
+            return mode, z, t0, None, (before, name)
+
+
 def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     """Which events :func:`piecewise.locate` could find in this chunk, all rows at once.
 
@@ -671,6 +735,18 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             pieces.append(Piece(M, np.array([t0, t1]), np.column_stack([z, z1]), mode, rest=True))
             z, t0 = z1, t1
             entered = True                      # the clock event at t1 (if any) is found at once
+            continue
+        if method == "exact" and entered and evs and all(e.clock for e in evs) and _one_step(t0, evs, h, t_end):
+            # a sampled controller, sample to sample, while it stays clock-only in this matrix
+            mode, z, t0, end, came = _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events)
+            if end is not None:
+                status = end
+                break
+            window = FIRST_WINDOW
+            mode, floors, stop, g = _settle(view, mode, t0, z, events, t_end, came_from=came, switches=switches)
+            if stop or g is not None:
+                status = "stopped" if stop else g
+                break
             continue
         if method == "exact" and evs and all(e.clock for e in evs):
             # only clock events (a sampled controller's period): the mode runs to the next one, no search
@@ -947,6 +1023,21 @@ class SimResult:
             cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
         return cache[key]
 
+    def _refine_together(self, pieces) -> None:
+        """Refine the one-step pieces of one matrix and one step length in one product (a sampled
+        run's periods), as :func:`piecewise.refine` does one at a time; keep them in the cache."""
+        cache = self.__dict__.setdefault("_refined_cache", {})
+        by_step: dict = {}
+        for p in pieces:
+            if id(p) not in cache and not p.rest and p.t.size == 2 and p.t[1] > p.t[0]:
+                by_step.setdefault(_pw._step_key(float(p.t[1] - p.t[0])), []).append(p)
+        for dt, group in by_step.items():
+            if len(group) < 2:
+                continue
+            for p, tf_zf in zip(group, _pw.refine_one_steps(group[0].M, dt, [p.t for p in group],
+                                                            [p.Z for p in group])):
+                cache[id(p)] = tf_zf
+
     def _bounds(self, pieces, rows):
         """``(hi, lo)``: for each piece, bounds of ``row @ z`` over it (arrays, one entry a piece).
 
@@ -961,6 +1052,7 @@ class SimResult:
             groups.setdefault((id(p.M), row.tobytes()), []).append(i)
         for idx in groups.values():
             M, row = pieces[idx[0]].M, rows[idx[0]]
+            self._refine_together([pieces[i] for i in idx])
             parts = [self._refined(pieces[i]) for i in idx]
             sizes = np.array([tf.size for tf, _ in parts])
             starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])

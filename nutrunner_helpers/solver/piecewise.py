@@ -24,7 +24,8 @@ import numpy as np
 
 from .flow import Flow, expm
 
-__all__ = ["powers", "piece", "first_beyond", "rtsafe", "locate", "refine", "extrema", "crossings", "fine_step"]
+__all__ = ["powers", "piece", "first_beyond", "rtsafe", "locate", "refine", "refine_one_steps", "extrema", "crossings",
+           "fine_step"]
 
 _FAST_STEPS = 2        # grid steps after a switch that are always looked into
 _SUB = 16              # sub-steps per looked-into step
@@ -529,10 +530,48 @@ def refine(M, times, Z, h_max):
     return t_all[order], Z_all[:, order]
 
 
+def refine_one_steps(M, dt: float, times, Zs):
+    """:func:`refine` of many one-step pieces of one matrix and one step ``dt`` [s], in one product.
+
+    Parameters
+    ----------
+    M : (N, N) ndarray
+        Their matrix [1/s].
+    dt : float
+        Their step [s] (``times[k][1] - times[k][0]``).
+    times : sequence of (2,) ndarray
+        Each piece's two instants [s].
+    Zs : sequence of (N, 2) ndarray
+        Each piece's two states.
+
+    Returns
+    -------
+    list of tuple
+        ``(tf, Zf)`` per piece, as :func:`refine` returns them.
+    """
+    offsets, order, Q = _one_step_refinement(M, float(dt))
+    T = np.stack(times)                                   # (P, 2)
+    Z = np.stack(Zs)                                      # (P, N, 2)
+    with np.errstate(over="ignore", invalid="ignore"):
+        inner = np.matmul(Q[None], Z[:, None, :, 0:1])[..., 0]   # (P, L, N): Q[l] @ z0 per piece
+    t_all = np.concatenate([T, T[:, :1] + offsets[None, :]], axis=1)[:, order]
+    Z_all = np.concatenate([Z, inner.transpose(0, 2, 1)], axis=2)[:, :, order]
+    return [(t_all[k], Z_all[k]) for k in range(T.shape[0])]
+
+
+def _step_key(dt: float) -> float:
+    """A step [s] rounded to 12 significant digits: the periods ``t_k+1 - t_k`` of a sampled run
+    differ in their last bits, and one set of refinement points serves them all.  The points are
+    computed for the rounded step itself, so they do not depend on which piece came first."""
+    return float(f"{dt:.12e}")
+
+
 def _one_step_refinement(M, dt: float):
-    """What :func:`refine` adds to a one-step piece of length ``dt``, remembered per matrix and step:
-    the offsets [s] of the log-spaced and the sub-step points, the order that sorts the samples
-    ``[start, end, offsets...]``, and the propagators from the start to each offset, stacked."""
+    """What :func:`refine` adds to a one-step piece of length ``dt``, remembered per matrix and step
+    (:func:`_step_key`): the offsets [s] of the log-spaced and the sub-step points, the order that
+    sorts the samples ``[start, end, offsets...]``, and the propagators from the start to each
+    offset, stacked."""
+    dt = _step_key(dt)
     key = ("one", id(M), dt)
     hit = _PROPAGATORS.get(key)
     if hit is not None and hit[0] is M:

@@ -16,7 +16,7 @@ from ..loading.units import convert
 from ..models import digital as D
 from ..studies import digital as SD
 from .panel import Choice, LivePanel, Readout, Slider
-from .plots import NOK_COLOUR, label
+from .plots import NOK_COLOUR, label, steady_limits
 
 __all__ = ["DigitalPanel"]
 
@@ -80,12 +80,12 @@ class DigitalPanel(LivePanel):
         art["torque"].set_data(1e3 * (r.t - t0), r["torque_joint"])
         art["release"].set_xdata([1e3 * sh["wait"]] * 2)
         ax = art["ax_t"]
-        ax.set_xlim(1e3 * (r.t[0] - t0), 1e3 * (r.t[-1] - t0))
+        steady_limits(ax, "x", 1e3 * (r.t[0] - t0), 1e3 * (r.t[-1] - t0), static)
         lo, hi = float(r["torque_joint"].min()), sh["peak"]
-        ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.15 * (hi - lo))
+        steady_limits(ax, "y", lo - 0.05 * (hi - lo), hi + 0.15 * (hi - lo), static)
         rc = cy["result"]
         art["cycle"].set_data(1e3 * rc.t, rc["angle_error"] / cy["count"])
-        art["ax_c"].set_xlim(0.0, 1e3 * rc.t[-1])
+        steady_limits(art["ax_c"], "x", 0.0, 1e3 * rc.t[-1], static)
         cur, spd = mg["current"], mg["speed"]
         stable = cur["pm"] > 0 and spd["pm"] > 0
         rows = [("current loop: PM", math.degrees(cur["pm"]), "°"), ("current loop: GM", cur["gm"], ""),

@@ -14,7 +14,7 @@ from ..loading.units import absolute_temperature_to_kelvin, convert, kelvin_to
 from ..models import battery as _bat
 from ..studies import thermal as _th, workshift as _ws
 from .panel import LivePanel, Readout, Slider
-from .plots import NOK_COLOUR, label
+from .plots import NOK_COLOUR, label, steady_limits
 
 __all__ = ["HeatPanel"]
 
@@ -46,6 +46,7 @@ class HeatPanel(LivePanel):
                    Slider("ambient", "ambient", "°C", 0.0, 45.0, 1.0, float(kelvin_to(self.net.T_amb, "°C")), ".0f"),
                    Slider("resistance", "R_i", "mΩ", 0.0, 400.0, 5.0,
                           float(convert(self.pack.resistance, "ohm", "mohm")), ".0f")]
+        self._supplied = (None, None)
         super().__init__(sliders, "Winding temperature and pack voltage (section 17)")
 
     # -- the hooks ------------------------------------------------------------------------
@@ -71,7 +72,10 @@ class HeatPanel(LivePanel):
         return fig, art, [*lines.values(), *ulines.values()]
 
     def _compute(self, values: dict) -> dict:
-        runs, pk = self.supply(values["resistance"])
+        # the tightenings from the pack depend on R_i alone: the rate and ambient sliders reuse them
+        if self._supplied[0] != values["resistance"]:
+            self._supplied = (values["resistance"], self.supply(values["resistance"]))
+        runs, pk = self._supplied[1]
         return {"rate": values["rate"], "heat": self.heat(values["rate"], values["ambient"]), "runs": runs, "pack": pk}
 
     def _show(self, result: dict, art: dict, static: bool) -> Readout:
@@ -88,7 +92,7 @@ class HeatPanel(LivePanel):
             if float(np.max(Tc)) > self._T_max_c:
                 flags.append(f"{k}: the winding passes its maximum {self._T_max_c:.0f} °C")
         top = min(max(float(np.max(kelvin_to(h[1], "°C"))) for h in heat.values()), _SHOWN_MAX_C)
-        art["ax_t"].set_ylim(0.0, max(1.1 * top, 140.0))
+        steady_limits(art["ax_t"], "y", 0.0, max(1.1 * top, 140.0), static, fill=0.4, headroom=0.6)
         at = f"at {100 * _SOC_SHOWN:.0f} % charge"
         for k, tg in runs.items():
             t_all, u_all, t0 = [], [], 0.0
@@ -106,7 +110,7 @@ class HeatPanel(LivePanel):
                 flags.append(f"{k} {at}: the target torque is NOT reached")
             rows += [(f"{k} {at}: torque", tg.final_torque, "N·m"), (f"{k}: from the cells", tg.chemical, "J"),
                      (f"{k}: lost in the pack", tg.loss, "J"), (f"{k}: lowest voltage", tg.u_min_terminal, "V")]
-        art["ax_u"].set_xlim(0.0, max(float(r.time) for r in runs.values()))
+        steady_limits(art["ax_u"], "x", 0.0, max(float(r.time) for r in runs.values()), static)
         return Readout("ok" if not flags else "NOK", not flags, flags, rows)
 
     # -- the physics of one update ------------------------------------------------------------

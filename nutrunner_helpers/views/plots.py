@@ -12,7 +12,7 @@ import numpy as np
 from ..loading.text import pretty_unit
 from ..loading.units import convert
 
-__all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits",
+__all__ = ["label", "display", "Trace", "Panel", "response_figure", "update_figure", "settle_limits", "steady_limits",
            "fit_pane", "PANE_PX", "SIGNALS", "OK_COLOUR", "NOK_COLOUR", "status_colour", "hide_figure_header"]
 
 #: Width [px] of a JupyterLab notebook pane that every figure must fit (ipympl draws a
@@ -337,6 +337,39 @@ def settle_limits(axes, fill: float = 0.6, headroom: float = 0.15) -> bool:
             put(lo - headroom * span * (dlo < min(old)), hi + headroom * span * (dhi > max(old)), auto=True)
         moved = moved or ax.get_xlim() != old_x or ax.get_ylim() != old_y
     return moved
+
+
+def steady_limits(ax, which: str, lo: float, hi: float, static: bool = False,
+                  fill: float = 0.6, headroom: float = 0.15) -> None:
+    """Set an axis to show ``[lo, hi]``, keeping its limits while the data stay inside and fill them.
+
+    The explicit-limits counterpart of :func:`settle_limits`: a live panel whose limits hold is
+    redrawn by blitting its lines, not its tick labels.  A static figure gets ``[lo, hi]`` exactly.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        The axes.
+    which : {'x', 'y'}
+        The axis.
+    lo, hi : float
+        The range to show [the axis's unit].
+    static : bool
+        Set ``[lo, hi]`` exactly (a static image).
+    fill : float
+        Smallest fraction [-] of the current span the range must fill to keep it.
+    headroom : float
+        Extra room [-] of the new span added on a side the range crossed.
+    """
+    get, put = (ax.get_xlim, ax.set_xlim) if which == "x" else (ax.get_ylim, ax.set_ylim)
+    if static:
+        put(lo, hi)
+        return
+    old = get()
+    if _keep(old, (lo, hi), fill):
+        return
+    span = hi - lo
+    put(lo - headroom * span * (lo < min(old)), hi + headroom * span * (hi > max(old)))
 
 
 def fit_pane(fig, max_px: float = PANE_PX, keep_height: bool = False):
