@@ -50,7 +50,12 @@ _MAX_NESTING = 4
 def _registry():
     import pint
 
-    reg = pint.UnitRegistry()
+    try:
+        # pint's own cache of its parsed definitions (in the user's cache folder, keyed by the
+        # definition files' contents): a new kernel or CLI builds the registry in a fifth of the time
+        reg = pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:  # noqa: BLE001 - a cache that cannot be read or written: parse the definitions
+        reg = pint.UnitRegistry()
     reg.formatter.default_format = "~P"
     return reg
 

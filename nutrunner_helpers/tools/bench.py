@@ -161,6 +161,23 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
         totals14.append(panel14.timings[-1][1])
     plt.close(panel14.fig)
 
+    # notebooks 17 and 19: their first slider (the one the browser suite presses), full redraw
+    from ..views.digital_view import DigitalPanel
+    from ..views.heat_view import HeatPanel
+
+    later = {}
+    for tag, cls, name in (("17", HeatPanel, "rate"), ("19", DigitalPanel, "f_current")):
+        pnl = cls(params)
+        sl = pnl.sliders[name]
+        sl.unobserve_all()
+        start = float(sl.value)
+        for k in range(1, max(repeat, 10) + 1):
+            sl.value = start + k * float(sl.step)
+            pnl.update(full_draw=True)
+        later[tag] = (statistics.median(t[0] for t in pnl.timings[-max(repeat, 10):]),
+                      statistics.median(t[1] for t in pnl.timings[-max(repeat, 10):]), name)
+        plt.close(pnl.fig)
+
     wb = cases[0]["median_ms"]
     ratios = {c["name"]: c["median_ms"] / wb for c in cases[1:]}
     case = (f"clamping PI: P={ctrl.kp:.4g} V·s/rad, I={ctrl.ki:.4g} V/rad, K_pf={ctrl.prefilter:.5g},"
@@ -175,6 +192,8 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             "slider14_update_ms": 1e3 * statistics.median(totals14),
             "slider14_simulation_ms": 1e3 * statistics.median(sims14),
             "slider14_vs_09": statistics.median(totals14) / statistics.median(totals),
+            "sliders_later": {tag: {"slider": nm, "update_ms": 1e3 * tot, "simulation_ms": 1e3 * sim}
+                              for tag, (sim, tot, nm) in later.items()},
             "ratios": ratios}
 
 
@@ -296,6 +315,9 @@ def main(argv=None) -> int:
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
     print(f"notebook 14 slider update, simulation + full redraw (median): {out['slider14_update_ms']:.1f} ms "
           f"(simulation alone {out['slider14_simulation_ms']:.1f} ms), x{out['slider14_vs_09']:.2f} notebook 09's")
+    for tag, v in out["sliders_later"].items():
+        print(f"notebook {tag} slider '{v['slider']}' update, simulation + full redraw (median): {v['update_ms']:.1f} ms "
+              f"(simulation alone {v['simulation_ms']:.1f} ms)")
     tig = out["tightening"]
     print(tig["case"])
     print(f"{'joint':6s} {'exact ms':>9s} {'from snug ms':>13s} {'Radau ms':>10s} {'x exact':>8s} {'events':>7s}"
