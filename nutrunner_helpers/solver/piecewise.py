@@ -38,6 +38,10 @@ _ROUNDOFF = 1e-14      # of a piece's largest |value|: a root finder stops there
 
 _PROPAGATORS: dict = {}
 _PROPAGATORS_MAX = 256
+# the refinements' stacked propagators (log-spaced points, sub-steps, one-step pieces), kept apart so
+# that the many first steps after switches cannot push the grid steps' propagators out
+_REFINEMENTS: dict = {}
+_REFINEMENTS_MAX = 512
 
 
 def propagator(M, tau: float):
@@ -156,7 +160,7 @@ def _log_propagators(M, dt: float, levels: int, anchor: int):
     """``(taus, P)`` of :func:`log_points`: the propagators ``P[i] = expm(M taus[i])``, stacked,
     remembered per matrix and first step (a sampled run meets the same pair at every sample)."""
     key = ("log", id(M), dt, levels, anchor)
-    hit = _PROPAGATORS.get(key)
+    hit = _REFINEMENTS.get(key)
     if hit is not None and hit[0] is M:
         return hit[1]
     taus = dt * 2.0 ** (np.arange(-levels, 1))
@@ -164,14 +168,15 @@ def _log_propagators(M, dt: float, levels: int, anchor: int):
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(levels + 1):
             P[i] = expm(M * taus[i]) if i % anchor == 0 else P[i - 1] @ P[i - 1]
-    _remember(key, M, (taus, P))
+    _remember(key, M, (taus, P), _REFINEMENTS)
     return taus, P
 
 
-def _remember(key, M, value) -> None:
-    if len(_PROPAGATORS) >= _PROPAGATORS_MAX:
-        _PROPAGATORS.clear()
-    _PROPAGATORS[key] = (M, value)
+def _remember(key, M, value, store=None) -> None:
+    store, cap = (_PROPAGATORS, _PROPAGATORS_MAX) if store is None else (store, _REFINEMENTS_MAX)
+    if len(store) >= cap:
+        store.clear()
+    store[key] = (M, value)
 
 
 def piece(M, z0, t0, t1, h):
@@ -573,7 +578,7 @@ def _one_step_refinement(M, dt: float):
     offset, stacked."""
     dt = _step_key(dt)
     key = ("one", id(M), dt)
-    hit = _PROPAGATORS.get(key)
+    hit = _REFINEMENTS.get(key)
     if hit is not None and hit[0] is M:
         return hit[1]
     taus, P_log = _log_propagators(M, dt, log_levels(M, dt), _ANCHOR)
@@ -583,14 +588,14 @@ def _one_step_refinement(M, dt: float):
     Q = np.concatenate([P_log[:-1], P_sub])
     order = np.argsort(np.concatenate([[0.0, dt], offsets]), kind="stable")
     value = (offsets, order, Q)
-    _remember(key, M, value)
+    _remember(key, M, value, _REFINEMENTS)
     return value
 
 
 def _sub_powers(M, sub: float, mm: int):
     """``expm(M sub)**j`` for j = 1 .. mm-1, stacked; remembered per matrix and sub-step."""
     key = ("sub", id(M), sub, mm)
-    hit = _PROPAGATORS.get(key)
+    hit = _REFINEMENTS.get(key)
     if hit is not None and hit[0] is M:
         return hit[1]
     Phi = propagator(M, sub)
@@ -598,7 +603,7 @@ def _sub_powers(M, sub: float, mm: int):
     for _ in range(mm - 2):
         P.append(Phi @ P[-1])
     P = np.stack(P)
-    _remember(key, M, P)
+    _remember(key, M, P, _REFINEMENTS)
     return P
 
 
