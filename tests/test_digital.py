@@ -83,9 +83,37 @@ def test_the_drive_yaml_counts_are_whole(tmp_path):
         load_parameters(data_dir=data)
 
 
+def test_a_clock_off_the_output_step_takes_the_taylor_step(setup, monkeypatch):
+    """A clock whose period is truly 4e-13 shorter than the engine's step (beyond the instants'
+    round-off, within the grid's tolerance) goes the clock path with its Taylor step in most periods,
+    and agrees with the general loop's expm of each period to 5e-12 of each state's largest value
+    (a fresh expm's round-off in each of 400 periods, accumulated: 1.0e-12 here, before the clock
+    path's period was taken as exact and after)."""
+    from nutrunner_helpers.solver import hybrid
+
+    params, s, tun = setup
+    lin = D.DigitalSettings(**{**s.__dict__, "counts": None, "adc_bits": None})
+    h = lin.t_current * (1 + 4e-13)
+
+    def run():
+        drive = D.SampledDrive(params, tun, lin, speed=50.0, saturate=False)
+        z0, mode = drive.initial()
+        pieces, events, status = hybrid.run(drive, z0, mode, 400 * lin.t_current, h)
+        assert status == "horizon" and len(events) == 400
+        return pieces
+
+    fast = run()
+    off = [abs((p.t[-1] - p.t[0]) - h) > 2 * math.ulp(p.t[-1]) for p in fast]
+    assert len(fast) == 400 and sum(off) > 300             # one piece a period, most off the step
+    monkeypatch.setattr(hybrid, "_one_step", lambda *a: False)
+    slow = run()
+    A, B = (np.column_stack([p.Z[:, -1] for p in ps]) for ps in (fast, slow))
+    assert np.max(np.abs(A - B) / (np.max(np.abs(B), axis=1, keepdims=True) + 1e-300)) <= 5e-12
+
+
 def test_the_sample_to_sample_path_is_the_engines_general_loop(setup, monkeypatch):
-    """The engine's clock path (one product with expm(M T) per period, round-off of the instants by a
-    Taylor term) against its general loop (expm of each period as it comes), over 0.1 s at 20 kHz:
+    """The engine's clock path (one product with expm(M T) per period, k T - (k-1) T taken as the
+    period it is) against its general loop (expm of each period as it comes), over 0.1 s at 20 kHz:
     the same events, the same modes, the same states to 1e-12 of each state's largest value, and the
     linear loop against python-control's lifted zoh loop over the whole run (late samples included,
     where k T - (k-1) T is no longer T in floating point)."""

@@ -62,6 +62,20 @@ _I = {name: k for k, name in enumerate(STATES)}
 NX = len(STATES)
 IT, I1 = NX, NX + 1
 N = NX + 2
+(_PHI, _OMEGA, _CUR, _U_H, _U_NEXT, _X_I, _X_W, _IREF_H, _IREF_NEXT, _PHI_PREV, _W_MEAS) = range(NX)
+
+
+class _Consts(NamedTuple):
+    """What :meth:`SampledDrive.apply` needs at every sample, computed once, each as its property computes it."""
+
+    count: float | None         # one encoder count [rad] (None: ideal)
+    lsb: float | None           # one ADC step [A] (None: ideal)
+    half: int                   # half the ADC's codes
+    t_speed: float              # T_w [s]
+    k_over_n: float             # the joint's torque per motor angle [N m/rad]
+    ki_w: float                 # k_p,w / T_i,w [A/(rad/s)/s]
+    ki_i: float                 # k_p,i / T_i,i [V/A/s]
+    kE: float                   # the back-EMF constant [V s/rad]
 
 
 @dataclass(frozen=True)
@@ -277,6 +291,12 @@ class SampledDrive:
         self.M = M
         self.t_release = None
         self.t_detect = None
+        self._q = _Consts(count=None if s.counts is None else s.count_angle,
+                          lsb=None if s.adc_bits is None else s.lsb,
+                          half=0 if s.adc_bits is None else 2 ** (s.adc_bits - 1),
+                          t_speed=s.t_speed, k_over_n=self.k / tun.n, ki_w=tun.kp_w / tun.ti_w,
+                          ki_i=tun.kp_i / tun.ti_i, kE=m.kE)
+        self._clock = _e("t")
         self._rows = {
             "time": _e("t"), "angle_motor": _e("phi"), "speed_motor": _e("omega"), "current": _e("i"),
             "voltage": _e("u_h"), "current_reference": _e("iref_h"), "speed_measured": _e("w_meas"),
@@ -305,8 +325,8 @@ class SampledDrive:
         mode : Mode
             The mode: the next sample's index and the phase.
         """
-        row = np.zeros(N)
-        row[IT], row[I1] = 1.0, -mode.k * self.s.t_current
+        row = self._clock.copy()
+        row[I1] = -mode.k * self.s.t_current
         evs = [hybrid.Event("sample", row, +1, clock=True)]
         if mode.phase == "off":
             evs.append(hybrid.Event("rotor_stops", _e("omega"), -1))
@@ -351,41 +371,48 @@ class SampledDrive:
         """
         if name == "rotor_stops":
             return mode, True
-        s, tun, c = self.s, self.tun, _I
+        s, tun, q = self.s, self.tun, self._q
         d = s.delay
         if mode.k % s.divider == 0:                           # the speed loop's sample
-            phi_m = encoder_angle(z[c["phi"]], s)
-            w_m = (phi_m - z[c["phi_prev"]]) / s.t_speed
-            z[c["phi_prev"]], z[c["w_meas"]] = phi_m, w_m
+            phi = float(z[_PHI])
+            phi_m = phi if q.count is None else math.floor(phi / q.count + 1e-12) * q.count    # encoder_angle
+            w_m = (phi_m - float(z[_PHI_PREV])) / q.t_speed
+            z[_PHI_PREV], z[_W_MEAS] = phi_m, w_m
             if mode.phase == "run" and self.target is not None and self.t_detect is None \
-                    and self.k / tun.n * z[c["phi"]] >= self.target:
+                    and q.k_over_n * phi >= self.target:
                 self.t_detect = t                            # the torque sample reaches the target
                 mode = mode._replace(phase="off")
             if mode.phase == "off":
                 iref = 0.0
-                z[c["x_w"]] = 0.0
+                z[_X_W] = 0.0
             else:
                 e = self.speed - w_m
-                u = tun.kp_w * e + z[c["x_w"]]
+                x_w = float(z[_X_W])
+                u = tun.kp_w * e + x_w
                 iref = min(max(u, -tun.i_max), tun.i_max) if self.saturate else u
-                z[c["x_w"]] += s.t_speed * (tun.kp_w / tun.ti_w * e + (iref - u) / tun.ti_w)
+                z[_X_W] = x_w + q.t_speed * (q.ki_w * e + (iref - u) / tun.ti_w)
             if d:
-                z[c["iref_h"]], z[c["iref_next"]] = z[c["iref_next"]], iref
+                z[_IREF_H], z[_IREF_NEXT] = z[_IREF_NEXT], iref
             else:
-                z[c["iref_h"]] = iref
-            if mode.phase == "off" and self.t_release is None and (not d or z[c["iref_h"]] == 0.0):
+                z[_IREF_H] = iref
+            if mode.phase == "off" and self.t_release is None and (not d or z[_IREF_H] == 0.0):
                 self.t_release = t
-        i_m = adc_current(z[c["i"]], s)
-        e = z[c["iref_h"]] - i_m
-        u = tun.kp_i * e + z[c["x_i"]] + self.params.motor.kE * z[c["w_meas"]]
+        i = float(z[_CUR])
+        if q.lsb is None:                                     # adc_current
+            i_m = i
+        else:
+            i_m = min(max(round(i / q.lsb), -q.half), q.half - 1) * q.lsb
+        e = float(z[_IREF_H]) - i_m
+        x_i = float(z[_X_I])
+        u = tun.kp_i * e + x_i + q.kE * float(z[_W_MEAS])
         u_max = tun.u_max
         u_sat = min(max(u, -u_max), u_max) if self.saturate else u
-        z[c["x_i"]] += s.t_current * (tun.kp_i / tun.ti_i * e + (u_sat - u) / tun.ti_i)
+        z[_X_I] = x_i + s.t_current * (q.ki_i * e + (u_sat - u) / tun.ti_i)
         if d:
-            z[c["u_h"]], z[c["u_next"]] = z[c["u_next"]], u_sat
+            z[_U_H], z[_U_NEXT] = z[_U_NEXT], u_sat
         else:
-            z[c["u_h"]] = u_sat
-        return mode._replace(k=mode.k + 1), False
+            z[_U_H] = u_sat
+        return Mode(mode.k + 1, mode.phase), False
 
     # -- a start ---------------------------------------------------------------------------
     def initial(self, phi0: float = 0.0, omega0: float = 0.0) -> tuple[np.ndarray, Mode]:

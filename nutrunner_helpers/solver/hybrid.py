@@ -521,6 +521,16 @@ def _one_step(t0: float, evs, h: float, t_end: float) -> bool:
 _PERIOD_SLACK = 1e-9
 
 
+def _next_clock(evs) -> tuple[float, str]:
+    """``(t, name)`` of the earliest of clock events ``evs`` (the first in their order at a tie)."""
+    t_p, name = math.inf, None
+    for e in evs:
+        t = float(-e.row[-1] / e.row[-2])
+        if t < t_p:
+            t_p, name = t, e.name
+    return t_p, name
+
+
 def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
     """A clock-only mode from sample to sample: each period one product with ``expm(M h)``.
 
@@ -530,44 +540,69 @@ def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
     sample leaves a mode that is not clock-only in ``M`` with one-step periods:
     ``(mode, z, t0, end, came_from)``, ``end`` the run's status if it ended, else None, and
     ``came_from`` the mode before the last event and its name (for :func:`_settle`).
+
+    Each period costs one pass over the next mode's events (their instant), one to three
+    products with 13-by-13 matrices, and the system's ``apply``: this loop is what a sampled
+    drive's run spends its time in, so it keeps Python's own floats where numpy's calls cost more.
     """
     key = id(M)
     if key not in phis or phis[key][0] is not M:
         phis[key] = (M, expm(M * h))
     Phi = phis[key][1]
-    n = z.shape[0]
     norm = _norm(M)
-    while True:
-        t_p = min(float(-e.row[-1] / e.row[-2]) for e in evs)
-        d = (t_p - t0) - h                                  # round-off of the instants: |d| <= 1e-9 h
+    t_p, name = _next_clock(evs)
+    done = []                       # (t0, t1, z0, z1, mode) per period: built into pieces at the end
+    try:
         with np.errstate(over="ignore", invalid="ignore"):
-            if d == 0.0:
-                z1 = Phi @ z
-            elif norm * abs(d) <= 1e-5:                     # two terms: the third is below round-off
-                Mz = M @ z
-                z1 = Phi @ (z + d * (Mz + (0.5 * d) * (M @ Mz)))
-            else:
-                z1 = Phi @ _taylor(M, z, d)
-        z1[-2] = t_p
-        Z = np.empty((n, 2))
-        Z[:, 0], Z[:, 1] = z, z1
-        Z[-2] = (t0, t_p)
-        pieces.append(Piece(M, np.array([t0, t_p]), Z, mode))
-        if not np.abs(z1[:-2]).max() < 1e12:               # NaN compares False too
-            return mode, z1, t_p, "unstable", None
-        name = next(e.name for e in evs if float(-e.row[-1] / e.row[-2]) == t_p)
-        ze = z1.copy()
-        before = mode
-        mode, stop = view.apply(name, t_p, ze, mode)
-        events.append((t_p, name, mode))
-        z, t0 = ze, t_p
-        if stop:
-            return mode, z, t0, "stopped", None
-        if view.matrix(mode) is not M:
-            return mode, z, t0, None, (before, name)
-        evs = view.events(mode)
-        if not evs or not all(e.clock for e in evs) or not _one_step(t0, evs, h, t_end):
-            return mode, z, t0, None, (before, name)
+            while True:
+                d = (t_p - t0) - h
+                if abs(d) <= 2.0 * math.ulp(t_p):
+                    # the instants k h and (k-1) h are one period apart: d is their round-off, and the
+                    # flow over the exact period is expm(M h) itself
+                    z1 = Phi @ z
+                elif norm * abs(d) <= 1e-5:                     # two terms: the third is below round-off
+                    Mz = M @ z
+                    z1 = Phi @ (z + d * (Mz + (0.5 * d) * (M @ Mz)))
+                else:
+                    z1 = Phi @ _taylor(M, z, d)
+                z1[-2] = t_p
+                done.append((t0, t_p, z, z1.copy(), mode))
+                inner = z1[:-2].tolist()
+                total = sum(inner)                              # NaN if any is (max and min may skip one)
+                if not (max(inner) < 1e12 and min(inner) > -1e12 and total == total):
+                    return mode, z1, t_p, "unstable", None
+                before = mode
+                mode, stop = view.apply(name, t_p, z1, mode)    # in place: the period's end is kept in done
+                events.append((t_p, name, mode))
+                z, t0 = z1, t_p
+                if stop:
+                    return mode, z, t0, "stopped", None
+                if view.matrix(mode) is not M:
+                    return mode, z, t0, None, (before, name)
+                evs = view.events(mode)
+                if not evs or not all(e.clock for e in evs):
+                    return mode, z, t0, None, (before, name)
+                t_p, name = _next_clock(evs)
+                # as _one_step: the next sample one output step on, no grid point between, before the horizon
+                if not (t_p < t_end and abs((t_p - t0) - h) <= _PERIOD_SLACK * h
+                        and math.ceil(t_p / h * (1 - 1e-12)) - 1 < math.floor(t0 / h * (1 + 1e-12)) + 1):
+                    return mode, z, t0, None, (before, name)
+    finally:
+        _period_pieces(M, done, pieces)
+
+
+def _period_pieces(M, done, pieces) -> None:
+    """Append one two-sample :class:`Piece` per period of ``done``, ``(t0, t1, z0, z1, mode)``, all
+    built at once (each piece's arrays are views into two arrays of every period)."""
+    if not done:
+        return
+    m, n = len(done), done[0][2].shape[0]
+    T = np.array([(a, b) for a, b, _, _, _ in done])
+    Z = np.empty((m, n, 2))
+    Z[:, :, 0] = [p[2] for p in done]
+    Z[:, :, 1] = [p[3] for p in done]
+    Z[:, -2, :] = T                 # t' = 1: the time coordinate is the instants themselves
+    pieces.extend(Piece(M, T[k], Z[k], p[4]) for k, p in enumerate(done))
 
 
 def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
@@ -904,13 +939,30 @@ class _Signals(Mapping):
     def __init__(self, system, parts):
         self._system, self._parts, self._done = system, parts, {}
         self._names = tuple(rows_of(system, parts[0][0])) if parts else ()
+        self._groups = None
+
+    def _grouped(self):
+        """``[(rows, Z), ...]``: runs of consecutive parts whose modes share one rows dict (a sampled
+        drive's thousands of periods), their samples side by side, so that a signal is one product per run."""
+        if self._groups is None:
+            groups, run_rows, run = [], None, []
+            for mode, Zk in self._parts:
+                rows = rows_of(self._system, mode)
+                if rows is not run_rows and run:
+                    groups.append((run_rows, run[0] if len(run) == 1 else np.concatenate(run, axis=1)))
+                    run = []
+                run_rows = rows
+                run.append(Zk)
+            if run:
+                groups.append((run_rows, run[0] if len(run) == 1 else np.concatenate(run, axis=1)))
+            self._groups = groups
+        return self._groups
 
     def __getitem__(self, name):
         if name not in self._done:
             if name not in self._names:
                 raise KeyError(name)
-            self._done[name] = np.concatenate([rows_of(self._system, mode)[name] @ Zk
-                                               for mode, Zk in self._parts])
+            self._done[name] = np.concatenate([rows[name] @ Zg for rows, Zg in self._grouped()])
         return self._done[name]
 
     def __setitem__(self, name, values):
@@ -939,12 +991,16 @@ def assemble(system, pieces):
     t_all, parts = [], []
     last_t = -np.inf
     for p in pieces:
-        keep = p.t > last_t
-        if not keep.any():
+        t = p.t
+        if t[0] > last_t:                               # a piece's times rise: keep those after last_t
+            k = 0
+        elif t[-1] > last_t:
+            k = int(np.searchsorted(t, last_t, side="right"))
+        else:
             continue
-        t_all.append(p.t[keep])
-        parts.append((p.mode, p.Z[:, keep]))
-        last_t = max(last_t, p.t[-1])
+        t_all.append(t[k:] if k else t)
+        parts.append((p.mode, p.Z[:, k:] if k else p.Z))
+        last_t = max(last_t, float(t[-1]))
     Z = np.concatenate([Zk for _, Zk in parts], axis=1)
     return np.concatenate(t_all), Z, _Signals(system, parts)
 
