@@ -142,3 +142,20 @@ def test_the_sample_to_sample_path_is_the_engines_general_loop(setup, monkeypatc
     out = control.forced_response(D.lifted_loop(params, tun, lin), k * lin.t_speed, np.full(k.size, 50.0))
     eng = np.array([fast.at("speed_motor", t) for t in k * lin.t_speed])
     assert np.max(np.abs(eng - out.outputs[1])) <= 1e-9 * np.max(np.abs(eng))
+
+
+def test_the_margins_grid_from_one_schur_form_is_the_solve_at_each_point(setup):
+    """The frequency grid that brackets the sampled speed loop's crossings (one Schur form, back
+    substitution for every point) against a solve of (zI - A) x = B at each point, at three rates
+    with and without the delay: within 1e-8, so it brackets the crossings the exact route refines."""
+    params, _, tun = setup
+    for f_c, delay in ((4e3, 0), (20e3, 1), (40e3, 1)):
+        s = D.settings(params, f_current=f_c, delay=delay)
+        L = D.speed_open_loop(params, tun, s)
+        f, w, v = SD._response(L)
+        A, B, C = (np.asarray(x, dtype=float) for x in (L.A, L.B, L.C))
+        k = np.arange(0, w.size, 97)
+        exact = np.array([C[0] @ np.linalg.solve(np.exp(1j * wk * s.t_speed) * np.eye(A.shape[0]) - A, B[:, 0])
+                          for wk in w[k]]) + float(np.asarray(L.D)[0, 0])
+        assert np.max(np.abs(v[k] - exact) / np.abs(exact)) <= 1e-8
+        assert np.array_equal([f(wk) for wk in w[k[:3]]], exact[:3])

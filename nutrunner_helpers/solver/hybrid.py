@@ -994,6 +994,8 @@ def assemble(system, pieces):
         t = p.t
         if t[0] > last_t:                               # a piece's times rise: keep those after last_t
             k = 0
+        elif t.size > 1 and t[1] > last_t:              # the common case: the first repeats the last kept
+            k = 1
         elif t[-1] > last_t:
             k = int(np.searchsorted(t, last_t, side="right"))
         else:

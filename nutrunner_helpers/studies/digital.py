@@ -84,12 +84,18 @@ def _gain_margin(response) -> float:
 
     f, w, v = response
     gains = []
-    for k in np.flatnonzero(np.sign(v.imag[:-1]) * np.sign(v.imag[1:]) < 0):
+    # the grid brackets; the exact route decides.  The last interval ends on Nyquist's z = -1, where
+    # Im L = 0 for every real loop (its sign there is round-off): that point is checked on its own below
+    im = v.imag[:-1]
+    for k in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0):
+        if f(w[k]).imag * f(w[k + 1]).imag >= 0:
+            continue
         wc = brentq(lambda x: f(x).imag, w[k], w[k + 1], xtol=1e-12 * w[k + 1])
         if f(wc).real < 0:
             gains.append(abs(f(wc)))
-    if v[-1].real < 0 and abs(v[-1].imag) <= 1e-9 * abs(v[-1]):
-        gains.append(abs(v[-1]))
+    end = f(w[-1])                          # z = -1, from the exact route
+    if end.real < 0 and abs(end.imag) <= 1e-9 * abs(end):
+        gains.append(abs(end))
     return 1.0 / max(gains) if gains else math.inf
 
 
@@ -114,34 +120,61 @@ def _phase_margin(response) -> tuple[float, float]:
 
     f, w, v = response
     g = np.abs(v) - 1.0
-    ks = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)
-    if not ks.size:
+    ks = [int(k) for k in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)
+          if (abs(f(w[k])) - 1.0) * (abs(f(w[k + 1])) - 1.0) < 0]        # the grid brackets, the exact route decides
+    if not ks:
         return math.inf, math.nan
-    k = int(ks[0])
+    k = ks[0]
     wc = brentq(lambda x: abs(f(x)) - 1.0, w[k], w[k + 1], xtol=1e-12 * w[k + 1])
     pm = math.remainder(float(np.angle(f(wc))) + math.pi, 2 * math.pi)
     return pm, wc
 
 
 def _response(L):
-    """``(f, w, v)``: ``f(w)`` the frequency response of a discrete loop, and its values ``v`` on a grid ``w`` of (0, pi/T]."""
+    """``(f, w, v)``: ``f(w)`` the frequency response of a discrete loop, and its values ``v`` on a grid ``w`` of (0, pi/T].
+
+    For a state space the grid's values only bracket the crossings, so they come from one complex
+    Schur form ``A = U T U^H`` and a back substitution in ``T`` for all points at once (about ten
+    times faster than a solve per point; 1e-10 of the LU solve here); ``f``, from which every margin
+    is read, is the LU solve of ``(zI - A) x = B`` at its frequency.
+    """
     import numpy as np
 
     T = float(L.dt)
-    if hasattr(L, "A"):             # a state space: C (zI - A)^-1 B + D, all points at once
+    w = np.linspace(0.0, math.pi / T, 4001)[1:]
+    zs = np.exp(1j * w * T)
+    if hasattr(L, "A"):             # a state space: C (zI - A)^-1 B + D
         A, B, C, Dm = (np.asarray(x, dtype=float) for x in (L.A, L.B, L.C, L.D))
 
-        def resp(zs):
-            zs = np.atleast_1d(zs)
-            M = zs[:, None, None] * np.eye(A.shape[0]) - A
-            x = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (zs.size,) + B.shape))
-            return (C @ x)[:, 0, 0] + Dm[0, 0]
-    else:
-        def resp(zs):
-            return np.asarray(L(np.atleast_1d(zs))).reshape(-1)
-    f = (lambda w: complex(resp(np.exp(1j * w * T))[0]))
-    w = np.linspace(0.0, math.pi / T, 4001)[1:]
-    return f, w, resp(np.exp(1j * w * T))
+        def resp(z):
+            x = np.linalg.solve(z * np.eye(A.shape[0]) - A, B[:, 0].astype(complex))
+            return complex(C[0] @ x + Dm[0, 0])
+
+        f = (lambda w: resp(np.exp(1j * w * T)))
+        v = _schur_response(A, B[:, 0], C[0], Dm[0, 0], zs)
+        if not np.all(np.isfinite(v)):
+            v = np.array([resp(z) for z in zs])
+        return f, w, v
+
+    def resp_tf(zs):
+        return np.asarray(L(np.atleast_1d(zs))).reshape(-1)
+    f = (lambda w: complex(resp_tf(np.exp(1j * w * T))[0]))
+    return f, w, resp_tf(zs)
+
+
+def _schur_response(A, b, c, d: float, zs):
+    """``c (zI - A)^-1 b + d`` at every ``z`` of ``zs``: one complex Schur form, then back substitution."""
+    import numpy as np
+    from scipy.linalg import schur
+
+    Ts, U = schur(A, output="complex")
+    bt, ct = U.conj().T @ b, c @ U
+    n = A.shape[0]
+    x = np.empty((n, zs.size), dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for i in range(n - 1, -1, -1):          # (z - T_ii) x_i - sum_j>i T_ij x_j = bt_i
+            x[i] = (bt[i] + Ts[i, i + 1:] @ x[i + 1:]) / (zs - Ts[i, i])
+    return ct @ x + d
 
 
 def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None, joint: str = "hard",
