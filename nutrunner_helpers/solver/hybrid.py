@@ -832,7 +832,10 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 continue
             te, k, tau, name = best
             fl = flows.get(name, {}).get(k)         # the located event's own Newton points
-            ze = (fl(tau) if fl is not None else expm(M * tau) @ Z[:, k - 1]).copy()
+            if fl is None and te == tgrid[k]:       # on a grid instant (a clock's sample): the chunk has it
+                ze = Z[:, k].copy()
+            else:
+                ze = (fl(tau) if fl is not None else expm(M * tau) @ Z[:, k - 1]).copy()
             ze[-2] = te
             _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
             entered = False
@@ -1108,14 +1111,22 @@ class SimResult:
         groups: dict = {}
         for i, (p, row) in enumerate(zip(pieces, rows)):
             groups.setdefault((id(p.M), row.tobytes()), []).append(i)
+        stacked = self.__dict__.setdefault("_stacked_cache", {})
         for idx in groups.values():
             M, row = pieces[idx[0]].M, rows[idx[0]]
-            self._refine_together([pieces[i] for i in idx])
-            parts = [self._refined(pieces[i]) for i in idx]
-            sizes = np.array([tf.size for tf, _ in parts])
-            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            tc = np.concatenate([tf for tf, _ in parts])
-            Zc = np.concatenate([Zf for _, Zf in parts], axis=1)
+            key = tuple(id(pieces[i]) for i in idx)
+            hit = stacked.get(key)
+            if hit is None:             # the refined samples side by side: the same for every signal
+                self._refine_together([pieces[i] for i in idx])
+                parts = [self._refined(pieces[i]) for i in idx]
+                sizes = np.array([tf.size for tf, _ in parts])
+                starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+                tc = np.concatenate([tf for tf, _ in parts])
+                Zc = np.concatenate([Zf for _, Zf in parts], axis=1)
+                if len(stacked) > 64:
+                    stacked.clear()
+                hit = stacked[key] = (sizes, starts, tc, Zc)
+            sizes, starts, tc, Zc = hit
             G = row @ Zc
             D = np.abs((row @ M) @ Zc)
             r = np.zeros(tc.size)
