@@ -805,6 +805,10 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             ze[-2] = te
         elif method == "exact":
             t1 = min(h * (math.floor(t0 / h * (1 + 1e-12)) + window), t_end)    # on the output grid
+            clocks = [float(-e.row[-1] / e.row[-2]) for e in evs if e.clock]
+            if clocks and t0 < min(clocks) < t1:
+                # a clock event comes first (a sampled controller's next sample): solve up to it only
+                t1 = h * math.ceil(min(clocks) / h * (1 - 1e-12))
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
