@@ -151,7 +151,10 @@ def _response(L):
             return complex(C[0] @ x + Dm[0, 0])
 
         f = (lambda w: resp(np.exp(1j * w * T)))
-        v = _schur_response(A, B[:, 0], C[0], Dm[0, 0], zs)
+        try:
+            v = _schur_response(A, B[:, 0], C[0], Dm[0, 0], zs)
+        except np.linalg.LinAlgError:           # no Schur form: a solve at every point
+            v = np.full(zs.size, np.nan, dtype=complex)
         if not np.all(np.isfinite(v)):
             v = np.array([resp(z) for z in zs])
         return f, w, v

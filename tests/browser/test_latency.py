@@ -140,8 +140,9 @@ def test_key_press_to_frame_latency(page, lab, name):
     med, worst = statistics.median(times), max(times)
     RESULTS[name] = (med, worst)
     # the kernel's share: simulation + figure update + frame, per change (SliderPanel.timings)
-    out = page.evaluate(KERNEL, f"print(' '.join(f'{{t * 1e3:.1f}}' for _, t in panel.timings[-{PRESSES}:]))")
-    kernel = [float(v) for v in out.split()]
+    out = page.evaluate(KERNEL, f"print(' '.join(f'{{t * 1e3:.1f}}' for _, t in panel.timings[-{PRESSES}:])); print('COMPUTE', ' '.join(f'{{c * 1e3:.0f}}' for c, _ in panel.timings[-{PRESSES}:]))")
+    print(out.splitlines()[-1])
+    kernel = [float(v) for v in out.splitlines()[0].split()]
     kmed = f"{statistics.median(kernel):.0f} ms" if kernel else "n/a"
     print(f"\n[latency] {name}: key press to next canvas frame over {PRESSES} presses: "
           f"median {med:.0f} ms, worst {worst:.0f} ms; kernel update median {kmed}  "
