@@ -236,7 +236,7 @@ def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = 
 
 
 def limit_cycle(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None,
-                counts_per_period: float = 0.65, t_end: float = 0.02) -> dict:
+                counts_per_period: float = 0.65, t_end: float = 0.02, ripples: bool = True) -> dict:
     """The cycle the encoder's counts make with the speed PI's integral, ADC ideal.
 
     The reference is a slow speed, ``counts_per_period`` counts per speed period (not a whole
@@ -255,12 +255,16 @@ def limit_cycle(params: Parameters, s: DigitalSettings, tun: CascadeTuning | Non
         The reference in counts per speed period [-].
     t_end : float
         Horizon [s].
+    ripples : bool
+        Also read the speed's and the current's peak-to-peak ripple (four more exact extrema; the
+        live panel, which shows the angle only, leaves them out).
 
     Returns
     -------
     dict
         ``result``, ``speed`` [rad/s], ``count`` [rad], ``angle_pp`` [counts] and ``angle_max``,
-        ``angle_min`` [counts] of the angle error, ``speed_pp`` [rad/s], ``current_pp`` [A], ``t_from`` [s].
+        ``angle_min`` [counts] of the angle error, ``t_from`` [s]; with ``ripples``, ``speed_pp``
+        [rad/s] and ``current_pp`` [A].
     """
     if s.counts is None:
         raise ValueError("limit_cycle: an ideal encoder makes no cycle; give the encoder's counts")
@@ -274,9 +278,11 @@ def limit_cycle(params: Parameters, s: DigitalSettings, tun: CascadeTuning | Non
     def pp(name):
         return res.extremum(name, "max", t_from=t0)[1] - res.extremum(name, "min", t_from=t0)[1]
 
-    return {"result": res, "speed": w, "count": s.count_angle, "angle_pp": (hi - lo) / s.count_angle,
-            "angle_max": hi / s.count_angle, "angle_min": lo / s.count_angle, "speed_pp": pp("speed_motor"),
-            "current_pp": pp("current"), "t_from": t0}
+    out = {"result": res, "speed": w, "count": s.count_angle, "angle_pp": (hi - lo) / s.count_angle,
+           "angle_max": hi / s.count_angle, "angle_min": lo / s.count_angle, "t_from": t0}
+    if ripples:
+        out.update(speed_pp=pp("speed_motor"), current_pp=pp("current"))
+    return out
 
 
 def adc_ripple(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = None, speed: float | None = None,

@@ -71,7 +71,7 @@ class DigitalPanel(LivePanel):
     def _compute(self, values: dict):
         s = self._settings(values)
         return {"margins": SD.margins(self.params, self.tun, s, self._continuous), "shutoff": SD.shutoff(self.params, s, self.tun),
-                "cycle": SD.limit_cycle(self.params, s, self.tun), "settings": s}
+                "cycle": SD.limit_cycle(self.params, s, self.tun, ripples=False), "settings": s}
 
     def _show(self, result, art: dict, static: bool) -> Readout:
         sh, cy, mg = result["shutoff"], result["cycle"], result["margins"]
