@@ -99,3 +99,45 @@ def test_every_status_sentence_has_its_kind():
     assert status_kind("chattering-ish") is Status.ENDED_EARLY
     import json
     assert json.loads(json.dumps({"kind": Status.CHATTERING})) == {"kind": "chattering"}
+
+
+class _TwoClocks:
+    """x' = -x, z = [x, t, 1]; at 0.5 s a clock enters a mode whose next clock comes 1e-13 of it later
+    (a hair past the grid point the chunk starts on), beside an event that never fires."""
+
+    M = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 0, 0]])
+    T_B = 0.5 * (1 + 1e-13)
+
+    def matrix(self, mode):
+        return self.M
+
+    def events(self, mode):
+        from nutrunner_helpers.solver import hybrid as H
+
+        low = H.Event("x_low", np.array([1.0, 0, -1e-9]), -1)
+        if mode == 0:
+            return [H.Event("a", np.array([0, 1.0, -0.5]), +1, clock=True), low]
+        if mode == 1:
+            return [H.Event("b", np.array([0, 1.0, -self.T_B]), +1, clock=True), low]
+        return [low]
+
+    def apply(self, name, t, z, mode):
+        return mode + 1, False
+
+    def signal_rows(self, mode):
+        return {"x": np.array([1.0, 0, 0])}
+
+    def reference_matrix(self):
+        return self.M
+
+
+def test_a_clock_a_hair_past_a_grid_point_makes_no_empty_chunk():
+    """A chunk ends at the mode's next clock event, and at least one grid step on: a clock 1e-13 past
+    the grid point the chunk starts on once made an empty chunk, and the run spun until the wall limit."""
+    from nutrunner_helpers.solver import hybrid as H
+
+    pieces, events, status = H.run(_TwoClocks(), np.array([1.0, 0.0, 1.0]), 0, 0.6, 1e-4)
+    assert status == "horizon" and [e[1] for e in events] == ["a", "b"]
+    assert events[0][0] == 0.5 and events[1][0] == _TwoClocks.T_B
+    assert pieces[-1].t[-1] == pytest.approx(0.6, rel=1e-12)
+    assert pieces[-1].Z[0, -1] == pytest.approx(np.exp(-0.6), rel=1e-12)

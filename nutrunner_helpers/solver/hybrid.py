@@ -759,6 +759,10 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
     window = FIRST_WINDOW
     zmax = np.abs(z)
     while t0 < t_end * (1 - 1e-12):
+        if _time.perf_counter() - wall0 > WALL_LIMIT:      # every pass, events or none: a safety net
+            raise SimulationError(
+                f"{describe}: the exact solver ran for more than {WALL_LIMIT:g} s of wall time at "
+                f"t = {t0:.6g} s without tripping a chattering guard; this is a bug, please report it")
         M = view.matrix(mode)
         evs = view.events(mode)
         if method == "exact" and not entered and _at_rest(M, z, zmax):
@@ -807,8 +811,13 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             t1 = min(h * (math.floor(t0 / h * (1 + 1e-12)) + window), t_end)    # on the output grid
             clocks = [float(-e.row[-1] / e.row[-2]) for e in evs if e.clock]
             if clocks and t0 < min(clocks) < t1:
-                # a clock event comes first (a sampled controller's next sample): solve up to it only
-                t1 = h * math.ceil(min(clocks) / h * (1 - 1e-12))
+                # a clock event comes first (a sampled controller's next sample): solve up to the grid
+                # point at or after it only, and at least one grid step (a clock a hair past the grid
+                # point the chunk starts on must not make an empty chunk)
+                t1 = max(h * math.ceil(min(clocks) / h * (1 - 1e-12)), h * (math.floor(t0 / h * (1 + 1e-12)) + 1))
+            if not t1 > t0:
+                raise SimulationError(f"{describe}: the exact solver made no progress at t = {t0!r} s "
+                                      f"(a chunk up to {t1!r} s); this is a bug, please report it")
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
@@ -873,10 +882,6 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             break
         entered = True
         window = FIRST_WINDOW
-        if _time.perf_counter() - wall0 > WALL_LIMIT:
-            raise SimulationError(
-                f"{describe}: the exact solver ran for more than {WALL_LIMIT:g} s of wall time at "
-                f"t = {t0:.6g} s without tripping a chattering guard; this is a bug, please report it")
     return pieces, events, status
 
 

@@ -139,12 +139,13 @@ def test_key_press_to_frame_latency(page, lab, name):
     times = [_press_and_time(page, handle) for _ in range(PRESSES)]
     med, worst = statistics.median(times), max(times)
     RESULTS[name] = (med, worst)
-    # the kernel's share: simulation + figure update + frame, per change (SliderPanel.timings)
-    out = page.evaluate(KERNEL, f"print(' '.join(f'{{t * 1e3:.1f}}' for _, t in panel.timings[-{PRESSES}:])); print('COMPUTE', ' '.join(f'{{c * 1e3:.0f}}' for c, _ in panel.timings[-{PRESSES}:]))")
-    print(out.splitlines()[-1])
-    kernel = [float(v) for v in out.splitlines()[0].split()]
-    kmed = f"{statistics.median(kernel):.0f} ms" if kernel else "n/a"
+    # the kernel's share: simulation + figure update + frame, per change, and of it the simulation
+    # alone (SliderPanel.timings: (compute, total) per update)
+    code = f"print(' '.join(f'{{c * 1e3:.1f}},{{t * 1e3:.1f}}' for c, t in panel.timings[-{PRESSES}:]))"
+    pairs = [tuple(map(float, v.split(","))) for v in page.evaluate(KERNEL, code).split()]
+    kmed = f"{statistics.median(t for _, t in pairs):.0f} ms" if pairs else "n/a"
+    cmed = f"{statistics.median(c for c, _ in pairs):.0f} ms" if pairs else "n/a"
     print(f"\n[latency] {name}: key press to next canvas frame over {PRESSES} presses: "
-          f"median {med:.0f} ms, worst {worst:.0f} ms; kernel update median {kmed}  "
-          f"(all: {', '.join(f'{t:.0f}' for t in times)})")
+          f"median {med:.0f} ms, worst {worst:.0f} ms; kernel update median {kmed}, of which the "
+          f"simulation {cmed}  (all: {', '.join(f'{t:.0f}' for t in times)})")
     assert len(times) == PRESSES
