@@ -159,3 +159,20 @@ def test_the_margins_grid_from_one_schur_form_is_the_solve_at_each_point(setup):
                           for wk in w[k]]) + float(np.asarray(L.D)[0, 0])
         assert np.max(np.abs(v[k] - exact) / np.abs(exact)) <= 1e-8
         assert np.array_equal([f(wk) for wk in w[k[:3]]], exact[:3])
+
+
+def test_the_panel_takes_a_browsers_slider_value_as_the_count_it_shows():
+    """JupyterLab's slider sent 4096 counts as 4095.9999999999995 (its own float steps), and the panel
+    ran a 4095-count encoder under a label of 4096 (wait 343.6 us instead of 331.5 us at the defaults):
+    the panel's settings and readout at such values are those of the defaults."""
+    from nutrunner_helpers.views.digital_view import DigitalPanel
+
+    params = load_parameters()
+    panel = DigitalPanel(params)
+    d = panel.defaults
+    browser = {**d, "counts": float(np.nextafter(d["counts"], 0.0)), "bits": float(np.nextafter(d["bits"], 0.0))}
+    assert browser["counts"] != d["counts"]
+    assert panel._settings(browser) == panel._settings(d)
+    assert panel._settings(browser).counts == int(d["counts"]) and panel._settings(browser).adc_bits == int(d["bits"])
+    at = {name: SD.shutoff(params, panel._settings(v), panel.tun)["wait"] for name, v in (("d", d), ("b", browser))}
+    assert at["d"] == at["b"]

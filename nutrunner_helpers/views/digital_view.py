@@ -43,9 +43,11 @@ class DigitalPanel(LivePanel):
         super().__init__(controls, "The digital drive: shut-off and encoder cycle (section 19)")
 
     def _settings(self, values: dict) -> D.DigitalSettings:
+        # the browser's slider sends its grid points as JavaScript computes them (4096 counts arrive
+        # as 4095.9999999999995): a whole number is rounded, never truncated
         return D.settings(self.params, f_current=float(convert(values["f_current"], "kHz", "Hz")),
-                          delay=1 if values["delay"] == "on" else 0, counts=int(values["counts"]),
-                          adc_bits=int(values["bits"]))
+                          delay=1 if values["delay"] == "on" else 0, counts=int(round(values["counts"])),
+                          adc_bits=int(round(values["bits"])))
 
     # -- the hooks ------------------------------------------------------------------------
     def _build(self, static: bool):
