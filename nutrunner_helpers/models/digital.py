@@ -217,9 +217,12 @@ def encoder_angle(phi: float, s: DigitalSettings) -> float:
     s : DigitalSettings
         Its counts (None: the angle itself).
     """
-    if s.counts is None:
-        return float(phi)
-    return math.floor(phi / s.count_angle + 1e-12) * s.count_angle
+    return _encoder(float(phi), None if s.counts is None else s.count_angle)
+
+
+def _encoder(phi: float, count: float | None) -> float:
+    """:func:`encoder_angle` with one count [rad] given (None: ideal), as the drive's every sample calls it."""
+    return phi if count is None else math.floor(phi / count + 1e-12) * count
 
 
 def adc_current(i: float, s: DigitalSettings) -> float:
@@ -234,9 +237,12 @@ def adc_current(i: float, s: DigitalSettings) -> float:
     """
     if s.adc_bits is None:
         return float(i)
-    half = 2 ** (s.adc_bits - 1)
-    code = min(max(round(i / s.lsb), -half), half - 1)
-    return code * s.lsb
+    return _adc(float(i), s.lsb, 2 ** (s.adc_bits - 1))
+
+
+def _adc(i: float, lsb: float | None, half: int) -> float:
+    """:func:`adc_current` with its step [A] (None: ideal) and half its codes given, as every sample calls it."""
+    return i if lsb is None else min(max(round(i / lsb), -half), half - 1) * lsb
 
 
 class Mode(NamedTuple):
@@ -375,7 +381,7 @@ class SampledDrive:
         d = s.delay
         if mode.k % s.divider == 0:                           # the speed loop's sample
             phi = float(z[_PHI])
-            phi_m = phi if q.count is None else math.floor(phi / q.count + 1e-12) * q.count    # encoder_angle
+            phi_m = _encoder(phi, q.count)
             w_m = (phi_m - float(z[_PHI_PREV])) / q.t_speed
             z[_PHI_PREV], z[_W_MEAS] = phi_m, w_m
             if mode.phase == "run" and self.target is not None and self.t_detect is None \
@@ -397,12 +403,7 @@ class SampledDrive:
                 z[_IREF_H] = iref
             if mode.phase == "off" and self.t_release is None and (not d or z[_IREF_H] == 0.0):
                 self.t_release = t
-        i = float(z[_CUR])
-        if q.lsb is None:                                     # adc_current
-            i_m = i
-        else:
-            i_m = min(max(round(i / q.lsb), -q.half), q.half - 1) * q.lsb
-        e = float(z[_IREF_H]) - i_m
+        e = float(z[_IREF_H]) - _adc(float(z[_CUR]), q.lsb, q.half)
         x_i = float(z[_X_I])
         u = tun.kp_i * e + x_i + q.kE * float(z[_W_MEAS])
         u_max = tun.u_max
