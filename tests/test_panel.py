@@ -100,6 +100,7 @@ def test_set_updates_once_and_names_the_controls(panel):
     n = panel.updates
     moved = {s.name: s.value + 0.25 * (s.max - s.min) for s in panel.specs[:2]}
     moved = {k: v if v <= panel.sliders[k].max else panel.sliders[k].min for k, v in moved.items()}
+    moved = {s.name: s.snap(moved[s.name]) for s in panel.specs[:2]}      # grid points, as a slider gives
     before = panel.readout.value
     panel.set(**moved)
     assert panel.updates == n + 1, "two values, one update"
@@ -199,3 +200,29 @@ def test_one_status_vocabulary_and_the_grid_holds_the_defaults():
     assert "status: ok" not in html and "stress above yield" in html
     assert not Slider("ki", "I", "V/rad", 0.0, 500.0, 0.5, 6.46).on_grid(6.46)      # it would snap to 6.5
     assert Slider("ki", "I", "V/rad", 0.0, 500.0, 0.01, 6.46).on_grid(6.46)
+
+
+def test_a_slider_reads_the_browsers_value_as_the_grid_point_it_shows():
+    """JavaScript computes a slider's grid points as min + k*step in binary (4096 arrives as
+    4095.9999999999995, 0.01 as 0.010000000000000002); the panel runs the grid point shown."""
+    from nutrunner_helpers.views.panel import Slider
+
+    counts = Slider("counts", "counts", "1/rev", 256.0, 8192.0, 256.0, 4096.0)
+    assert counts.snap(4095.9999999999995) == 4096.0            # the default, exactly
+    assert counts.snap(1023.9999999999999) == 1024.0            # truncation would give 1023
+    assert counts.snap(1e9) == 8192.0 and counts.snap(-5.0) == 256.0
+    kp = Slider("kp", "P", "V·s/rad", 0.001, 1.0, 0.001, 0.381)
+    assert kp.snap(0.001 + 380 * 0.001 + 1e-16) == 0.381        # the default, exactly
+    assert kp.snap(0.001 + 9 * 0.001) == 0.01 != 0.001 + 9 * 0.001   # 0.010000000000000002 in binary
+    assert kp.snap(0.2004) == 0.2 and kp.snap(0.2006) == 0.201  # the nearest point, not the one below
+
+
+def test_the_panel_computes_at_the_snapped_value(panel):
+    s = panel.specs[0]
+    k = max(1, round((s.value - s.min) / s.step) - 3)
+    browser = s.min + k * s.step + 3e-13 * max(1.0, abs(s.value))    # off the grid by JavaScript's round-off
+    panel.controls[s.name].value = browser
+    try:
+        assert panel.values[s.name] == float(f"{s.min + k * s.step:.12g}") != browser
+    finally:
+        panel.set(**panel.defaults)

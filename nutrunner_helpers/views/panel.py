@@ -92,6 +92,26 @@ class Slider:
         k = (float(value) - self.min) / self.step
         return self.min - 1e-12 <= value <= self.max + 1e-12 and abs(k - round(k)) <= 1e-6
 
+    def snap(self, value: float) -> float:
+        """The grid point ``min + k * step`` nearest to ``value``, within the range.
+
+        A browser's slider sends its grid points as JavaScript computes them (4096 arrives
+        as 4095.9999999999995, 0.01 as 0.010000000000000002), so a run would differ from
+        the check cell's in its last bits, or a count be truncated to 4095.  The slider's
+        starting value is returned as it is (the task's own float); any other point is
+        rounded to 12 significant digits, which the grid's round-off never reaches.
+
+        Parameters
+        ----------
+        value : float
+            A value from the widget [in the slider's unit].
+        """
+        n = round((self.max - self.min) / self.step)
+        k = min(max(round((float(value) - self.min) / self.step), 0), n)
+        if abs(float(value) - self.value) <= 1e-6 * self.step:
+            return float(self.value)
+        return float(f"{self.min + k * self.step:.12g}")
+
 
 @dataclass(frozen=True)
 class Choice:
@@ -300,8 +320,9 @@ class LivePanel:
     # -- public -----------------------------------------------------------------------
     @property
     def values(self) -> dict:
-        """The controls' current values (sliders as float)."""
-        return {name: float(w.value) if name in self.sliders else w.value for name, w in self.controls.items()}
+        """The controls' current values (a slider's as the grid point it shows, see :meth:`Slider.snap`)."""
+        specs = {s.name: s for s in self.specs}
+        return {name: specs[name].snap(w.value) if name in specs else w.value for name, w in self.controls.items()}
 
     @property
     def defaults(self) -> dict:
