@@ -96,3 +96,32 @@ def test_a_coarser_grid_does_not_change_a_peak(params, case):
         assert coarse[key] == pytest.approx(fine[key], rel=1e-9, abs=1e-12, nan_ok=True), key
     if case != "speed_pi":
         assert coarse["peak_speed_out"] == pytest.approx(fine["peak_speed_out"], rel=1e-9)
+
+
+def test_a_limit_touched_within_one_output_step_is_found(params):
+    """Notebook 03's tuning map at P = 0.216 V·s/rad, I = 120 V/rad: the voltage sits on its
+    lower limit for 0.65 ms, inside one step of a 100-sample grid (3 ms).  The event search steps at
+    the mode's fine step, not the output grid's, so a coarse run finds the same switches, and
+    reads the same overshoot and settling time, as a fine one; Radau finds them too."""
+    def run(n):
+        return T.speed_pi(params, kp=0.216, ki=120.0, n_samples=n)
+
+    (coarse, m_c), (fine, m_f) = run(100), run(2000)
+    t_end = float(coarse.t[-1])
+    events = [(t, name) for t, name, _ in fine.events]
+    assert len(events) >= 2 and events[1][0] - events[0][0] < t_end / 100, \
+        "the episode must be shorter than the coarse grid's step, or this test tests nothing"
+    assert [n for _, n in events] == [n for _, n, _ in coarse.events]
+    assert [t for t, _, _ in coarse.events] == pytest.approx([t for t, _ in events], rel=1e-9)
+    for key in ("overshoot", "peak_current", "settling_time"):
+        assert m_c[key] == pytest.approx(m_f[key], rel=1e-9), key
+    t_w = coarse.extremum("speed_motor", "max")[0]
+    ref = simulate(coarse.loop, 1.5 * t_w, method="Radau", rtol=1e-10, atol=1e-12, n_samples=20000,
+                   max_step=t_w / 2000)
+    r = params.tasks["speed_pi"]["reference"]
+    assert m_c["overshoot"] == pytest.approx(100 * (_parabola_max(ref.t, ref["speed_motor"]) - r) / r, rel=1e-6)
+    u, u_min = ref["voltage"], params.tasks["limits"]["voltage_min"]
+    assert [n for _, n in events[:2]] == ["lo", "in"], "down to the lower voltage limit and back"
+    on_limit = ref.t[np.abs(u - u_min) <= 1e-9 * np.abs(u).max()]      # Radau's samples on the limit
+    dt = float(ref.t[1] - ref.t[0])
+    assert on_limit[0] == pytest.approx(events[0][0], abs=dt) and on_limit[-1] == pytest.approx(events[1][0], abs=dt)

@@ -685,6 +685,56 @@ def _slowest(M) -> float:
     return tau
 
 
+_FINE: dict = {}
+
+
+def _fine(M) -> float:
+    """The mode's fine step [s] (:func:`piecewise.fine_step` of its dynamics, without the clock
+    coordinates): an eighth of the period of its fastest non-stiff oscillation (kept per matrix)."""
+    hit = _FINE.get(id(M))
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    n = M.shape[0] - 2
+    hf = _pw.fine_step(M[:n, :n])
+    if len(_FINE) > 512:
+        _FINE.clear()
+    _FINE[id(M)] = (M, hf)
+    return hf
+
+
+def _event_grid(M, tgrid, Z, h: float, hf: float):
+    """The chunk's samples with sub-samples, so that no step of the event search is longer than
+    the mode's fine step ``hf`` [s].
+
+    The screening of :func:`piecewise.locate` (a sample beyond, a turn toward the surface) sees
+    one extremum of a guard per step at most only on steps up to ``hf``; on the output grid ``h``
+    alone, an excursion into a limit and back within one step would be missed, and the events of
+    a run would depend on how many samples were asked for.  Exact: the sub-states are powers of
+    ``expm(M h/m)`` (``m = ceil(h / hf)``), kept per matrix, applied to the step's start; a
+    shorter step (the chunk's first and last) takes as many of them as fit inside it.
+    """
+    m = math.ceil(h / hf - 1e-9) if math.isfinite(hf) else 1
+    if m <= 1:
+        return tgrid, Z
+    sub = h / m
+    dts = np.diff(tgrid)
+    count = np.minimum(np.ceil(dts / sub * (1 - 1e-9)).astype(int) - 1, m - 1)    # inner points per step
+    if not (count > 0).any():
+        return tgrid, Z
+    P = _pw._sub_powers(M, sub, m)                                  # (m-1, N, N): j = 1 .. m-1
+    t_parts, z_parts = [tgrid], [Z]
+    for c in np.unique(count[count > 0]):
+        idx = np.flatnonzero(count == c)
+        Zs = np.einsum("jab,bk->jak", P[:c], Z[:, idx])            # (c, N, len(idx))
+        ts = tgrid[idx][None, :] + sub * np.arange(1, c + 1)[:, None]
+        Zs[:, -2, :] = ts                    # t' = 1: the time coordinate is known exactly
+        t_parts.append(ts.ravel())
+        z_parts.append(Zs.transpose(1, 0, 2).reshape(Z.shape[0], -1))
+    tf = np.concatenate(t_parts)
+    order = np.argsort(tf, kind="stable")
+    return tf[order], np.concatenate(z_parts, axis=1)[:, order]
+
+
 def _at_rest(M, z, zmax) -> bool:
     """The state is an equilibrium of its mode to round-off: over the mode's slowest time
     constant, each rate ``(M z)_i`` (but the clock's) moves its state by less than
@@ -828,13 +878,16 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             if blown:            # an unstable mode: look for an event before it blows up
                 K = max(1, int(np.argmin(finite)) - 1)
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
-            if entered and len(tgrid) > 1 and tgrid[1] > tgrid[0]:
-                dt0 = float(tgrid[1] - tgrid[0])
-                early = _pw.log_points(M, Z[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
+            # the search's grid: the output grid, with sub-samples where its steps are longer
+            # than the mode's fine step (events do not depend on the number of samples)
+            tg_e, Z_e = _event_grid(M, tgrid, Z, h, _fine(M)) if evs and len(tgrid) > 1 else (tgrid, Z)
+            if entered and len(tg_e) > 1 and tg_e[1] > tg_e[0]:
+                dt0 = float(tg_e[1] - tg_e[0])
+                early = _pw.log_points(M, Z_e[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
             flows: dict = {}
-            best = _first_event(M, tgrid, Z, evs, floors, entered, early, flows) if evs else None
+            best = _first_event(M, tg_e, Z_e, evs, floors, entered, early, flows) if evs else None
             if best is None:
                 _add(pieces, Piece(M, tgrid, Z, mode), entered)
                 entered = False
@@ -845,11 +898,13 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 continue
             te, k, tau, name = best
             fl = flows.get(name, {}).get(k)         # the located event's own Newton points
-            if fl is None and te == tgrid[k]:       # on a grid instant (a clock's sample): the chunk has it
-                ze = Z[:, k].copy()
+            if fl is None and te == tg_e[k]:        # on a grid instant (a clock's sample): the chunk has it
+                ze = Z_e[:, k].copy()
             else:
-                ze = (fl(tau) if fl is not None else expm(M * tau) @ Z[:, k - 1]).copy()
+                ze = (fl(tau) if fl is not None else expm(M * tau) @ Z_e[:, k - 1]).copy()
             ze[-2] = te
+            if tg_e is not tgrid:                   # the piece keeps the output grid's samples before te
+                k = max(1, int(np.searchsorted(tgrid, te, side="left")))
             _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
             entered = False
         else:
@@ -1090,7 +1145,10 @@ class SimResult:
         cache = self.__dict__.setdefault("_refined_cache", {})
         key = id(piece)
         if key not in cache:
-            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
+            # the finer of the loop's fine step and the piece's own mode's (a limit's mode may
+            # oscillate faster than the reference mode)
+            h = min(self._h_max(), _fine(piece.M))
+            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, h)
         return cache[key]
 
     def _refine_together(self, pieces) -> None:
