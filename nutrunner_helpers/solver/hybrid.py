@@ -651,7 +651,7 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
         return clock
     evs = [evs[i] for i in keep]
     on, fl = on[keep], fl[keep]
-    first, t_first = _pw.first_beyond(tgrid, Z, [(e.name, e.row, e.direction) for e in evs])
+    first, t_first = _pw.first_beyond(tgrid, Z, [(e.name, e.row, e.direction) for e in evs], fl)
     best = clock
     for idx in np.argsort(first, kind="stable"):
         ev = evs[idx]

@@ -86,7 +86,7 @@ def powers(Phi, z0, K):
     return Z[:, : K + 1]
 
 
-def first_beyond(times, Z, events):
+def first_beyond(times, Z, events, floors=None):
     """Where each event function first lies beyond its surface on the samples.
 
     ``events`` are tuples whose 2nd and 3rd items are ``row`` and
@@ -103,10 +103,14 @@ def first_beyond(times, Z, events):
         The samples, one column an instant.
     events : sequence of tuple
         The events (``(name, row, direction, ...)``, as :class:`hybrid.Event`).
+    floors : sequence of float, optional
+        Each event function's round-off level [its unit], as :func:`locate` takes it: a sample up
+        to it is not beyond (default: 0 for all).  Without it, a sample of a function that starts
+        on its surface would end the search of the others at its round-off.
     """
     first = []
-    for ev in events:
-        beyond = (ev[2] * (ev[1] @ Z))[1:] > 0
+    for i, ev in enumerate(events):
+        beyond = (ev[2] * (ev[1] @ Z))[1:] > (0.0 if floors is None else floors[i])
         first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
     k_first = min(first, default=Z.shape[1])
     return first, (times[k_first] if k_first < Z.shape[1] else np.inf)
