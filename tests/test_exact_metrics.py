@@ -125,3 +125,23 @@ def test_a_limit_touched_within_one_output_step_is_found(params):
     on_limit = ref.t[np.abs(u - u_min) <= 1e-9 * np.abs(u).max()]      # Radau's samples on the limit
     dt = float(ref.t[1] - ref.t[0])
     assert on_limit[0] == pytest.approx(events[0][0], abs=dt) and on_limit[-1] == pytest.approx(events[1][0], abs=dt)
+
+
+def test_a_blown_up_chunk_does_not_hide_a_limit_at_its_start(params, monkeypatch):
+    """Pure I control (P = 0, I = 500 V/rad) on the motor: the linear mode is unstable, and one
+    chunk of the run grows to 1e10 before its end.  The round-off floor of the lower voltage
+    limit (on which the run starts) is taken at each sample, so the chunk's end does not raise
+    it at the start: the voltage reaches 0 V again at Radau's instant (it peaks at 4.2 V at 1 ms)."""
+    from nutrunner_helpers.solver import hybrid as H
+
+    monkeypatch.setattr(H, "_MAX_EVENTS", 3)          # the first events are all this test reads
+    res, _ = T.speed_pi(params, kp=0.0, ki=500.0, t_end=30.0)
+    t_lo, name, _ = res.events[0]
+    assert name == "lo"
+    ref = simulate(res.loop, 1.5 * t_lo, method="Radau", rtol=1e-10, atol=1e-12, n_samples=1001,
+                   max_step=t_lo / 1000)
+    u = ref["voltage"]
+    first_on = ref.t[int(np.argmax((ref.t > 0.5 * t_lo) & (np.abs(u) <= 1e-9 * np.abs(u).max())))]
+    dt = float(ref.t[1] - ref.t[0])
+    assert first_on == pytest.approx(t_lo, abs=1.01 * dt), "Radau's first sample on 0 V, one sample after the event"
+    assert u.max() < params.tasks["limits"]["voltage_max"], "the upper limit is not reached before"

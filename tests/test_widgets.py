@@ -49,9 +49,12 @@ def test_extremes_return_quickly_with_a_status(panel):
         # a hang guard, not a benchmark: CPU seconds of one update, which other programs on the
         # machine cannot inflate; the solver's guards bound the work itself.  set() moves every
         # slider to the corner in one update, so this is the corner's own cost: the slowest, the
-        # cascade view at I_max = 82 A, a = 1.5, T_σ = 20 µs, swings between its current limits
-        # for 0.19 s before it settles (1819 events, about 6 s of CPU on a loaded machine).
-        assert per_update < 30.0, f"{dict(zip(names, values))} took {per_update:.2f} s of CPU per update"
+        # cascade view at I_max = 82 A, a = 1.5, T_σ = 20 µs (the current loop tuned for a sixth
+        # of its delays), swings between its current and voltage limits and does not settle: the
+        # 5000-event cap stops it (NOK), after 29-34 s of CPU on a 2-core EPYC.  (Before the event
+        # search stepped at the mode's fine step it missed a voltage limit at 16 ms on the view's
+        # 4 ms grid and "settled" at 0.19 s, 1819 events; a 20 us grid gave the cap then too.)
+        assert per_update < 90.0, f"{dict(zip(names, values))} took {per_update:.2f} s of CPU per update"
         res = panel.last_result
         assert res is None or len(res.events) <= H._MAX_EVENTS + 1, "a run outlived the event cap"
         met = panel.last_metrics

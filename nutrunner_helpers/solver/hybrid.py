@@ -288,9 +288,14 @@ def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
     return int(sign[0]), bool(on[0]), float(floor[0])
 
 
-def _floor(row, Z) -> float:
-    """``_SIDE_TOL`` of the magnitudes an event function is summed from, over the samples ``Z``."""
-    return _SIDE_TOL * float(np.max(np.abs(row) @ np.abs(Z)))
+def _floor(row, Z) -> np.ndarray:
+    """``_SIDE_TOL`` of the magnitudes an event function is summed from, at each sample of ``Z``.
+
+    Per sample, not the chunk's largest: an unstable mode that blows the chunk's end up to 1e10
+    must not raise the round-off level of its start (the speed PI at P = 0, I = 500 V/rad took
+    its floor on 0 V as 12 V, and found the limit at 5.56 ms instead of Radau's 1.776 ms).
+    """
+    return _SIDE_TOL * (np.abs(row) @ np.abs(Z))
 
 
 # -- sliding modes ------------------------------------------------------------------------------
@@ -615,14 +620,14 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     R = np.array([e.direction * e.row for e in evs])
     G = R @ Z
     D = (R @ M) @ Z
-    need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, None]).any(axis=1)
+    need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, 1:]).any(axis=1)
     if Z.shape[1] > 2:
         dts = np.diff(Z[-2])
         toward = D > 0
         turn = toward[:, :-1] & ~toward[:, 1:]
         reach = np.minimum(G[:, :-1] + D[:, :-1] * dts, G[:, 1:] - D[:, 1:] * dts)
         first_two = np.arange(turn.shape[1]) < 2
-        need |= (turn & (first_two | (reach > floors[:, None]))).any(axis=1)
+        need |= (turn & (first_two | (reach > np.maximum(floors[:, :-1], floors[:, 1:])))).any(axis=1)
     else:
         need |= True
     if early is not None and early[0].size:
@@ -644,7 +649,8 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
     if not evs:
         return clock
     on = np.array([entered and e.name in floors for e in evs])
-    fl = np.array([max(floors[e.name], _floor(e.row, Z)) if e.name in floors else 0.0 for e in evs])
+    fl = np.array([np.maximum(floors[e.name], _floor(e.row, Z)) if e.name in floors else np.zeros(Z.shape[1])
+                   for e in evs])                          # (events, samples): each sample's round-off
     need = _candidates(M, Z, evs, on, fl, early)
     keep = [i for i in range(len(evs)) if need[i]]
     if not keep:
@@ -658,7 +664,7 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
         limit = t_first if best is None else min(best[0], t_first)
         mine = {} if flows is not None else None
         hit = _pw.locate(M, tgrid, Z, ev.row, ev.direction, bool(on[idx]), concave_filter=ev.smooth,
-                         t_limit=limit, early=early, floor=float(fl[idx]), flows=mine)
+                         t_limit=limit, early=early, floor=fl[idx], flows=mine)
         if mine:
             flows[ev.name] = mine
         if hit is not None and (best is None or tgrid[hit[0] - 1] + hit[1] < best[0]):

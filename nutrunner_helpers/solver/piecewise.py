@@ -103,14 +103,15 @@ def first_beyond(times, Z, events, floors=None):
         The samples, one column an instant.
     events : sequence of tuple
         The events (``(name, row, direction, ...)``, as :class:`hybrid.Event`).
-    floors : sequence of float, optional
-        Each event function's round-off level [its unit], as :func:`locate` takes it: a sample up
-        to it is not beyond (default: 0 for all).  Without it, a sample of a function that starts
+    floors : sequence of float or of (K,) ndarray, optional
+        Each event function's round-off level [its unit], as :func:`locate` takes it (one value, or
+        one per sample): a sample up to it is not beyond (default: 0 for all).  Without it, a sample of a function that starts
         on its surface would end the search of the others at its round-off.
     """
     first = []
     for i, ev in enumerate(events):
-        beyond = (ev[2] * (ev[1] @ Z))[1:] > (0.0 if floors is None else floors[i])
+        beyond = (ev[2] * (ev[1] @ Z))[1:] > (0.0 if floors is None else np.asarray(floors[i])[..., 1:] if
+                                               np.ndim(floors[i]) else floors[i])
         first.append(int(np.argmax(beyond)) + 1 if beyond.any() else Z.shape[1])
     k_first = min(first, default=Z.shape[1])
     return first, (times[k_first] if k_first < Z.shape[1] else np.inf)
@@ -325,8 +326,8 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     beyond the surface and back within one step is not missed.
     ``on_surface``: the piece starts on this very surface, and the caller
     has found from the dynamics that it moves inward (:func:`hybrid.side`);
-    ``floor``: values up to it are the round-off of a function that starts
-    on its surface, not beyond.  Returns ``(k, tau)``: the event lies ``tau``
+    ``floor``: values up to it (one, or one per sample) are the round-off of a
+    function that starts on its surface, not beyond.  Returns ``(k, tau)``: the event lies ``tau``
     after ``times[k-1]``; or None.  ``flows``: a dict that receives the
     :class:`~.flow.Flow` of each step looked into, by ``k`` (its points
     include the event's, so the caller gets the state there for free).
@@ -352,8 +353,8 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
         An earlier event is known at this time [s]: stop looking after it (default inf).
     early : tuple, optional
         ``(taus, Zl)`` of :func:`log_points` at the start, if the caller has them.
-    floor : float, optional
-        Round-off level of ``g`` [its unit] (default 0).
+    floor : float or (K,) ndarray, optional
+        Round-off level of ``g`` [its unit], one or one per sample (default 0).
     flows : dict, optional
         Receives the :class:`~.flow.Flow` of each step looked into.
     """
@@ -361,8 +362,10 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     Mr = row @ M
     Mr2 = Mr @ M
     G = sg * (row @ Z)          # > 0 means beyond
-    if floor > 0:
-        G = np.where(G <= floor, np.minimum(G, 0.0), G)
+    F = np.broadcast_to(np.asarray(floor, dtype=float), G.shape)     # each sample's round-off level
+    if F.any():
+        G = np.where(G <= F, np.minimum(G, 0.0), G)
+    floor = float(F[: 2].max())                                      # the first step's, for its inside
     D = sg * (Mr @ Z)           # > 0 means moving toward beyond
     if not on_surface and G[0] > 0:
         return 1, 0.0
@@ -395,6 +398,7 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
         k = int(j) + 1
         if times[k - 1] > t_limit:        # an earlier event is already known
             return None
+        floor = float(max(F[k - 1], F[k]))   # the round-off level inside this step
         zp, dt = Z[:, k - 1], times[k] - times[k - 1]
         fl = Flow(M, 0.0, zp).add(dt, Z[:, k])
         if flows is not None:
