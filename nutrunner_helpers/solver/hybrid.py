@@ -728,17 +728,19 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
     if not (count > 0).any():
         return tgrid, Z
     P = _pw._sub_powers(M, sub, m)                                  # (m-1, N, N): j = 1 .. m-1
-    t_parts, z_parts = [tgrid], [Z]
+    N, K = Z.shape
+    pos = np.arange(K) + np.concatenate([[0], np.cumsum(count)])    # where each sample goes
+    tf = np.empty(K + int(count.sum()))
+    Zf = np.empty((N, tf.size))
+    tf[pos], Zf[:, pos] = tgrid, Z
     for c in np.unique(count[count > 0]):
         idx = np.flatnonzero(count == c)
-        Zs = np.einsum("jab,bk->jak", P[:c], Z[:, idx])            # (c, N, len(idx))
-        ts = tgrid[idx][None, :] + sub * np.arange(1, c + 1)[:, None]
-        Zs[:, -2, :] = ts                    # t' = 1: the time coordinate is known exactly
-        t_parts.append(ts.ravel())
-        z_parts.append(Zs.transpose(1, 0, 2).reshape(Z.shape[0], -1))
-    tf = np.concatenate(t_parts)
-    order = np.argsort(tf, kind="stable")
-    return tf[order], np.concatenate(z_parts, axis=1)[:, order]
+        Zs = (P[:c].reshape(c * N, N) @ Z[:, idx]).reshape(c, N, idx.size)      # (c, N, steps)
+        at = pos[idx][None, :] + np.arange(1, c + 1)[:, None]                   # (c, steps)
+        Zf[:, at.ravel()] = Zs.transpose(1, 0, 2).reshape(N, -1)
+        tf[at.ravel()] = (tgrid[idx][None, :] + sub * np.arange(1, c + 1)[:, None]).ravel()
+    Zf[-2] = tf                              # t' = 1: the time coordinate is known exactly
+    return tf, Zf
 
 
 def _at_rest(M, z, zmax) -> bool:
