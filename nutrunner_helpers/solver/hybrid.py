@@ -288,9 +288,14 @@ def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
     return int(sign[0]), bool(on[0]), float(floor[0])
 
 
-def _floor(row, Z) -> float:
-    """``_SIDE_TOL`` of the magnitudes an event function is summed from, over the samples ``Z``."""
-    return _SIDE_TOL * float(np.max(np.abs(row) @ np.abs(Z)))
+def _floor(row, Z) -> np.ndarray:
+    """``_SIDE_TOL`` of the magnitudes an event function is summed from, at each sample of ``Z``.
+
+    Per sample, not the chunk's largest: an unstable mode that blows the chunk's end up to 1e10
+    must not raise the round-off level of its start (the speed PI at P = 0, I = 500 V/rad took
+    its floor on 0 V as 12 V, and found the limit at 5.56 ms instead of Radau's 1.776 ms).
+    """
+    return _SIDE_TOL * (np.abs(row) @ np.abs(Z))
 
 
 # -- sliding modes ------------------------------------------------------------------------------
@@ -615,14 +620,14 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     R = np.array([e.direction * e.row for e in evs])
     G = R @ Z
     D = (R @ M) @ Z
-    need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, None]).any(axis=1)
+    need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, 1:]).any(axis=1)
     if Z.shape[1] > 2:
         dts = np.diff(Z[-2])
         toward = D > 0
         turn = toward[:, :-1] & ~toward[:, 1:]
         reach = np.minimum(G[:, :-1] + D[:, :-1] * dts, G[:, 1:] - D[:, 1:] * dts)
         first_two = np.arange(turn.shape[1]) < 2
-        need |= (turn & (first_two | (reach > floors[:, None]))).any(axis=1)
+        need |= (turn & (first_two | (reach > np.maximum(floors[:, :-1], floors[:, 1:])))).any(axis=1)
     else:
         need |= True
     if early is not None and early[0].size:
@@ -644,21 +649,22 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
     if not evs:
         return clock
     on = np.array([entered and e.name in floors for e in evs])
-    fl = np.array([max(floors[e.name], _floor(e.row, Z)) if e.name in floors else 0.0 for e in evs])
+    fl = np.array([np.maximum(floors[e.name], _floor(e.row, Z)) if e.name in floors else np.zeros(Z.shape[1])
+                   for e in evs])                          # (events, samples): each sample's round-off
     need = _candidates(M, Z, evs, on, fl, early)
     keep = [i for i in range(len(evs)) if need[i]]
     if not keep:
         return clock
     evs = [evs[i] for i in keep]
     on, fl = on[keep], fl[keep]
-    first, t_first = _pw.first_beyond(tgrid, Z, [(e.name, e.row, e.direction) for e in evs])
+    first, t_first = _pw.first_beyond(tgrid, Z, [(e.name, e.row, e.direction) for e in evs], fl)
     best = clock
     for idx in np.argsort(first, kind="stable"):
         ev = evs[idx]
         limit = t_first if best is None else min(best[0], t_first)
         mine = {} if flows is not None else None
         hit = _pw.locate(M, tgrid, Z, ev.row, ev.direction, bool(on[idx]), concave_filter=ev.smooth,
-                         t_limit=limit, early=early, floor=float(fl[idx]), flows=mine)
+                         t_limit=limit, early=early, floor=fl[idx], flows=mine)
         if mine:
             flows[ev.name] = mine
         if hit is not None and (best is None or tgrid[hit[0] - 1] + hit[1] < best[0]):
@@ -683,6 +689,58 @@ def _slowest(M) -> float:
         _SLOWEST.clear()
     _SLOWEST[id(M)] = (M, tau)
     return tau
+
+
+_FINE: dict = {}
+
+
+def _fine(M) -> float:
+    """The mode's fine step [s] (:func:`piecewise.fine_step` of its dynamics, without the clock
+    coordinates): an eighth of the period of its fastest non-stiff oscillation (kept per matrix)."""
+    hit = _FINE.get(id(M))
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    n = M.shape[0] - 2
+    hf = _pw.fine_step(M[:n, :n])
+    if len(_FINE) > 512:
+        _FINE.clear()
+    _FINE[id(M)] = (M, hf)
+    return hf
+
+
+def _event_grid(M, tgrid, Z, h: float, hf: float):
+    """The chunk's samples with sub-samples, so that no step of the event search is longer than
+    the mode's fine step ``hf`` [s].
+
+    The screening of :func:`piecewise.locate` (a sample beyond, a turn toward the surface) sees
+    one extremum of a guard per step at most only on steps up to ``hf``; on the output grid ``h``
+    alone, an excursion into a limit and back within one step would be missed, and the events of
+    a run would depend on how many samples were asked for.  Exact: the sub-states are powers of
+    ``expm(M h/m)`` (``m = ceil(h / hf)``), kept per matrix, applied to the step's start; a
+    shorter step (the chunk's first and last) takes as many of them as fit inside it.
+    """
+    m = math.ceil(h / hf - 1e-9) if math.isfinite(hf) else 1
+    if m <= 1:
+        return tgrid, Z
+    sub = h / m
+    dts = np.diff(tgrid)
+    count = np.minimum(np.ceil(dts / sub * (1 - 1e-9)).astype(int) - 1, m - 1)    # inner points per step
+    if not (count > 0).any():
+        return tgrid, Z
+    P = _pw._sub_powers(M, sub, m)                                  # (m-1, N, N): j = 1 .. m-1
+    N, K = Z.shape
+    pos = np.arange(K) + np.concatenate([[0], np.cumsum(count)])    # where each sample goes
+    tf = np.empty(K + int(count.sum()))
+    Zf = np.empty((N, tf.size))
+    tf[pos], Zf[:, pos] = tgrid, Z
+    for c in np.unique(count[count > 0]):
+        idx = np.flatnonzero(count == c)
+        Zs = (P[:c].reshape(c * N, N) @ Z[:, idx]).reshape(c, N, idx.size)      # (c, N, steps)
+        at = pos[idx][None, :] + np.arange(1, c + 1)[:, None]                   # (c, steps)
+        Zf[:, at.ravel()] = Zs.transpose(1, 0, 2).reshape(N, -1)
+        tf[at.ravel()] = (tgrid[idx][None, :] + sub * np.arange(1, c + 1)[:, None]).ravel()
+    Zf[-2] = tf                              # t' = 1: the time coordinate is known exactly
+    return tf, Zf
 
 
 def _at_rest(M, z, zmax) -> bool:
@@ -828,13 +886,16 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             if blown:            # an unstable mode: look for an event before it blows up
                 K = max(1, int(np.argmin(finite)) - 1)
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
-            if entered and len(tgrid) > 1 and tgrid[1] > tgrid[0]:
-                dt0 = float(tgrid[1] - tgrid[0])
-                early = _pw.log_points(M, Z[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
+            # the search's grid: the output grid, with sub-samples where its steps are longer
+            # than the mode's fine step (events do not depend on the number of samples)
+            tg_e, Z_e = _event_grid(M, tgrid, Z, h, _fine(M)) if evs and len(tgrid) > 1 else (tgrid, Z)
+            if entered and len(tg_e) > 1 and tg_e[1] > tg_e[0]:
+                dt0 = float(tg_e[1] - tg_e[0])
+                early = _pw.log_points(M, Z_e[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
             else:                       # a chunk that continues a mode: no switch to resolve
                 early = (np.empty(0), np.empty((Z.shape[0], 0)))
             flows: dict = {}
-            best = _first_event(M, tgrid, Z, evs, floors, entered, early, flows) if evs else None
+            best = _first_event(M, tg_e, Z_e, evs, floors, entered, early, flows) if evs else None
             if best is None:
                 _add(pieces, Piece(M, tgrid, Z, mode), entered)
                 entered = False
@@ -845,11 +906,13 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
                 continue
             te, k, tau, name = best
             fl = flows.get(name, {}).get(k)         # the located event's own Newton points
-            if fl is None and te == tgrid[k]:       # on a grid instant (a clock's sample): the chunk has it
-                ze = Z[:, k].copy()
+            if fl is None and te == tg_e[k]:        # on a grid instant (a clock's sample): the chunk has it
+                ze = Z_e[:, k].copy()
             else:
-                ze = (fl(tau) if fl is not None else expm(M * tau) @ Z[:, k - 1]).copy()
+                ze = (fl(tau) if fl is not None else expm(M * tau) @ Z_e[:, k - 1]).copy()
             ze[-2] = te
+            if tg_e is not tgrid:                   # the piece keeps the output grid's samples before te
+                k = max(1, int(np.searchsorted(tgrid, te, side="left")))
             _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
             entered = False
         else:
@@ -1090,7 +1153,10 @@ class SimResult:
         cache = self.__dict__.setdefault("_refined_cache", {})
         key = id(piece)
         if key not in cache:
-            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, self._h_max())
+            # the finer of the loop's fine step and the piece's own mode's (a limit's mode may
+            # oscillate faster than the reference mode)
+            h = min(self._h_max(), _fine(piece.M))
+            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, h)
         return cache[key]
 
     def _refine_together(self, pieces) -> None:
