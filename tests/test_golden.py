@@ -11,9 +11,11 @@ status or exit code, or any number by more than 1e-9 relative (an absolute
 floor of 1e-9 in the printed unit for values near zero), fails here.
 
 The commands run once, in the kernel-family test of CI
-(``pytest -n 0 -m kernels tests/test_kernels.py``), whose run with the
-default kernels is compared here (:func:`check_golden`); the default suite
-tests the comparison itself.  To write the files anew after a deliberate
+(``pytest -n 0 -m kernels tests/test_kernels.py``), whose run with
+OpenBLAS's Prescott kernels (the same on every x86-64 CPU; the default kernels
+differ between an AVX2 and an AVX-512 machine by up to 8e-9 relative, see
+``GOLDEN_FAMILY`` there) is compared here (:func:`check_golden`); the default
+suite tests the comparison itself.  To write the files anew after a deliberate
 change: ``NUTRUNNER_WRITE_GOLDEN=1 pytest -n 0 -m kernels tests/test_kernels.py``,
 and say why in the commit.
 """

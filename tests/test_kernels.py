@@ -304,11 +304,19 @@ def outcomes() -> dict:
     return out
 
 
+#: The family whose run is held to ``tests/golden/``: Prescott's kernels are the same on every
+#: x86-64 CPU, the default ones are not.  The default kernels of an AVX2 EPYC (Haswell) and of an
+#: AVX-512 one (SkylakeX) put the hard joint's shut-off torque 7.8e-9 apart (25.1141366 N m
+#: against 25.1141365: the torque is the difference of two absolute angles of some ten radians,
+#: 200 times the twist), which the 1e-6 of :data:`REL` allows and the golden files' 1e-9 does not.
+GOLDEN_FAMILY = "Prescott"
+
+
 @pytest.mark.kernels
 @pytest.mark.parametrize("cmd", [c for c in COMMANDS if golden_name(c.name)], ids=lambda c: c.name)
-def test_default_kernels_match_the_golden_files(outcomes, cmd):
-    """The run with the default kernels against ``tests/golden/`` (see tests/test_golden.py)."""
-    got = outcomes["unset"][cmd]
+def test_prescott_kernels_match_the_golden_files(outcomes, cmd):
+    """The run with the :data:`GOLDEN_FAMILY` kernels against ``tests/golden/`` (see tests/test_golden.py)."""
+    got = outcomes[GOLDEN_FAMILY][cmd]
     diff = check_golden(golden_name(cmd.name), got.returncode, got.doc)
     assert not diff, f"{cmd.shell}: " + "; ".join(diff[:10])
 

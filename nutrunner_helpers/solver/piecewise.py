@@ -34,6 +34,8 @@ _LOG_LEVELS = 30       # log-spaced points after a switch: down to 2**-30 of the
 _ANCHOR = 10           # log-spaced levels between two propagators from expm (2**10 round-offs at most)
 _NOISE = 1e-9          # of the largest |derivative| on a piece: below it, a sign change is round-off
 _ROUNDOFF = 1e-14      # of a piece's largest |value|: a root finder stops there
+_ULPS = 64             # round-offs of the magnitudes a linear function is summed from: below, it is noise
+_EPS = float(np.finfo(float).eps)
 
 
 _PROPAGATORS: dict = {}
@@ -221,14 +223,18 @@ def piece(M, z0, t0, t1, h):
 def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
     """Root of ``f`` in ``[a, b]`` (``f(a) <= 0 < f(b)`` after orientation).
 
-    ``f(s)`` returns ``(value, slope)``.  Newton steps, kept inside the
-    bracket, with bisection as the fallback: each ``f`` costs one ``expm``,
-    and Newton needs far fewer of them than Brent's method.
+    ``f(s)`` returns ``(value, slope)`` or ``(value, slope, noise)``.  Newton steps, kept inside
+    the bracket, with bisection as the fallback: each ``f`` costs one ``expm``,
+    and Newton needs far fewer of them than Brent's method.  ``noise`` is the
+    round-off level of ``value`` at ``s`` (:func:`_noise`): where ``|value|`` is
+    below it, the point is a root to the precision ``f`` has, and further steps
+    would only follow the round-off (a settled signal's derivative, summed from
+    terms 1e9 times larger than itself, took the iteration limit every time).
 
     Parameters
     ----------
     f : callable
-        ``f(s) -> (value, slope)``.
+        ``f(s) -> (value, slope)`` or ``(value, slope, noise)``.
     a : float
         One end of the bracket.
     b : float
@@ -270,8 +276,9 @@ def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
         x = 0.5 * (a + b)
     tol = tol * abs(b - a) + 1e-18
     for _ in range(maxiter):
-        fx, dfx = f(x)
-        if abs(fx) <= ftol:              # at the round-off level of f: more steps only jitter
+        out = f(x)
+        fx, dfx = out[0], out[1]
+        if abs(fx) <= (ftol if len(out) < 3 else max(ftol, out[2])):   # at f's round-off: more steps only jitter
             return x
         if fx < 0:
             lo = x
@@ -287,6 +294,12 @@ def rtsafe(f, a, b, fa=None, fb=None, tol=1e-12, maxiter=60, x0=None, ftol=0.0):
     return x
 
 
+def _noise(row_abs, z) -> float:
+    """Round-off level of ``row @ z`` [its unit]: ``_ULPS`` round-offs of the magnitudes it is summed
+    from, ``|row| @ |z|`` (``row_abs`` is ``|row|``)."""
+    return _ULPS * _EPS * float(row_abs @ np.abs(z))
+
+
 def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow=None, zb=None):
     """Time in ``(a, b]`` where ``sg * row @ z`` first gets beyond 0, starting
     from ``z(a) = za`` (inside).  Two rounds of 16 exact sub-steps shrink the
@@ -294,6 +307,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
     :class:`~.flow.Flow` (``flow``, if the caller has one for this step, keeps
     the points for the caller).  ``zb``: the state at ``b``, if known."""
     Mr = row @ M
+    ra = np.abs(row)
     for _ in range(levels):
         sub = (b - a) / n_sub
         Zs = powers(propagator(M, sub), za, n_sub)
@@ -309,7 +323,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
 
     def g(s):
         z = fl(s)
-        return sg * float(row @ z), sg * float(Mr @ z)
+        return sg * float(row @ z), sg * float(Mr @ z), _noise(ra, z)
 
     try:
         return rtsafe(g, a, b, sg * float(row @ za), gb)
@@ -361,6 +375,7 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     sg = float(direction)
     Mr = row @ M
     Mr2 = Mr @ M
+    ra, Mra = np.abs(row), np.abs(Mr)
     G = sg * (row @ Z)          # > 0 means beyond
     F = np.broadcast_to(np.asarray(floor, dtype=float), G.shape)     # each sample's round-off level
     if F.any():
@@ -406,11 +421,11 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
 
         def g(s):
             z = fl(s)
-            return sg * float(row @ z), sg * float(Mr @ z)
+            return sg * float(row @ z), sg * float(Mr @ z), _noise(ra, z)
 
         def dg(s):
             z = fl(s)
-            return sg * float(Mr @ z), sg * float(Mr2 @ z)
+            return sg * float(Mr @ z), sg * float(Mr2 @ z), _noise(Mra, z)
 
         if beyond[j]:
             a, ga = 0.0, G[k - 1]
@@ -667,13 +682,13 @@ def _critical_points(M, tf, Zf, row, select=None):
     """
     rM = row @ M
     rMM = rM @ M
+    rMa = np.abs(rM)
     D = rM @ Zf
     DD = rMM @ Zf
     out = []
     # A sign change of a derivative that is round-off (a settled signal) is no extremum.
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
-    floor = _NOISE * d_scale
-    mask = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > floor)
+    mask = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _floors(rMa, Zf, d_scale))
     if select is not None:
         mask &= select
     for j in np.flatnonzero(mask):
@@ -683,7 +698,7 @@ def _critical_points(M, tf, Zf, row, select=None):
 
         def f(s, fl=fl):
             z = fl(s)
-            return float(rM @ z), float(rMM @ z)
+            return float(rM @ z), float(rMM @ z), _noise(rMa, z)
 
         guess = _hermite_root(float(D[j]), float(D[j + 1]), float(DD[j]), float(DD[j + 1]), dt)
         try:
@@ -693,6 +708,14 @@ def _critical_points(M, tf, Zf, row, select=None):
             continue
         out.append((float(tf[j] + s), j, s))
     return out
+
+
+def _floors(row_abs, Zf, d_scale: float):
+    """Per step of a refined piece, the level below which a derivative ``row @ z`` is round-off:
+    ``_NOISE`` of its largest magnitude on the piece, or :func:`_noise` at either end of the step
+    if that is higher (a derivative summed from terms far larger than itself)."""
+    A = _ULPS * _EPS * (row_abs @ np.abs(Zf))
+    return np.maximum(_NOISE * d_scale, np.maximum(A[:-1], A[1:]))
 
 
 def _tangent_reach(G, D, dt):
@@ -739,11 +762,12 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
     G = row @ Zf
     rM = row @ M
     rMM = rM @ M
+    rMa = np.abs(rM)
     D = rM @ Zf
     DD = rMM @ Zf
     dts = np.diff(tf)
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
-    change = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _NOISE * d_scale)
+    change = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _floors(rMa, Zf, d_scale))
     reach = _tangent_reach(G, D, dts)                 # no extremum inside a step goes further
     change &= ((np.maximum(G[:-1], G[1:]) + reach >= G.max()) & (D[:-1] > 0)) | \
               ((np.minimum(G[:-1], G[1:]) - reach <= G.min()) & (D[:-1] < 0))
@@ -766,7 +790,7 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
 
             def f(s, fl=fl):
                 z = fl(s)
-                return float(rM @ z), float(rMM @ z)
+                return float(rM @ z), float(rMM @ z), _noise(rMa, z)
 
             try:
                 s = rtsafe(f, 0.0, float(dts[j]), float(D[j]), float(D[j + 1]), tol=1e-9, x0=s_h,
@@ -820,6 +844,7 @@ def crossings(M, times, Z, row, level: float, h_max: float = math.inf, refined=N
     crit = {j: (t_c, s) for t_c, j, s in _critical_points(M, tf, Zf, row, near)}
     g_scale = float(np.max(np.abs(row @ Zf))) + abs(level)
     rM = row @ M
+    ra = np.abs(row)
     cand = set(np.flatnonzero(G[:-1] * G[1:] < 0).tolist()) | set(crit) | set(np.flatnonzero(G[:-1] == 0).tolist())
     out = []
     for j in sorted(cand):
@@ -844,7 +869,7 @@ def crossings(M, times, Z, row, level: float, h_max: float = math.inf, refined=N
 
             def f(s, fl=fl):
                 z = fl(s)
-                return float(row @ z) - level, float(rM @ z)
+                return float(row @ z) - level, float(rM @ z), _noise(ra, z) + _ULPS * _EPS * abs(level)
 
             try:
                 s = rtsafe(f, 0.0, b - a, ga, gb, ftol=_ROUNDOFF * g_scale)
