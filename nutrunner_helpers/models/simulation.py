@@ -42,7 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..solver import hybrid
+from ..solver import hybrid, piecewise
 from . import screw as _screw
 from .drivetrain import DrivetrainModel, drivetrain_model, gear_ratio
 from .motor import motor_matrices
@@ -721,7 +721,7 @@ def _linear_unstable(loop: ClosedLoop) -> bool:
     """True when the unsaturated loop has an eigenvalue in the right half-plane."""
     M, _, _ = _mode_matrix(loop, 0, 1.0, 0.0, 0.0)
     n = loop.nx + (1 if loop.controller.integrating else 0)
-    ev = np.linalg.eigvals(M[:n, :n])
+    ev = piecewise.eigenvalues(M[:n, :n])
     return bool(np.max(ev.real) > 1e-9 * max(1.0, np.max(np.abs(ev))))
 
 

@@ -155,10 +155,10 @@ def _taylor(M, z, d: float):
     """``expm(M d) z`` by its Taylor series, for ``||M|| |d|`` small."""
     out = z.copy()
     term = z
-    size = float(np.max(np.abs(z))) + 1e-300
+    size = float(np.abs(z).max()) + 1e-300
     for k in range(1, _TAYLOR_TERMS + 1):
         term = (d / k) * (M @ term)
         out += term
-        if float(np.max(np.abs(term))) <= _EPS * 1e-2 * size:
+        if float(np.abs(term).max()) <= _EPS * 1e-2 * size:
             break
     return out

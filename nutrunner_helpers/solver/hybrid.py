@@ -682,7 +682,7 @@ def _slowest(M) -> float:
     if hit is not None and hit[0] is M:
         return hit[1]
     n = M.shape[0] - 2
-    lam = np.abs(np.linalg.eigvals(M[:n, :n]))
+    lam = np.abs(_pw.eigenvalues(M[:n, :n]))
     lam = lam[lam > 1e-9 * max(1.0, float(lam.max(initial=0.0)))]
     tau = 1.0 / float(lam.min()) if lam.size else math.inf
     if len(_SLOWEST) > 512:
@@ -1048,6 +1048,9 @@ class _Signals(Mapping):
 
     def __iter__(self):
         return iter(self._names)
+
+    def __contains__(self, name):
+        return name in self._names or name in self._done       # without computing the signal
 
     def __len__(self):
         return len(self._names)

@@ -25,7 +25,7 @@ import numpy as np
 from .flow import Flow, expm
 
 __all__ = ["powers", "piece", "first_beyond", "rtsafe", "locate", "refine", "refine_one_steps", "extrema", "crossings",
-           "fine_step"]
+           "fine_step", "eigenvalues"]
 
 _FAST_STEPS = 2        # grid steps after a switch that are always looked into
 _SUB = 16              # sub-steps per looked-into step
@@ -480,6 +480,37 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
 
 
 # -- exact extrema and level crossings of a linear signal on one piece ---------
+_EIGENVALUES: dict = {}
+
+
+def eigenvalues(A) -> np.ndarray:
+    """``np.linalg.eigvals(A)``, remembered by the matrix's contents: a run asks for the spectrum of
+    one mode's dynamics several times (its fine step, its slowest time constant, the loop's
+    stability), from matrices that are built anew but equal.  Keyed by the bytes themselves, so
+    the answer is that of the matrix asked about, whatever came before.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        The matrix.
+
+    Returns
+    -------
+    ndarray
+        Its eigenvalues (read-only: the array is shared).
+    """
+    A = np.ascontiguousarray(A, dtype=float)
+    key = (A.shape, A.tobytes())
+    hit = _EIGENVALUES.get(key)
+    if hit is None:
+        if len(_EIGENVALUES) >= 512:
+            _EIGENVALUES.clear()
+        hit = np.linalg.eigvals(A)
+        hit.setflags(write=False)
+        _EIGENVALUES[key] = hit
+    return hit
+
+
 def fine_step(M, stiff: float = 1e5) -> float:
     """Largest sub-step [s] at which a signal of ``z' = M z`` has at most one
     extremum per step: an eighth of the period of the fastest non-stiff
@@ -494,7 +525,7 @@ def fine_step(M, stiff: float = 1e5) -> float:
     stiff : float, optional
         Eigenvalues of at least this magnitude [1/s] count as stiff and are left out (default 1e5).
     """
-    ev = np.linalg.eigvals(M)
+    ev = eigenvalues(M)
     ev = ev[(np.abs(ev) < stiff) & (np.abs(ev.imag) > 1e-9 * np.maximum(1.0, np.abs(ev)))]
     return (math.pi / 4.0) / float(np.abs(ev.imag).max()) if ev.size else math.inf
 
