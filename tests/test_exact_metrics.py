@@ -145,3 +145,22 @@ def test_a_blown_up_chunk_does_not_hide_a_limit_at_its_start(params, monkeypatch
     dt = float(ref.t[1] - ref.t[0])
     assert first_on == pytest.approx(t_lo, abs=1.01 * dt), "Radau's first sample on 0 V, one sample after the event"
     assert u.max() < params.tasks["limits"]["voltage_max"], "the upper limit is not reached before"
+
+
+def test_an_unstable_loops_peaks_do_not_depend_on_the_samples(params):
+    """Notebook 03's map at P = 0.02 V·s/rad, I = 140 V/rad: the linear loop is unstable and swings
+    between its voltage limits (about a hundred switches in 60 ms).  Its peak current is read from the
+    closed form like a stable loop's: the same on 100 samples as on 2000 (their samples read 1.60 A
+    and 6.76 A), and Radau's, densely sampled, up to its sampling error."""
+    (coarse, m_c), (fine, m_f) = (T.speed_pi(params, kp=0.02, ki=140.0, n_samples=n) for n in (100, 2000))
+    assert m_c["status"] == "unstable" and len(coarse.events) > 50, "the case must be the unstable, switching one"
+    for key in ("peak_current", "peak_voltage", "overshoot"):
+        assert m_c[key] == pytest.approx(m_f[key], rel=1e-9), key
+    t_peak = max((coarse.extremum("current", k)[0] for k in ("max", "min")),
+                 key=lambda t: abs(coarse.at("current", t)))
+    ref = simulate(coarse.loop, 1.05 * t_peak, method="Radau", rtol=1e-10, atol=1e-12, n_samples=5001,
+                   max_step=t_peak / 5000)
+    i = np.abs(ref["current"])
+    assert m_c["peak_current"] == pytest.approx(_parabola_max(ref.t, i), rel=1e-5)
+    assert float(np.max(np.abs(coarse["current"]))) < 0.5 * m_c["peak_current"], \
+        "the coarse samples must miss the peak, or this test tests nothing"

@@ -182,13 +182,11 @@ def loop_metrics(res, current_limit: float | None = None) -> dict:
     r_end = float(r[-1])
     y_end = float(res[speed][-1])
     broken = status_kind(res.status) in (Status.UNSTABLE, Status.CHATTERING)
-    if not broken:
-        y_max = res.extremum(speed, "max")[1]
-        peak_current, peak_voltage = res.peak("current"), res.extremum("voltage", "max")[1]
-    else:
-        # an unstable or chattering run: its peaks say nothing but "unstable"; the samples will do
-        y_max = float(np.max(res[speed]))
-        peak_current, peak_voltage = float(np.max(np.abs(res["current"]))), float(np.max(res["voltage"]))
+    # Exact peaks for every run, a broken one too: an unstable loop that swings between its limits
+    # (notebook 03's map at P = 0.02, I = 140) peaks at 6.760 A, which its samples read as 1.60 A
+    # on 100 points and 6.70 A on 400; the figure must not depend on how many were asked for.
+    y_max = res.extremum(speed, "max")[1]
+    peak_current, peak_voltage = res.peak("current"), res.extremum("voltage", "max")[1]
     out = {
         "peak_current": peak_current,
         "peak_voltage": peak_voltage,
