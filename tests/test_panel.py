@@ -226,3 +226,35 @@ def test_the_panel_computes_at_the_snapped_value(panel):
         assert panel.values[s.name] == float(f"{s.min + k * s.step:.12g}") != browser
     finally:
         panel.set(**panel.defaults)
+
+
+def _notebook_panels(params):
+    """Every notebook's panel, built as its ``panel = ...`` cell builds it (at the task's values)."""
+    return {
+        "03": lambda: widgets.speed_pi_view(params), "07": lambda: widgets.rundown_pi_view(params),
+        "09": lambda: widgets.clamping_view(params), "10": lambda: widgets.stress_view(params),
+        "13": lambda: tightening_views.cascade_view(params), "14": lambda: tightening_views.program_view(params),
+        "15": lambda: bolt_view.bolt_view(load_bolt(), params.tasks["clamping_control"]["target_torque"],
+                                          params.screw.mu),
+        "17": lambda: heat_view.HeatPanel(params), "18": lambda: frequency_view.frequency_view(params),
+        "19": lambda: digital_view.DigitalPanel(params)}
+
+
+def test_every_notebook_panel_holds_its_defaults_on_its_sliders_grids(params):
+    """A default off its slider's grid is moved by the browser to the grid point it shows (17's
+    R_i of 131.6 mΩ on a 5 mΩ grid to 130, 18's I of 6.46 V/rad on a 0.5 grid to 6.5): after Run All
+    the live panel then ran another case than its static copy and the notebook's checks."""
+    import matplotlib.pyplot as plt
+
+    panels = _notebook_panels(params)
+    assert set(panels) == {nb[:2] for nb, _ in _panel_constructors()}, "a notebook's panel is missing here"
+    off = []
+    for nb, build in panels.items():
+        p = build()
+        try:
+            off += [f"{nb}: {s.label} = {s.value!r} {s.unit} is not on {s.min:g} + k·{s.step:g} (the browser "
+                    f"shows {s.min + round((s.value - s.min) / s.step) * s.step:g})"
+                    for s in p.specs if not s.on_grid(s.value)]
+        finally:
+            plt.close(p.fig)
+    assert not off, "; ".join(off)

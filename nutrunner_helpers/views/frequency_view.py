@@ -25,8 +25,10 @@ __all__ = ["FrequencyPanel", "frequency_view", "loops_figure", "LOCUS_GAINS"]
 LOCUS_GAINS = np.logspace(-2, 2, 41)
 
 #: The loops a panel can show, with the notebook whose P and I sliders it repeats.
-_SLIDERS = {"speed_pi": ("speed_pi", 2.0, 0.01, 500.0, 0.5),       # (task, P max, P step, I max, I step) as in 03
-            "rundown": ("rundown_pi", 5.0, 0.05, 500.0, 1.0)}     # as in 07
+#: (task, P max, P step, I max, I step, I format) as in 03 and 07: each default on its slider's grid
+#: (03's I of 6.46 V/rad on a 0.5 grid showed 6.5, and the panel ran another loop than the checks)
+_SLIDERS = {"speed_pi": ("speed_pi", 2.0, 0.01, 500.0, 0.01, ".2f"),
+            "rundown": ("rundown_pi", 5.0, 0.05, 500.0, 1.0, ".3g")}
 
 
 def _lean(axs, fs: float = 8):
@@ -62,7 +64,7 @@ class FrequencyPanel(LivePanel):
         if which not in _SLIDERS:
             raise ValueError(f"frequency_view: which must be one of {', '.join(_SLIDERS)}, got {which!r}")
         self.params, self.which = params, which
-        task, p_max, p_step, i_max, i_step = _SLIDERS[which]
+        task, p_max, p_step, i_max, i_step, i_fmt = _SLIDERS[which]
         kp0, ki0 = params.tasks[task]["kp"], params.tasks[task]["ki"]
         self.build = _loops.speed_pi_loop if which == "speed_pi" else _loops.rundown_loop
         base = self.build(params, kp0, ki0)
@@ -75,7 +77,7 @@ class FrequencyPanel(LivePanel):
         self.w_ref = m0.wgc if math.isfinite(m0.wgc) else float(np.median(mags))
         self.t = np.linspace(0.0, 40.0 / self.w_ref, 400)
         sliders = [Slider("kp", "P", "V·s/rad", 0.0, p_max, p_step, kp0),
-                   Slider("ki", "I", "V/rad", 0.0, i_max, i_step, ki0)]
+                   Slider("ki", "I", "V/rad", 0.0, i_max, i_step, ki0, i_fmt)]
         super().__init__(sliders, f"{base.title} (notebook {base.notebook}) in the frequency domain")
 
     # -- the hooks ------------------------------------------------------------------------

@@ -44,8 +44,10 @@ class HeatPanel(LivePanel):
         self._T_max_c = float(kelvin_to(self.net.T_max, "°C"))
         sliders = [Slider("rate", "rate", "1/min", 0.5, 40.0, 0.5, 3.0, ".1f"),
                    Slider("ambient", "ambient", "°C", 0.0, 45.0, 1.0, float(kelvin_to(self.net.T_amb, "°C")), ".0f"),
-                   Slider("resistance", "R_i", "mΩ", 0.0, 400.0, 5.0,
-                          float(convert(self.pack.resistance, "ohm", "mohm")), ".0f")]
+                   # a 0.2 mΩ grid holds the pack's 6 x 18.6 + 20 = 131.6 mΩ (a 5 mΩ grid showed 130, and
+                   # the panel after Run All ran another pack than its static copy and the checks)
+                   Slider("resistance", "R_i", "mΩ", 0.0, 400.0, 0.2,
+                          float(convert(self.pack.resistance, "ohm", "mohm")), ".1f")]
         self._supplied = (None, None)
         super().__init__(sliders, "Winding temperature and pack voltage (section 17)")
 
