@@ -94,7 +94,10 @@ class HeatPanel(LivePanel):
             if float(np.max(Tc)) > self._T_max_c:
                 flags.append(f"{k}: the winding passes its maximum {self._T_max_c:.0f} °C")
         top = min(max(float(np.max(kelvin_to(h[1], "°C"))) for h in heat.values()), _SHOWN_MAX_C)
-        steady_limits(art["ax_t"], "y", 0.0, max(1.1 * top, 140.0), static, fill=0.4, headroom=0.6)
+        # the first frame as the static copy shows it (from the build's placeholder limits, the
+        # headroom put the axis at -89 .. 237 °C); later frames keep room for a faster rate
+        steady_limits(art["ax_t"], "y", 0.0, max(1.1 * top, 140.0), static or self.updates == 0,
+                      fill=0.4, headroom=0.6)
         at = f"at {100 * _SOC_SHOWN:.0f} % charge"
         for k, tg in runs.items():
             t_all, u_all, t0 = [], [], 0.0
