@@ -145,14 +145,17 @@ from nutrunner_helpers.views.widgets import speed_pi_view
 for p, step in ((bolt_view(load_bolt(), 25.0, 0.10), {"mu_G": 0.105}),
                 (speed_pi_view(load_parameters()), {"ki": 7.0})):
     assert p._ipympl, type(p.fig.canvas)
-    p.fig.canvas.syncing_data_url = False      # as once a browser has shown the canvas
+    c = p.fig.canvas
+    c.syncing_data_url = False                 # as once a browser has shown the canvas
+    modes = []
+    c.send_binary = lambda data, c=c: modes.append(c._current_image_mode)   # every frame pushed
     p.update(full_draw=True)
     n = p.blits
     p.set(**step)
-    blitted = np.asarray(p.fig.canvas.buffer_rgba()).copy()
-    p.fig.canvas.draw()
-    full = np.asarray(p.fig.canvas.buffer_rgba())
-    print(type(p).__name__, p.blits - n, int((blitted != full).any(axis=-1).sum()))
+    blitted = np.asarray(c.buffer_rgba()).copy()
+    c.draw()
+    full = np.asarray(c.buffer_rgba())
+    print(type(p).__name__, p.blits - n, int((blitted != full).any(axis=-1).sum()), ",".join(modes))
 """
 
 
@@ -164,9 +167,12 @@ def test_a_small_step_blits_the_same_pixels_as_a_full_draw(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     rows = [ln.split() for ln in run.stdout.split("\n") if ln.strip()]
     assert [r[0] for r in rows] == ["BoltPanel", "SliderPanel"]
-    for name, blits, differing in rows:
+    for name, blits, differing, modes in rows:
         assert int(blits) == 1, f"{name}: a small step did not blit"
         assert int(differing) == 0, f"{name}: the blitted frame differs from a full draw in {differing} pixels"
+        # a frame sent as a difference can be drawn by the browser as a whole one (panel.LivePanel._redraw)
+        # (the panel's full draw and its blit; the third frame is this script's own canvas.draw())
+        assert modes.split(",")[:2] == ["full", "full"], f"{name}: frames sent as {modes}"
 
 
 def test_every_pyplot_figure_hides_the_ipympl_header():

@@ -536,6 +536,13 @@ class LivePanel:
             # (ipympl 0.10), which the browser cannot load.
             canvas.draw_idle()
             return
+        # Every frame goes whole.  matplotlib's web canvas sends a frame as the difference from the
+        # last one where it can, and ipympl tells the browser which kind it is by a widget trait that
+        # travels apart from the image: when the kind changes (a full draw, then a blit), the browser
+        # may draw the difference as a whole frame, and the panel shows its moving lines alone on
+        # white (notebook 18 after Run All: 5 runs in 15 of tests/browser/test_layout.py; none in 16
+        # with whole frames, which cost 2 to 6 ms a frame in test_latency.py).
+        canvas._force_full = True
         if full_draw or limits_moved or self._background is None:
             canvas.draw()                      # pushes the frame; _on_draw caches the background
             return

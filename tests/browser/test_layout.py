@@ -8,7 +8,9 @@ For each notebook of the series, after Run All:
 * every slider panel (``.nutrunner-panel``: controls, readout and figure) fits one
   screen: its height is at most the height of the notebook's visible area, the part
   of the 1000 px window that shows cells (menu, tab bar, toolbar and status bar take
-  the rest).
+  the rest);
+* every panel's figure is drawn: at least ``MIN_INK`` of its canvas is dark (axes,
+  labels, lines), not only its moving lines on white.
 
 Screenshots go to tests/browser/artifacts/ (not committed; .ci/run says where):
 ``layout_<notebook>_panel<k>.png`` (each panel scrolled to the top of the area),
@@ -70,6 +72,27 @@ MEASURE = """
 
 IDLE = "() => window.jupyterapp.shell.currentWidget.sessionContext.session.kernel.status === 'idle'"
 
+#: The share of a panel's figure canvas that is drawn dark (text, axes, lines): a figure shows its
+#: axes and tick labels at some 2 % (notebook 18: 2.3 %); a canvas that got a frame drawn as the
+#: wrong kind (a difference drawn whole) shows its moving lines alone on white (18: 0.0045 %).
+INK = """
+([cell, k]) => {
+  const cells = window.jupyterapp.shell.currentWidget.content.node.querySelectorAll('.jp-Cell');
+  const panel = cells[cell].querySelectorAll('.nutrunner-panel')[k];
+  let ink = null;
+  panel.querySelectorAll('.jupyter-matplotlib-figure canvas').forEach(c => {
+    if (!c.width || !c.height) return;
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let dark = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 128 && d[i] + d[i + 1] + d[i + 2] < 300) dark++;
+    ink = Math.max(ink === null ? 0 : ink, dark / (c.width * c.height));
+  });
+  return ink;
+}
+"""
+#: Below this share of dark pixels a panel's figure counts as blank.
+MIN_INK = 0.002
+
 OPEN_FILE_BROWSER = """
 () => { const app = window.jupyterapp; app.shell.activateById('filebrowser'); return true; }
 """
@@ -113,11 +136,15 @@ def _problems(page, name) -> list:
         page.wait_for_function(IDLE, timeout=60_000, polling=200)
         page.wait_for_timeout(1500)              # ipympl sends the frame when the canvas is in view
         page.screenshot(path=str(ARTIFACTS / f"layout_{name}_panel{k}.png"))
+        p["ink"] = page.evaluate(INK, [p["cell"], k])
+        if p["ink"] is not None and p["ink"] < MIN_INK:
+            problems.append(f"cell {p['cell']}: panel {k}'s figure is blank but for {100 * p['ink']:.2g} % of its "
+                            f"pixels (its axes and labels are missing)")
         if p["height"] > area["height"]:
             problems.append(f"cell {p['cell']}: panel {k} is {p['height']} px tall, the notebook shows "
                             f"{area['height']} px at once (window {m['viewport']['height']} px)")
     print(f"\n[layout] {name}: notebook area {area['width']}x{area['height']} px, {len(m['outputs'])} outputs, "
-          f"panels {[(p['width'], p['height']) for p in m['panels']]}; {len(problems)} problem(s)"
+          f"panels {[(p['width'], p['height'], p.get('ink')) for p in m['panels']]}; {len(problems)} problem(s)"
           + "".join(f"\n  - {p}" for p in problems))
     return problems
 
