@@ -145,14 +145,17 @@ from nutrunner_helpers.views.widgets import speed_pi_view
 for p, step in ((bolt_view(load_bolt(), 25.0, 0.10), {"mu_G": 0.105}),
                 (speed_pi_view(load_parameters()), {"ki": 7.0})):
     assert p._ipympl, type(p.fig.canvas)
-    p.fig.canvas.syncing_data_url = False      # as once a browser has shown the canvas
+    c = p.fig.canvas
+    c.syncing_data_url = False                 # as once a browser has shown the canvas
+    modes = []
+    c.send_binary = lambda data, c=c: modes.append(c._current_image_mode)   # every frame pushed
     p.update(full_draw=True)
     n = p.blits
     p.set(**step)
-    blitted = np.asarray(p.fig.canvas.buffer_rgba()).copy()
-    p.fig.canvas.draw()
-    full = np.asarray(p.fig.canvas.buffer_rgba())
-    print(type(p).__name__, p.blits - n, int((blitted != full).any(axis=-1).sum()))
+    blitted = np.asarray(c.buffer_rgba()).copy()
+    c.draw()
+    full = np.asarray(c.buffer_rgba())
+    print(type(p).__name__, p.blits - n, int((blitted != full).any(axis=-1).sum()), ",".join(modes))
 """
 
 
@@ -164,9 +167,12 @@ def test_a_small_step_blits_the_same_pixels_as_a_full_draw(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     rows = [ln.split() for ln in run.stdout.split("\n") if ln.strip()]
     assert [r[0] for r in rows] == ["BoltPanel", "SliderPanel"]
-    for name, blits, differing in rows:
+    for name, blits, differing, modes in rows:
         assert int(blits) == 1, f"{name}: a small step did not blit"
         assert int(differing) == 0, f"{name}: the blitted frame differs from a full draw in {differing} pixels"
+        # a frame sent as a difference can be drawn by the browser as a whole one (panel.LivePanel._redraw)
+        # (the panel's full draw and its blit; the third frame is this script's own canvas.draw())
+        assert modes.split(",")[:2] == ["full", "full"], f"{name}: frames sent as {modes}"
 
 
 def test_every_pyplot_figure_hides_the_ipympl_header():
@@ -226,3 +232,35 @@ def test_the_panel_computes_at_the_snapped_value(panel):
         assert panel.values[s.name] == float(f"{s.min + k * s.step:.12g}") != browser
     finally:
         panel.set(**panel.defaults)
+
+
+def _notebook_panels(params):
+    """Every notebook's panel, built as its ``panel = ...`` cell builds it (at the task's values)."""
+    return {
+        "03": lambda: widgets.speed_pi_view(params), "07": lambda: widgets.rundown_pi_view(params),
+        "09": lambda: widgets.clamping_view(params), "10": lambda: widgets.stress_view(params),
+        "13": lambda: tightening_views.cascade_view(params), "14": lambda: tightening_views.program_view(params),
+        "15": lambda: bolt_view.bolt_view(load_bolt(), params.tasks["clamping_control"]["target_torque"],
+                                          params.screw.mu),
+        "17": lambda: heat_view.HeatPanel(params), "18": lambda: frequency_view.frequency_view(params),
+        "19": lambda: digital_view.DigitalPanel(params)}
+
+
+def test_every_notebook_panel_holds_its_defaults_on_its_sliders_grids(params):
+    """A default off its slider's grid is moved by the browser to the grid point it shows (17's
+    R_i of 131.6 mΩ on a 5 mΩ grid to 130, 18's I of 6.46 V/rad on a 0.5 grid to 6.5): after Run All
+    the live panel then ran another case than its static copy and the notebook's checks."""
+    import matplotlib.pyplot as plt
+
+    panels = _notebook_panels(params)
+    assert set(panels) == {nb[:2] for nb, _ in _panel_constructors()}, "a notebook's panel is missing here"
+    off = []
+    for nb, build in panels.items():
+        p = build()
+        try:
+            off += [f"{nb}: {s.label} = {s.value!r} {s.unit} is not on {s.min:g} + k·{s.step:g} (the browser "
+                    f"shows {s.min + round((s.value - s.min) / s.step) * s.step:g})"
+                    for s in p.specs if not s.on_grid(s.value)]
+        finally:
+            plt.close(p.fig)
+    assert not off, "; ".join(off)

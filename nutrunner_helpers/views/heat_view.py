@@ -44,8 +44,10 @@ class HeatPanel(LivePanel):
         self._T_max_c = float(kelvin_to(self.net.T_max, "°C"))
         sliders = [Slider("rate", "rate", "1/min", 0.5, 40.0, 0.5, 3.0, ".1f"),
                    Slider("ambient", "ambient", "°C", 0.0, 45.0, 1.0, float(kelvin_to(self.net.T_amb, "°C")), ".0f"),
-                   Slider("resistance", "R_i", "mΩ", 0.0, 400.0, 5.0,
-                          float(convert(self.pack.resistance, "ohm", "mohm")), ".0f")]
+                   # a 0.2 mΩ grid holds the pack's 6 x 18.6 + 20 = 131.6 mΩ (a 5 mΩ grid showed 130, and
+                   # the panel after Run All ran another pack than its static copy and the checks)
+                   Slider("resistance", "R_i", "mΩ", 0.0, 400.0, 0.2,
+                          float(convert(self.pack.resistance, "ohm", "mohm")), ".1f")]
         self._supplied = (None, None)
         super().__init__(sliders, "Winding temperature and pack voltage (section 17)")
 
@@ -92,7 +94,10 @@ class HeatPanel(LivePanel):
             if float(np.max(Tc)) > self._T_max_c:
                 flags.append(f"{k}: the winding passes its maximum {self._T_max_c:.0f} °C")
         top = min(max(float(np.max(kelvin_to(h[1], "°C"))) for h in heat.values()), _SHOWN_MAX_C)
-        steady_limits(art["ax_t"], "y", 0.0, max(1.1 * top, 140.0), static, fill=0.4, headroom=0.6)
+        # the first frame as the static copy shows it (from the build's placeholder limits, the
+        # headroom put the axis at -89 .. 237 °C); later frames keep room for a faster rate
+        steady_limits(art["ax_t"], "y", 0.0, max(1.1 * top, 140.0), static or self.updates == 0,
+                      fill=0.4, headroom=0.6)
         at = f"at {100 * _SOC_SHOWN:.0f} % charge"
         for k, tg in runs.items():
             t_all, u_all, t0 = [], [], 0.0
