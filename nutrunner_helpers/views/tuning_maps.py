@@ -353,7 +353,8 @@ def plot_tuning_map(m: dict, key: str, title: str, unit: str, marks=(), ax=None,
     from ..loading.text import pretty_unit
 
     ends = [f"below {vmin:.3g}" for _ in [0] if lo_clip] + [f"above {vmax:.3g}" for _ in [0] if hi_clip]
-    note = (f"\ncolour scale {vmin:.3g} to {vmax:.3g} {pretty_unit(unit)}; outliers {' and '.join(ends)}"
+    # two short lines: on one, the note ran past the figure's left edge beside a colour bar
+    note = (f"\ncolour scale {vmin:.3g} to {vmax:.3g} {pretty_unit(unit)};\noutliers {' and '.join(ends)}"
             " in the end colours" if ends else "")
     ax.set_title(title + note, fontsize=10)
     if legend:
