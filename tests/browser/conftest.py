@@ -168,6 +168,19 @@ STATE = """
 """
 
 
+#: Run ``code`` in the open notebook's kernel; what it prints comes back (``page.evaluate(KERNEL, code)``).
+KERNEL = """
+async (code) => {
+  const kernel = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel;
+  const future = kernel.requestExecute({code, silent: false, store_history: false});
+  let out = '';
+  future.onIOPub = (msg) => { if (msg.header.msg_type === 'stream') out += msg.content.text; };
+  await future.done;
+  return out;
+}
+"""
+
+
 def open_and_run(page, lab, name, timeout_s=150):
     """Open a notebook (``name`` in notebooks/, or a path from the root ending in .ipynb) and run it."""
     path = name if name.endswith(".ipynb") else f"notebooks/{name}.ipynb"

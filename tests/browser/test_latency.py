@@ -26,7 +26,7 @@ import statistics
 
 import pytest
 
-from conftest import ARTIFACTS, NOTEBOOKS, ROOT, open_and_run
+from conftest import ARTIFACTS, KERNEL, NOTEBOOKS, ROOT, open_and_run
 
 PRESSES = 12
 
@@ -51,16 +51,6 @@ FIRST_AFTER = """
 (t0) => { const d = window.__nr.draws.filter(t => t > t0); return d.length ? d[0] : null; }
 """
 
-KERNEL = """
-async (code) => {
-  const kernel = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel;
-  const future = kernel.requestExecute({code, silent: false, store_history: false});
-  let out = '';
-  future.onIOPub = (msg) => { if (msg.header.msg_type === 'stream') out += msg.content.text; };
-  await future.done;
-  return out;
-}
-"""
 
 RESULTS = {}
 

@@ -10,7 +10,9 @@ For each notebook of the series, after Run All:
   of the 1000 px window that shows cells (menu, tab bar, toolbar and status bar take
   the rest);
 * every panel's figure is drawn: at least ``MIN_INK`` of its canvas is dark (axes,
-  labels, lines), not only its moving lines on white.
+  labels, lines), not only its moving lines on white;
+* after Run All the notebook's ``panel`` holds its defaults, in the kernel (what the
+  browser's sliders sent back included), as its text and its static copy say.
 
 Screenshots go to tests/browser/artifacts/ (not committed; .ci/run says where):
 ``layout_<notebook>_panel<k>.png`` (each panel scrolled to the top of the area),
@@ -25,7 +27,7 @@ import json
 
 import pytest
 
-from conftest import ARTIFACTS, ROOT, open_and_run
+from conftest import ARTIFACTS, KERNEL, ROOT, open_and_run
 from nutrunner_helpers.tools.edition import notebook_paths
 
 NOTEBOOKS = [p.stem for p in notebook_paths()]
@@ -93,6 +95,16 @@ INK = """
 #: Below this share of dark pixels a panel's figure counts as blank.
 MIN_INK = 0.002
 
+#: The controls of the notebook's ``panel`` that are not at their defaults after Run All, as the
+#: kernel holds them (what the browser sent back included): ``name value default`` a line.
+OFF_DEFAULTS = """
+import math as _m
+for _k, _d in panel.defaults.items():
+    _v = panel.values[_k]
+    if not (_v == _d or (isinstance(_v, float) and isinstance(_d, float) and _m.isclose(_v, _d, rel_tol=1e-9))):
+        print(_k, _v, _d)
+"""
+
 OPEN_FILE_BROWSER = """
 () => { const app = window.jupyterapp; app.shell.activateById('filebrowser'); return true; }
 """
@@ -143,6 +155,12 @@ def _problems(page, name) -> list:
         if p["height"] > area["height"]:
             problems.append(f"cell {p['cell']}: panel {k} is {p['height']} px tall, the notebook shows "
                             f"{area['height']} px at once (window {m['viewport']['height']} px)")
+    if m["panels"] and name != "selfcheck":
+        # after Run All the panel shows the task's values, as its text and its static copy say
+        for line in page.evaluate(KERNEL, OFF_DEFAULTS).split("\n"):
+            if line.strip():
+                ctl, got, want = line.split()
+                problems.append(f"after Run All the panel's {ctl} is {got}, not its default {want}")
     print(f"\n[layout] {name}: notebook area {area['width']}x{area['height']} px, {len(m['outputs'])} outputs, "
           f"panels {[(p['width'], p['height'], p.get('ink')) for p in m['panels']]}; {len(problems)} problem(s)"
           + "".join(f"\n  - {p}" for p in problems))
