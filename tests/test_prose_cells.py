@@ -43,3 +43,22 @@ def test_hide_marks_both_and_problems_see_either_side():
     assert problems(nb) and "cell 1" in problems(nb)[0]
     prose["metadata"]["tags"] = []                      # collapsed in the lab, but not removed on the site
     assert any("cell 0" in p for p in problems(nb))
+
+
+def test_no_figure_text_below_8_pt():
+    """Legends and notes at 8 pt at least (a 7 pt legend is hard to read at 1400x1000): no
+    ``fontsize`` below 8 in a notebook's code or in the package's views."""
+    import json
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    small = re.compile(r"(?:fontsize|labelsize)\s*=\s*([0-7](?:\.\d+)?)\b")
+    found = []
+    for path in sorted((root / "notebooks").glob("[0-9][0-9]_*.ipynb")):
+        for k, cell in enumerate(json.loads(path.read_text(encoding="utf-8"))["cells"]):
+            if cell["cell_type"] == "code":
+                found += [f"{path.name} cell {k}: {m.group(0)}" for m in small.finditer("".join(cell["source"]))]
+    for path in sorted((root / "nutrunner_helpers").rglob("*.py")):
+        found += [f"{path.relative_to(root)}: {m.group(0)}" for m in small.finditer(path.read_text(encoding="utf-8"))]
+    assert not found, "; ".join(found)

@@ -189,3 +189,23 @@ def test_markdown_and_html_tables_keep_their_asterisks_and_units(params):
     assert "upper bound" in reason(params, odd) or "last digit" in reason(params, odd)
     only = report_table_html(rows, params, notebook="03")
     assert only.count("<tr><td") == sum(r["task"].startswith("03") for r in rows) > 0
+
+
+def test_a_data_file_shows_as_a_table_of_its_values():
+    """Notebook 14's program as HTML: one row per ``{value, unit}`` entry of the file, in its order,
+    with its note, escaped; the section's other scalars (``until``, ``mode``) named once."""
+    import yaml
+
+    from nutrunner_helpers.models import program
+    from nutrunner_helpers.views.report_table import data_table_html
+
+    text = program.DEFAULT_PROGRAM.read_text()
+    html = data_table_html(text)
+    doc = yaml.safe_load(text)
+    n_values = sum(1 for sec in [doc["measurement"], *doc["steps"], doc["brake"]] for v in sec.values()
+                   if isinstance(v, dict) and "value" in v)
+    assert html.count("<tr>") == n_values + 1                # and the header
+    assert "until: snug" in html and "mode: short_circuit" in html
+    assert "&#x27;" in html and "workbook's" not in html     # notes are escaped
+    rows = html.split("<tr>")[2:]
+    assert "sample_rate" in rows[0] and "duration" in rows[-1]

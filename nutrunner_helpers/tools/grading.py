@@ -450,7 +450,7 @@ def score_figure(gradebook: Path | str, path: Path | str | None = None):
     ax.bar(x, none, bottom=[a + b for a, b in zip(full, part)], color="C3", label="none")
     for k, text in enumerate(common):
         if text:
-            ax.text(k, 101, text[:28], rotation=90, ha="center", va="bottom", fontsize=7)
+            ax.text(k, 101, text[:28], rotation=90, ha="center", va="bottom", fontsize=8)
     ax.set_xticks(list(x), names, rotation=0)
     ax.set_ylim(0, 175)
     ax.set_yticks(range(0, 101, 25))

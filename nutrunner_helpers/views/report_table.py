@@ -1,8 +1,9 @@
-"""The reproduction report as one compact HTML table (notebook 12).
+"""The reproduction report as one compact HTML table (notebook 12), and a data file as one (14).
 
 One row per result, grouped by notebook, with the tolerance the status is judged with and
 the reason for the status (:func:`~nutrunner_helpers.studies.report.reason`), in the
-workbook's status colours.
+workbook's status colours.  :func:`data_table_html` shows a YAML file of the workbook's
+``{value, unit, note}`` entries as a table that wraps between words, not as a monospace dump.
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from ..loading.text import sig
 from ..studies.report import NOT_APPLICABLE, in_display_unit, reason, summary
 from .plots import NOK_COLOUR, OK_COLOUR
 
-__all__ = ["report_table_html"]
+__all__ = ["report_table_html", "data_table_html"]
 
 
 def _difference(row: dict) -> str:
@@ -85,3 +86,62 @@ def report_table_html(rows: list[dict], params=None, motor: str = "4490H-024B",
     return ("<table class='nutrunner-report' style='font-size:12px;border-collapse:collapse;max-width:1000px'>"
             f"<caption style='text-align:left'>{caption}</caption>"
             f"<thead>{head}</thead><tbody>{''.join(body)}</tbody></table>")
+
+
+def _entries(node, where: str):
+    """``(where, key, entry)`` of every ``{value, unit, ...}`` mapping under ``node``, in file order
+    (a list item is named by its ``name``)."""
+    if isinstance(node, dict):
+        for key, item in node.items():
+            if isinstance(item, dict) and "value" in item:
+                yield where, key, item
+            elif isinstance(item, (dict, list)):
+                yield from _entries(item, f"{where} {key}".strip())
+    elif isinstance(node, list):
+        for k, item in enumerate(node):
+            name = item.get("name", k) if isinstance(item, dict) else k
+            yield from _entries(item, f"{where} {name}".strip())
+
+
+def data_table_html(text: str) -> str:
+    """A workbook YAML file (its text) as HTML: its name and source, then one row per value.
+
+    Parameters
+    ----------
+    text : str
+        The file's YAML, with ``{value, unit, note}`` entries (``data/programs/two_step.yaml``).
+
+    Returns
+    -------
+    str
+        A ``<table>``: where (section, step), key, value, unit and note; the other scalars of a
+        section (a step's ``until``, the brake's ``mode``) in its first row's "where" cell.
+    """
+    import html as _html
+
+    import yaml
+
+    doc = yaml.safe_load(text)
+    esc = _html.escape
+    head = "".join(f"<p><b>{esc(str(doc[k]))}</b></p>" if k == "name" else f"<p>{esc(' '.join(str(doc[k]).split()))}</p>"
+                   for k in ("name", "source") if k in doc)
+    rows, seen = [], set()
+    for where, key, e in _entries(doc, ""):
+        label = where
+        if where not in seen:
+            seen.add(where)
+            section = doc
+            for part in where.split():
+                section = (next((x for x in section if isinstance(x, dict) and str(x.get("name")) == part), {})
+                           if isinstance(section, list) else section.get(part, {}))
+            extra = [f"{k}: {v}" for k, v in section.items() if not isinstance(v, (dict, list)) and k != "name"] \
+                if isinstance(section, dict) else []
+            label = where + (f" ({', '.join(extra)})" if extra else "")
+        else:
+            label = ""
+        left = "<td style='text-align:left'>"          # JupyterLab right-aligns table cells: text reads from the left
+        rows.append(f"<tr>{left}{esc(label)}</td>{left}{esc(key)}</td><td style='text-align:right'>{esc(str(e['value']))}"
+                    f"</td>{left}{esc(str(e.get('unit', '')))}</td>{left}{esc(str(e.get('note', '')))}</td></tr>")
+    th = "".join(f"<th style='text-align:{a}'>{h}</th>" for h, a in
+                 (("where", "left"), ("key", "left"), ("value", "right"), ("unit", "left"), ("note", "left")))
+    return head + f"<table><thead><tr>{th}</tr></thead><tbody>{''.join(rows)}</tbody></table>"

@@ -192,7 +192,7 @@ class TighteningPanel(SliderPanel):
             ax = art["axes"][-1]
             for st in steps:
                 x0, x1 = (float(display(st[k], "s", self.time_unit)) for k in ("t_start", "t_end"))
-                ax.text(0.5 * (x0 + x1), 0.97, st["name"], transform=ax.get_xaxis_transform(), fontsize=7,
+                ax.text(0.5 * (x0 + x1), 0.97, st["name"], transform=ax.get_xaxis_transform(), fontsize=8,
                         ha="center", va="top", color="0.3")
         readout.rows += [(text, met[key], unit) for key, text, unit in self._rows if met.get(key) is not None]
         return readout
@@ -549,8 +549,8 @@ def voltage_vs_cascade_figure(res_voltage, cascades: dict, target: float, u_max:
     ax[0, 1].axhline(u_max, color="0.4", ls="--", lw=0.8)
     ax[1, 1].axhline(target, color=NOK_COLOUR, ls=":", lw=0.9)
     ax[0, 0].legend(fontsize=8, loc="upper right")
-    ax[0, 0].text(0.02, 0.03, "dashed: each cascade's I_max", transform=ax[0, 0].transAxes, fontsize=7)
-    ax[1, 1].text(0.02, 0.9, "dotted: the target", transform=ax[1, 1].transAxes, fontsize=7)
+    ax[0, 0].text(0.02, 0.03, "dashed: each cascade's I_max", transform=ax[0, 0].transAxes, fontsize=8)
+    ax[1, 1].text(0.02, 0.9, "dotted: the target", transform=ax[1, 1].transAxes, fontsize=8)
     for a in ax[1]:
         a.set_xlabel(label("Time", "s"))
     fig.tight_layout()
