@@ -161,3 +161,13 @@ def test_missing_file(data_copy):
 
 def test_parameter_error_is_a_value_error():
     assert issubclass(ParameterError, ValueError)
+
+
+def test_rounded_shows_floats_to_their_digits_and_keeps_the_rest():
+    from nutrunner_helpers.loading.text import rounded
+
+    doc = {"final_speed_rpm": 59.99999999999999, "window": [22.5, 27.500000000000004], "verdict": "OK", "n": 3,
+           "nok": [], "x": None}
+    assert rounded(doc) == {"final_speed_rpm": 60.0, "window": [22.5, 27.5], "verdict": "OK", "n": 3, "nok": [],
+                            "x": None}
+    assert rounded(1.23456789012345) == 1.23456789 and rounded(1.23456789012345, 3) == 1.23

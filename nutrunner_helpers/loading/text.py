@@ -24,7 +24,7 @@ from functools import lru_cache
 
 from .units import UnitError, parse_unit
 
-__all__ = ["pretty_unit", "md_escape", "sig", "with_unit"]
+__all__ = ["pretty_unit", "md_escape", "sig", "with_unit", "rounded"]
 
 #: Symbols pint abbreviates in a way a student does not read as meant.
 _SYMBOL = {"revolution": "rev", "turn": "rev", "delta_degree_Celsius": "K"}
@@ -143,3 +143,28 @@ def with_unit(x, unit: str, digits: int = 3) -> str:
     """
     u = pretty_unit(unit)
     return sig(x, digits) + (f"\u00a0{u}" if u else "")
+
+
+def rounded(doc, digits: int = 10):
+    """A JSON-like document with every float rounded to ``digits`` significant digits, for display:
+    60 rpm converted to rad/s and back reads 59.99999999999999, and a student should see 60.0.
+
+    Parameters
+    ----------
+    doc : dict, list or scalar
+        The document (as ``json.loads`` gives it).
+    digits : int, optional
+        Significant digits kept (default 10).
+
+    Returns
+    -------
+    dict, list or scalar
+        The same structure; floats rounded, everything else as it was.
+    """
+    if isinstance(doc, float):
+        return float(f"{doc:.{digits}g}")
+    if isinstance(doc, dict):
+        return {k: rounded(v, digits) for k, v in doc.items()}
+    if isinstance(doc, list):
+        return [rounded(v, digits) for v in doc]
+    return doc
