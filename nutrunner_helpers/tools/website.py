@@ -171,10 +171,8 @@ def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
     km = _kernel_manager()
     client = NotebookClient(nb, km=km, timeout=timeout, allow_errors=False,
                             resources={"metadata": {"path": str(path.parent)}})
-    failed = True
     try:
         client.execute(env=_kernel_env())
-        failed = False
     except (CellExecutionError, CellTimeoutError, DeadKernelError) as exc:
         cell = next((k for k, c in enumerate(nb.cells) if c.cell_type == "code"
                      and any(o.get("output_type") == "error" for o in c.get("outputs", []))), "?")
@@ -182,8 +180,11 @@ def execute_notebook(path: Path | str, timeout: int = _TIMEOUT_S):
         raise SiteError(f"{path.name}: cell {cell}: {last}") from None
     finally:
         # nbclient ends only a kernel it started itself: this one is ours to end, now, not when the
-        # build's process exits (each kernel would sit idle till then, and warn that its parent left)
-        _shut_down(km, now=failed)
+        # build's process exits (each kernel would sit idle till then, and warn that its parent left).
+        # At once, not by a shutdown request: its outputs are all in, and ipykernel 7 answers that
+        # request by flushing stdout through a socket its shutdown may have closed already, which
+        # printed 'ZMQError: Socket operation on non-socket' to the build's stderr (1 CI run in 4)
+        _shut_down(km, now=True)
     return nb
 
 
