@@ -89,12 +89,12 @@ def report_table_html(rows: list[dict], params=None, motor: str = "4490H-024B",
 
 
 def _entries(node, where: str):
-    """``(where, key, entry)`` of every ``{value, unit, ...}`` mapping under ``node``, in file order
-    (a list item is named by its ``name``)."""
+    """``(where, section, key, entry)`` of every ``{value, unit, ...}`` mapping under ``node``, in
+    file order; ``section`` is the mapping that holds it (a list item is named by its ``name``)."""
     if isinstance(node, dict):
         for key, item in node.items():
             if isinstance(item, dict) and "value" in item:
-                yield where, key, item
+                yield where, node, key, item
             elif isinstance(item, (dict, list)):
                 yield from _entries(item, f"{where} {key}".strip())
     elif isinstance(node, list):
@@ -126,19 +126,12 @@ def data_table_html(text: str) -> str:
     head = "".join(f"<p><b>{esc(str(doc[k]))}</b></p>" if k == "name" else f"<p>{esc(' '.join(str(doc[k]).split()))}</p>"
                    for k in ("name", "source") if k in doc)
     rows, seen = [], set()
-    for where, key, e in _entries(doc, ""):
-        label = where
-        if where not in seen:
+    for where, section, key, e in _entries(doc, ""):
+        label = ""
+        if where not in seen:            # a section's first row names it, with its other scalars
             seen.add(where)
-            section = doc
-            for part in where.split():
-                section = (next((x for x in section if isinstance(x, dict) and str(x.get("name")) == part), {})
-                           if isinstance(section, list) else section.get(part, {}))
-            extra = [f"{k}: {v}" for k, v in section.items() if not isinstance(v, (dict, list)) and k != "name"] \
-                if isinstance(section, dict) else []
+            extra = [f"{k}: {v}" for k, v in section.items() if not isinstance(v, (dict, list)) and k != "name"]
             label = where + (f" ({', '.join(extra)})" if extra else "")
-        else:
-            label = ""
         left = "<td style='text-align:left'>"          # JupyterLab right-aligns table cells: text reads from the left
         rows.append(f"<tr>{left}{esc(label)}</td>{left}{esc(key)}</td><td style='text-align:right'>{esc(str(e['value']))}"
                     f"</td>{left}{esc(str(e.get('unit', '')))}</td>{left}{esc(str(e.get('note', '')))}</td></tr>")
