@@ -176,3 +176,46 @@ def test_the_panel_takes_a_browsers_slider_value_as_the_count_it_shows():
     assert panel._settings(browser).counts == int(d["counts"]) and panel._settings(browser).adc_bits == int(d["bits"])
     at = {name: SD.shutoff(params, panel._settings(v), panel.tun)["wait"] for name, v in (("d", d), ("b", browser))}
     assert at["d"] == at["b"]
+
+
+@pytest.mark.parametrize("case", ["quantised", "no delay", "shut-off", "blown up"])
+def test_the_drives_own_periods_are_the_engines_period_loop(setup, monkeypatch, case):
+    """The drive's ``clock_periods`` (its periods in Python's floats, the plant by three rows of
+    expm(M T)) against the engine's own period loop with ``apply`` (13-by-13 products): the same
+    events and modes, the same status and shut-off instants, the same states to 1e-12 of each
+    state's largest value; and it really ran (no period of its own, a different piece count)."""
+    from dataclasses import replace
+
+    from nutrunner_helpers.models.screw import joint_stiffness
+
+    params, s, tun = setup
+    k_j, w = joint_stiffness(params.screw), tun.n * params.tasks["clamping_control"]["reference"]
+    kw, settings, t_end = {}, s, 0.05
+    if case == "no delay":
+        settings = replace(s, delay=0)
+    elif case == "shut-off":
+        kw, t_end = {"target": 2.0}, 0.5
+    elif case == "blown up":
+        tun = replace(tun, kp_i=40 * tun.kp_i)
+        kw = {"saturate": False}
+
+    def run():
+        drive = D.SampledDrive(params, tun, settings, speed=w, joint_rate=k_j, **kw)
+        return drive, D.simulate_drive(drive, t_end)
+
+    calls = []
+    own = D.SampledDrive.clock_periods
+    monkeypatch.setattr(D.SampledDrive, "clock_periods", lambda self, *a: calls.append(1) or own(self, *a))
+    d_fast, fast = run()
+    assert calls, "the drive's own periods did not run"
+    monkeypatch.setattr(D.SampledDrive, "clock_periods", None)
+    d_slow, slow = run()
+    assert fast.status == slow.status == {"shut-off": "stopped", "blown up": "unstable"}.get(case, "horizon")
+    assert [e[1:] for e in fast.events] == [e[1:] for e in slow.events]
+    assert [e[0] for e in fast.events] == [e[0] for e in slow.events]
+    assert (d_fast.t_detect, d_fast.t_release) == (d_slow.t_detect, d_slow.t_release)
+    if case == "shut-off":
+        assert d_fast.t_detect is not None and d_fast.t_release is not None
+    scale = np.max(np.abs(slow.x), axis=1, keepdims=True) + 1e-300
+    assert fast.x.shape == slow.x.shape and np.max(np.abs(fast.x - slow.x) / scale) <= 1e-12
+    assert abs(fast.peak("current") - slow.peak("current")) <= 1e-12 * abs(slow.peak("current"))

@@ -43,7 +43,9 @@ discrete system for ``control.forced_response``); :func:`current_open_loop` and
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass, replace
+from itertools import repeat
 from typing import NamedTuple
 
 import numpy as np
@@ -377,43 +379,134 @@ class SampledDrive:
         """
         if name == "rotor_stops":
             return mode, True
+        posts, k, phase = self._samples(z[:NX].tolist(), mode, t)
+        z[:NX] = posts
+        return Mode(k, phase), False
+
+    def clock_periods(self, Phi: np.ndarray, z: np.ndarray, mode: Mode, h: float, t_end: float):
+        """Many sample periods at once, for the engine (its optional protocol method): each the
+        plant's exact flow ``Phi = expm(M h)`` over one period, then :meth:`apply`'s sample.
+
+        The same arithmetic as the engine's own period loop with :meth:`apply` (a test holds them
+        together), in Python's floats: only ``phi, omega, i`` move between samples, so their three
+        rows of ``Phi`` are the whole flow.  It stops before a period that is not exactly ``h`` long
+        (the engine takes that one), before the horizon, before a state beyond 1e12 (the engine
+        flags the run unstable), and after the shut-off (its mode has a searched event).
+
+        Parameters
+        ----------
+        Phi : (N, N) ndarray
+            ``expm(M h)`` [-].
+        z : (N,) ndarray
+            The augmented state after the last sample.
+        mode : Mode
+            The mode after it.
+        h : float
+            The period [s] (the current PI's ``T_c``).
+        t_end : float
+            The horizon [s]: no sample at or after it.
+
+        Returns
+        -------
+        (t, pre, post, modes, name, stop) or None
+            The samples' instants (m,) [s], the augmented states before and after each sample
+            (N, m), the mode after each, the clock event's name, and False (no sample stops a run);
+            None when the mode is not a running one.
+        """
+        if mode.phase != "run":
+            return None
+        plant = (_PHI, _OMEGA, _CUR)
+        cols = (_PHI, _OMEGA, _CUR, _U_H)
+        rows = Phi[list(plant)]
+        if np.any(np.delete(rows, cols, axis=1)[:, :NX]):
+            return None                                   # the plant moves with more than its three states
+        flow = [float(rows[r, c]) for r in range(3) for c in cols]
+        x0 = z[:NX].tolist()
+        posts, k, phase = self._samples(x0, mode, float(z[IT]), flow=flow, h=h, t_end=t_end)
+        m = len(posts) // NX
+        if not m:
+            return None
+        post = np.empty((N, m))
+        post[:NX] = np.frombuffer(posts, dtype=float).reshape(m, NX).T
+        t = self.s.t_current * np.arange(mode.k, mode.k + m, dtype=float)
+        post[IT], post[I1] = t, 1.0
+        pre = post.copy()
+        pre[_U_H:NX, 0] = x0[_U_H:]                       # before a sample: the memory of the one before
+        pre[_U_H:NX, 1:] = post[_U_H:NX, :-1]
+        modes = list(map(Mode, range(mode.k + 1, mode.k + m + 1), repeat("run")))
+        if phase != "run":
+            modes[-1] = Mode(k, phase)
+        return t, pre, post, modes, "sample", False
+
+    def _samples(self, x: list, mode: Mode, t0: float, flow: list | None = None, h: float = 0.0,
+                 t_end: float = math.inf):
+        """The controller's samples in Python floats: one at ``t0`` on ``x`` (``flow`` None, for
+        :meth:`apply`), or period after period, the plant first flowed by ``flow`` (the rows of
+        ``phi, omega, i`` over ``phi, omega, i, u_h``), for :meth:`clock_periods`.
+
+        Returns ``(posts, k, phase)``: the NX states after each sample, one after the other in an
+        ``array("d")``, and the mode after the last.
+        """
         s, tun, q = self.s, self.tun, self._q
-        d = s.delay
-        if mode.k % s.divider == 0:                           # the speed loop's sample
-            phi = float(z[_PHI])
-            phi_m = _encoder(phi, q.count)
-            w_m = (phi_m - float(z[_PHI_PREV])) / q.t_speed
-            z[_PHI_PREV], z[_W_MEAS] = phi_m, w_m
-            if mode.phase == "run" and self.target is not None and self.t_detect is None \
-                    and q.k_over_n * phi >= self.target:
-                self.t_detect = t                            # the torque sample reaches the target
-                mode = mode._replace(phase="off")
-            if mode.phase == "off":
-                iref = 0.0
-                z[_X_W] = 0.0
-            else:
-                e = self.speed - w_m
-                x_w = float(z[_X_W])
-                u = tun.kp_w * e + x_w
-                iref = min(max(u, -tun.i_max), tun.i_max) if self.saturate else u
-                z[_X_W] = x_w + q.t_speed * (q.ki_w * e + (iref - u) / tun.ti_w)
-            if d:
-                z[_IREF_H], z[_IREF_NEXT] = z[_IREF_NEXT], iref
-            else:
-                z[_IREF_H] = iref
-            if mode.phase == "off" and self.t_release is None and (not d or z[_IREF_H] == 0.0):
-                self.t_release = t
-        e = float(z[_IREF_H]) - _adc(float(z[_CUR]), q.lsb, q.half)
-        x_i = float(z[_X_I])
-        u = tun.kp_i * e + x_i + q.kE * float(z[_W_MEAS])
-        u_max = tun.u_max
-        u_sat = min(max(u, -u_max), u_max) if self.saturate else u
-        z[_X_I] = x_i + s.t_current * (q.ki_i * e + (u_sat - u) / tun.ti_i)
-        if d:
-            z[_U_H], z[_U_NEXT] = z[_U_NEXT], u_sat
+        d, div, Tc, Ts = s.delay, s.divider, s.t_current, q.t_speed
+        count, lsb, half = q.count, q.lsb, q.half
+        kp_w, ki_w, ti_w, i_max = tun.kp_w, q.ki_w, tun.ti_w, tun.i_max
+        kp_i, ki_i, ti_i, u_max, kE = tun.kp_i, q.ki_i, tun.ti_i, tun.u_max, q.kE
+        speed, target, k_over_n, saturate = self.speed, self.target, q.k_over_n, self.saturate
+        phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas = x
+        k, phase = mode
+        posts = array("d")
+        keep = posts.extend
+        if flow is None:
+            n, t = 1, t0
         else:
-            z[_U_H] = u_sat
-        return Mode(mode.k + 1, mode.phase), False
+            a0, a1, a2, b0, c0, c1, c2, b1, e0, e1, e2, b2 = flow
+            n, t = int(max(0.0, min((t_end - t0) / h + 2.0, 1e9))), t0
+        ulp, floor = math.ulp, math.floor
+        for _ in range(n):
+            if flow is not None:
+                t_p = k * Tc
+                if not (t_p < t_end and abs((t_p - t) - h) <= 2.0 * ulp(t_p)):
+                    break                                 # not one exact period, or the horizon: the engine's
+                p1 = a0 * phi + a1 * om + a2 * cur + b0 * u_h
+                o1 = c0 * phi + c1 * om + c2 * cur + b1 * u_h
+                i1 = e0 * phi + e1 * om + e2 * cur + b2 * u_h
+                if not (-1e12 < p1 < 1e12 and -1e12 < o1 < 1e12 and -1e12 < i1 < 1e12):
+                    break                                 # blown up (or NaN): the engine flags it
+                phi, om, cur, t = p1, o1, i1, t_p
+            if k % div == 0:                              # the speed loop's sample
+                phi_m = phi if count is None else floor(phi / count + 1e-12) * count
+                w_meas = (phi_m - phi_prev) / Ts
+                phi_prev = phi_m
+                if phase == "run" and target is not None and self.t_detect is None and k_over_n * phi >= target:
+                    self.t_detect = t                     # the torque sample reaches the target
+                    phase = "off"
+                if phase == "off":
+                    iref = x_w = 0.0
+                else:
+                    e = speed - w_meas
+                    u = kp_w * e + x_w
+                    iref = min(max(u, -i_max), i_max) if saturate else u
+                    x_w = x_w + Ts * (ki_w * e + (iref - u) / ti_w)
+                if d:
+                    iref_h, iref_next = iref_next, iref
+                else:
+                    iref_h = iref
+                if phase == "off" and self.t_release is None and (not d or iref_h == 0.0):
+                    self.t_release = t
+            e = iref_h - (cur if lsb is None else min(max(round(cur / lsb), -half), half - 1) * lsb)
+            u = kp_i * e + x_i + kE * w_meas
+            u_sat = min(max(u, -u_max), u_max) if saturate else u
+            x_i = x_i + Tc * (ki_i * e + (u_sat - u) / ti_i)
+            if d:
+                u_h, u_next = u_next, u_sat
+            else:
+                u_h = u_sat
+            k += 1
+            keep((phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas))
+            if phase != mode.phase:
+                break                                     # shut off: the next mode has a searched event
+        return posts, k, phase
 
     # -- a start ---------------------------------------------------------------------------
     def initial(self, phi0: float = 0.0, omega0: float = 0.0) -> tuple[np.ndarray, Mode]:

@@ -19,7 +19,14 @@ A *system* implements a small protocol:
 ``signal_rows(mode) -> {name: row}``
     every named signal as a row over ``z`` in that mode;
 ``reference_matrix() -> M``
-    a representative matrix, for the sub-step of the exact read-outs.
+    a representative matrix, for the sub-step of the exact read-outs;
+``clock_periods(Phi, z, mode, h, t_end)`` (optional)
+    a sampled controller's many periods at once: each the flow ``Phi = expm(M h)`` over one
+    period, then the clock event's ``apply``, in the system's own arithmetic; it returns
+    ``(t, pre, post, modes, name, stop)`` (the samples' instants, the states before and after
+    each, the mode after each, the event's name, whether the last stops the run) or None, and
+    leaves to the engine any period that is not exactly ``h`` long (a test holds it to the
+    engine's own period loop).
 
 **The mode after an event is chosen by the dynamics, never by round-off.**
 At an event, and at the start, every event function ``g = d row @ z`` of
@@ -159,15 +166,22 @@ class Event(NamedTuple):
     smooth: bool = False
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False, slots=True)
 class Piece:
-    """One linear piece of an exact run: ``z' = M z`` sampled at ``t``, in ``mode``."""
+    """One linear piece of an exact run: ``z' = M z`` sampled at ``t``, in ``mode``.
+
+    Read-only by convention (slots, not frozen: a sampled run makes ten thousand of them, and a
+    frozen dataclass costs twice the time to build).  ``block``: on the first piece of a stretch of
+    a system's ``clock_periods``, ``(m, t, Z)``: its ``m`` pieces' samples as :func:`assemble` joins
+    them (``t[0]`` the first piece's start), so that it joins them in one step.
+    """
 
     M: np.ndarray
     t: np.ndarray
     Z: np.ndarray
     mode: Any
     rest: bool = False          # the state is at rest (``M z = 0`` but for the clock): held exactly
+    block: Any = None
 
 
 
@@ -547,8 +561,9 @@ def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
     ``came_from`` the mode before the last event and its name (for :func:`_settle`).
 
     Each period costs one pass over the next mode's events (their instant), one to three
-    products with 13-by-13 matrices, and the system's ``apply``: this loop is what a sampled
-    drive's run spends its time in, so it keeps Python's own floats where numpy's calls cost more.
+    products with 13-by-13 matrices, and the system's ``apply``.  A system that has the optional
+    ``clock_periods`` (module docstring) runs whole stretches of exact periods itself, and this
+    loop takes only the periods it leaves (one not exactly ``h`` long, or a blow-up).
     """
     key = id(M)
     if key not in phis or phis[key][0] is not M:
@@ -556,30 +571,42 @@ def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
     Phi = phis[key][1]
     norm = _norm(M)
     t_p, name = _next_clock(evs)
+    periods = getattr(view.system, "clock_periods", None)
     done = []                       # (t0, t1, z0, z1, mode) per period: built into pieces at the end
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             while True:
-                d = (t_p - t0) - h
-                if abs(d) <= 2.0 * math.ulp(t_p):
-                    # the instants k h and (k-1) h are one period apart: d is their round-off, and the
-                    # flow over the exact period is expm(M h) itself
-                    z1 = Phi @ z
-                elif norm * abs(d) <= 1e-5:                     # two terms: the third is below round-off
-                    Mz = M @ z
-                    z1 = Phi @ (z + d * (Mz + (0.5 * d) * (M @ Mz)))
+                got = periods(Phi, z, mode, h, t_end) if periods is not None and not isinstance(mode, Sliding) \
+                    else None
+                if got is not None:
+                    t, pre, post, modes, name, stop = got
+                    _period_pieces(M, done, pieces)
+                    done = []
+                    _block_pieces(M, z, t0, t, pre, post, [mode] + modes[:-1], pieces)
+                    before = modes[-2] if len(modes) > 1 else mode
+                    events.extend(zip(t.tolist(), [name] * len(modes), modes))
+                    mode, z, t0 = modes[-1], post[:, -1].copy(), float(t[-1])
                 else:
-                    z1 = Phi @ _taylor(M, z, d)
-                z1[-2] = t_p
-                done.append((t0, t_p, z, z1.copy(), mode))
-                inner = z1[:-2].tolist()
-                total = sum(inner)                              # NaN if any is (max and min may skip one)
-                if not (max(inner) < 1e12 and min(inner) > -1e12 and total == total):
-                    return mode, z1, t_p, "unstable", None
-                before = mode
-                mode, stop = view.apply(name, t_p, z1, mode)    # in place: the period's end is kept in done
-                events.append((t_p, name, mode))
-                z, t0 = z1, t_p
+                    d = (t_p - t0) - h
+                    if abs(d) <= 2.0 * math.ulp(t_p):
+                        # the instants k h and (k-1) h are one period apart: d is their round-off, and
+                        # the flow over the exact period is expm(M h) itself
+                        z1 = Phi @ z
+                    elif norm * abs(d) <= 1e-5:                 # two terms: the third is below round-off
+                        Mz = M @ z
+                        z1 = Phi @ (z + d * (Mz + (0.5 * d) * (M @ Mz)))
+                    else:
+                        z1 = Phi @ _taylor(M, z, d)
+                    z1[-2] = t_p
+                    done.append((t0, t_p, z, z1.copy(), mode))
+                    inner = z1[:-2].tolist()
+                    total = sum(inner)                          # NaN if any is (max and min may skip one)
+                    if not (max(inner) < 1e12 and min(inner) > -1e12 and total == total):
+                        return mode, z1, t_p, "unstable", None
+                    before = mode
+                    mode, stop = view.apply(name, t_p, z1, mode)  # in place: the period's end is kept in done
+                    events.append((t_p, name, mode))
+                    z, t0 = z1, t_p
                 if stop:
                     return mode, z, t0, "stopped", None
                 if view.matrix(mode) is not M:
@@ -607,7 +634,27 @@ def _period_pieces(M, done, pieces) -> None:
     Z[:, :, 0] = [p[2] for p in done]
     Z[:, :, 1] = [p[3] for p in done]
     Z[:, -2, :] = T                 # t' = 1: the time coordinate is the instants themselves
-    pieces.extend(Piece(M, T[k], Z[k], p[4]) for k, p in enumerate(done))
+    pieces.extend(map(Piece, [M] * m, T, Z, [p[4] for p in done]))
+
+
+def _block_pieces(M, z0, t0, t, pre, post, modes, pieces) -> None:
+    """As :func:`_period_pieces` for a system's ``clock_periods``: the periods from ``(t0, z0)`` to
+    the samples at ``t`` (m,), the states ``pre`` before and ``post`` after each (N, m), ``modes``
+    the mode of each period."""
+    m = t.size
+    T = np.empty((m, 2))
+    T[0, 0], T[1:, 0], T[:, 1] = t0, t[:-1], t
+    Z = np.empty((m, z0.shape[0], 2))
+    Z[0, :, 0] = z0
+    Z[1:, :, 0] = post[:, :-1].T
+    Z[:, :, 1] = pre.T
+    Z[:, -2, :] = T
+    first = len(pieces)
+    pieces.extend(map(Piece, [M] * m, T, Z, modes))
+    joined = np.empty((z0.shape[0], m + 1))
+    joined[:, 0], joined[:, 1:] = z0, pre
+    joined[-2, 0] = t0
+    pieces[first].block = (m, np.concatenate([[t0], t]), joined)
 
 
 def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
@@ -1068,7 +1115,20 @@ def assemble(system, pieces):
     """
     t_all, parts = [], []
     last_t = -np.inf
-    for p in pieces:
+    i, n = 0, len(pieces)
+    while i < n:
+        p = pieces[i]
+        i += 1
+        if p.block is not None:
+            m, t, Zb = p.block
+            tail = pieces[i + m - 2] if m > 1 else p
+            if i + m - 1 <= n and tail.t.size == 2 and tail.t[-1] == t[-1] and t[0] >= last_t:
+                k = 1 if t[0] == last_t else 0      # the stretch of periods in one step (a sampled run's)
+                t_all.append(t[k:])
+                parts.append((p.mode, Zb[:, k:]))
+                last_t = float(t[-1])
+                i += m - 1
+                continue
         t = p.t
         if t[0] > last_t:                               # a piece's times rise: keep those after last_t
             k = 0
