@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from itertools import repeat
 from typing import NamedTuple
@@ -254,6 +255,31 @@ class Mode(NamedTuple):
     phase: str
 
 
+class _Modes(Sequence):
+    """The modes after ``m`` samples from the index ``k0`` on: running, the last in ``last`` (a
+    sequence that makes each :class:`Mode` when read, so that a run's ten thousand cost nothing
+    until a read-out asks)."""
+
+    def __init__(self, k0: int, m: int, last: str):
+        self.k0, self.m, self.last = k0, m, last
+
+    def __len__(self):
+        return self.m
+
+    def __getitem__(self, j):
+        if isinstance(j, slice):
+            return [self[i] for i in range(*j.indices(self.m))]
+        if j < 0:
+            j += self.m
+        if not 0 <= j < self.m:
+            raise IndexError(j)
+        return Mode(self.k0 + j, self.last if j == self.m - 1 else "run")
+
+    def __iter__(self):
+        yield from map(Mode, range(self.k0, self.k0 + self.m - 1), repeat("run"))
+        yield Mode(self.k0 + self.m - 1, self.last)
+
+
 def _e(name: str) -> np.ndarray:
     r = np.zeros(N)
     r[_I[name] if name in _I else {"t": IT, "one": I1}[name]] = 1.0
@@ -410,7 +436,8 @@ class SampledDrive:
         -------
         (t, pre, post, modes, name, stop) or None
             The samples' instants (m,) [s], the augmented states before and after each sample
-            (N, m), the mode after each, the clock event's name, and False (no sample stops a run);
+            (N, m), the mode after each (a sequence), the clock event's name, and False (no sample
+            stops a run);
             None when the mode is not a running one.
         """
         if mode.phase != "run":
@@ -433,10 +460,7 @@ class SampledDrive:
         pre = post.copy()
         pre[_U_H:NX, 0] = x0[_U_H:]                       # before a sample: the memory of the one before
         pre[_U_H:NX, 1:] = post[_U_H:NX, :-1]
-        modes = list(map(Mode, range(mode.k + 1, mode.k + m + 1), repeat("run")))
-        if phase != "run":
-            modes[-1] = Mode(k, phase)
-        return t, pre, post, modes, "sample", False
+        return t, pre, post, _Modes(mode.k + 1, m, phase), "sample", False
 
     def _samples(self, x: list, mode: Mode, t0: float, flow: list | None = None, h: float = 0.0,
                  t_end: float = math.inf):
@@ -455,6 +479,7 @@ class SampledDrive:
         speed, target, k_over_n, saturate = self.speed, self.target, q.k_over_n, self.saturate
         phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas = x
         k, phase = mode
+        phase0 = phase
         posts = array("d")
         keep = posts.extend
         if flow is None:
@@ -486,7 +511,7 @@ class SampledDrive:
                 else:
                     e = speed - w_meas
                     u = kp_w * e + x_w
-                    iref = min(max(u, -i_max), i_max) if saturate else u
+                    iref = (i_max if u > i_max else -i_max if u < -i_max else u) if saturate else u
                     x_w = x_w + Ts * (ki_w * e + (iref - u) / ti_w)
                 if d:
                     iref_h, iref_next = iref_next, iref
@@ -494,9 +519,13 @@ class SampledDrive:
                     iref_h = iref
                 if phase == "off" and self.t_release is None and (not d or iref_h == 0.0):
                     self.t_release = t
-            e = iref_h - (cur if lsb is None else min(max(round(cur / lsb), -half), half - 1) * lsb)
+            if lsb is None:
+                e = iref_h - cur
+            else:                                         # the ADC: its LSB, clipped to its codes
+                code = round(cur / lsb)
+                e = iref_h - (code if -half <= code < half else (-half if code < 0 else half - 1)) * lsb
             u = kp_i * e + x_i + kE * w_meas
-            u_sat = min(max(u, -u_max), u_max) if saturate else u
+            u_sat = (u_max if u > u_max else -u_max if u < -u_max else u) if saturate else u
             x_i = x_i + Tc * (ki_i * e + (u_sat - u) / ti_i)
             if d:
                 u_h, u_next = u_next, u_sat
@@ -504,7 +533,7 @@ class SampledDrive:
                 u_h = u_sat
             k += 1
             keep((phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas))
-            if phase != mode.phase:
+            if phase is not phase0:
                 break                                     # shut off: the next mode has a searched event
         return posts, k, phase
 

@@ -25,8 +25,8 @@ A *system* implements a small protocol:
     period, then the clock event's ``apply``, in the system's own arithmetic; it returns
     ``(t, pre, post, modes, name, stop)`` (the samples' instants, the states before and after
     each, the mode after each, the event's name, whether the last stops the run) or None, and
-    leaves to the engine any period that is not exactly ``h`` long (a test holds it to the
-    engine's own period loop).
+    leaves to the engine any period that is not exactly ``h`` long; the periods of one call
+    share one ``signal_rows`` (a test holds it to the engine's own period loop).
 
 **The mode after an event is chosen by the dynamics, never by round-off.**
 At an event, and at the start, every event function ``g = d row @ z`` of
@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, NamedTuple
@@ -71,7 +71,7 @@ import numpy as np
 from . import piecewise as _pw
 from .flow import _norm, _taylor, expm
 
-__all__ = ["Event", "Piece", "Sliding", "SimResult", "SimulationError", "Status", "status_kind", "GUARDS",
+__all__ = ["Event", "Piece", "Periods", "Sliding", "SimResult", "SimulationError", "Status", "status_kind", "GUARDS",
            "run", "rows_of",
            "WINDOW"]
 
@@ -171,9 +171,7 @@ class Piece:
     """One linear piece of an exact run: ``z' = M z`` sampled at ``t``, in ``mode``.
 
     Read-only by convention (slots, not frozen: a sampled run makes ten thousand of them, and a
-    frozen dataclass costs twice the time to build).  ``block``: on the first piece of a stretch of
-    a system's ``clock_periods``, ``(m, t, Z)``: its ``m`` pieces' samples as :func:`assemble` joins
-    them (``t[0]`` the first piece's start), so that it joins them in one step.
+    frozen dataclass costs twice the time to build).
     """
 
     M: np.ndarray
@@ -181,8 +179,74 @@ class Piece:
     Z: np.ndarray
     mode: Any
     rest: bool = False          # the state is at rest (``M z = 0`` but for the clock): held exactly
-    block: Any = None
 
+
+class Periods:
+    """A stretch of a system's ``clock_periods``: ``m`` one-period pieces of one matrix, kept as a
+    few arrays until a read-out asks for the pieces (:meth:`pieces`), so that a sampled run's ten
+    thousand periods cost no Python object each to run and to assemble.
+
+    ``t``: the instants, the stretch's start and then each sample (m + 1,) [s]; ``Z``: the state
+    there as :func:`assemble` joins the pieces (the start, then each period's end before its
+    sample) (N, m + 1); ``starts``: each period's start after its sample (N, m); ``mode``: the
+    first period's mode, ``after``: the mode after each sample (a sequence of m), ``name``: the
+    samples' event.
+    """
+
+    __slots__ = ("M", "t", "Z", "starts", "mode", "after", "name", "_pieces")
+
+    def __init__(self, M, t, Z, starts, mode, after, name):
+        self.M, self.t, self.Z, self.starts, self.mode, self.after, self.name = M, t, Z, starts, mode, after, name
+        self._pieces = None
+
+    def pieces(self) -> list:
+        """The stretch's one-period :class:`Piece` s (built once)."""
+        if self._pieces is None:
+            after = list(self.after)
+            m = len(after)
+            T = np.column_stack([self.t[:-1], self.t[1:]])
+            Z = np.empty((m, self.Z.shape[0], 2))
+            Z[:, :, 0] = self.starts.T
+            Z[:, :, 1] = self.Z[:, 1:].T
+            Z[:, -2, :] = T
+            self._pieces = list(map(Piece, [self.M] * m, T, Z, [self.mode] + after[:-1]))
+        return self._pieces
+
+    def events(self) -> list:
+        """The stretch's events ``(t, name, mode_after)``."""
+        return list(zip(self.t[1:].tolist(), [self.name] * len(self.after), self.after))
+
+
+class _Lazy(Sequence):
+    """A run's pieces or events with each :class:`Periods` in it expanded when first read."""
+
+    def __init__(self, raw, expand):
+        self._raw, self._expand, self._list = raw, expand, None
+
+    def _all(self):
+        if self._list is None:
+            out = []
+            for p in self._raw:
+                if isinstance(p, Periods):
+                    out.extend(self._expand(p))
+                else:
+                    out.append(p)
+            self._list = out
+        return self._list
+
+    def __getitem__(self, k):
+        return self._all()[k]
+
+    def __len__(self):
+        return len(self._all())
+
+    def __iter__(self):
+        return iter(self._all())
+
+
+def _lazy(raw: list, expand):
+    """``raw`` itself, or a :class:`_Lazy` view of it when it holds a :class:`Periods`."""
+    return _Lazy(raw, expand) if any(isinstance(p, Periods) for p in raw) else raw
 
 
 class Sliding(NamedTuple):
@@ -579,13 +643,12 @@ def _clock_steps(view, M, mode, evs, z, t0, t_end, h, phis, pieces, events):
                 got = periods(Phi, z, mode, h, t_end) if periods is not None and not isinstance(mode, Sliding) \
                     else None
                 if got is not None:
-                    t, pre, post, modes, name, stop = got
+                    t, pre, post, after, name, stop = got
                     _period_pieces(M, done, pieces)
                     done = []
-                    _block_pieces(M, z, t0, t, pre, post, [mode] + modes[:-1], pieces)
-                    before = modes[-2] if len(modes) > 1 else mode
-                    events.extend(zip(t.tolist(), [name] * len(modes), modes))
-                    mode, z, t0 = modes[-1], post[:, -1].copy(), float(t[-1])
+                    _block_pieces(M, z, t0, t, pre, post, mode, after, name, pieces, events)
+                    before = after[-2] if len(after) > 1 else mode
+                    mode, z, t0 = after[-1], post[:, -1].copy(), float(t[-1])
                 else:
                     d = (t_p - t0) - h
                     if abs(d) <= 2.0 * math.ulp(t_p):
@@ -637,24 +700,21 @@ def _period_pieces(M, done, pieces) -> None:
     pieces.extend(map(Piece, [M] * m, T, Z, [p[4] for p in done]))
 
 
-def _block_pieces(M, z0, t0, t, pre, post, modes, pieces) -> None:
-    """As :func:`_period_pieces` for a system's ``clock_periods``: the periods from ``(t0, z0)`` to
-    the samples at ``t`` (m,), the states ``pre`` before and ``post`` after each (N, m), ``modes``
-    the mode of each period."""
+def _block_pieces(M, z0, t0, t, pre, post, mode, after, name, pieces, events) -> None:
+    """Append a system's ``clock_periods`` as one :class:`Periods` to the pieces and to the events:
+    the periods from ``(t0, z0)`` in ``mode`` to the samples ``name`` at ``t`` (m,), the states
+    ``pre`` before and ``post`` after each (N, m), ``after`` the mode after each."""
     m = t.size
-    T = np.empty((m, 2))
-    T[0, 0], T[1:, 0], T[:, 1] = t0, t[:-1], t
-    Z = np.empty((m, z0.shape[0], 2))
-    Z[0, :, 0] = z0
-    Z[1:, :, 0] = post[:, :-1].T
-    Z[:, :, 1] = pre.T
-    Z[:, -2, :] = T
-    first = len(pieces)
-    pieces.extend(map(Piece, [M] * m, T, Z, modes))
-    joined = np.empty((z0.shape[0], m + 1))
-    joined[:, 0], joined[:, 1:] = z0, pre
-    joined[-2, 0] = t0
-    pieces[first].block = (m, np.concatenate([[t0], t]), joined)
+    times = np.empty(m + 1)
+    times[0], times[1:] = t0, t
+    Z = np.empty((z0.shape[0], m + 1))
+    Z[:, 0], Z[:, 1:] = z0, pre
+    starts = np.empty_like(pre)
+    starts[:, 0], starts[:, 1:] = z0, post[:, :-1]
+    Z[-2], starts[-2] = times, times[:-1]
+    stretch = Periods(M, times, Z, starts, mode, after, name)
+    pieces.append(stretch)
+    events.append(stretch)
 
 
 def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
@@ -808,7 +868,7 @@ def _add(pieces: list, piece: Piece, entered: bool) -> None:
     """Append a chunk: one piece per stay in a mode (a chunk that continues the mode extends
     the piece before it), so that the read-outs refine the start of a mode only where it starts."""
     last = pieces[-1] if pieces else None
-    if entered or last is None or last.M is not piece.M or last.t[-1] != piece.t[0]:
+    if entered or last is None or isinstance(last, Periods) or last.M is not piece.M or last.t[-1] != piece.t[0]:
         pieces.append(piece)
         return
     pieces[-1] = Piece(piece.M, np.concatenate([last.t, piece.t[1:]]),
@@ -992,7 +1052,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             break
         entered = True
         window = FIRST_WINDOW
-    return pieces, events, status
+    return _lazy(pieces, Periods.pieces), _lazy(events, Periods.events), status
 
 
 def _ivp_piece(M, z, t0, t_end, h, evs, floors, method, rtol, atol):
@@ -1113,22 +1173,24 @@ def assemble(system, pieces):
     pieces : list of Piece
         The pieces of :func:`run`, in order.
     """
+    pieces = pieces._raw if isinstance(pieces, _Lazy) else pieces
     t_all, parts = [], []
     last_t = -np.inf
     i, n = 0, len(pieces)
     while i < n:
         p = pieces[i]
         i += 1
-        if p.block is not None:
-            m, t, Zb = p.block
-            tail = pieces[i + m - 2] if m > 1 else p
-            if i + m - 1 <= n and tail.t.size == 2 and tail.t[-1] == t[-1] and t[0] >= last_t:
-                k = 1 if t[0] == last_t else 0      # the stretch of periods in one step (a sampled run's)
-                t_all.append(t[k:])
-                parts.append((p.mode, Zb[:, k:]))
-                last_t = float(t[-1])
-                i += m - 1
-                continue
+        if isinstance(p, Periods) and p.t[0] >= last_t:
+            k = 1 if p.t[0] == last_t else 0        # a stretch of periods in one step (a sampled run's)
+            t_all.append(p.t[k:])
+            parts.append((p.mode, p.Z[:, k:]))
+            last_t = float(p.t[-1])
+            continue
+        if isinstance(p, Periods):
+            p = p.pieces()                          # not expected: a stretch that overlaps the run before
+            pieces = pieces[: i - 1] + p + pieces[i:]
+            i, n = i - 1, len(pieces)
+            continue
         t = p.t
         if t[0] > last_t:                               # a piece's times rise: keep those after last_t
             k = 0
