@@ -728,7 +728,7 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     G = R @ Z
     D = (R @ M) @ Z
     need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, 1:]).any(axis=1)
-    if Z.shape[1] > 2:
+    if Z.shape[1] > 1:          # a one-step chunk too (a sampled drive's period): its step is a first one
         dts = np.diff(Z[-2])
         toward = D > 0
         turn = toward[:, :-1] & ~toward[:, 1:]
