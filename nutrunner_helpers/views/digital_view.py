@@ -51,24 +51,30 @@ class DigitalPanel(LivePanel):
 
     # -- the hooks ------------------------------------------------------------------------
     def _build(self, static: bool):
+        # the lines are labelled where they are, not in legends: a legend costs 3.5 ms of each
+        # full redraw (its boxes are laid out again each time), a label one text
         fig = self._new_figure(static, (8.6, 3.4))
         ax_t, ax_c = fig.subplots(1, 2)
         target = self.params.program.final.target_torque
-        art = {"torque": ax_t.plot([], [], lw=1.2, label="joint torque (exact)")[0],
-               "release": ax_t.axvline(0.0, ls=":", c="0.4", lw=1, label="drive lets go"),
-               "cycle": ax_c.plot([], [], lw=1.0, label="angle error")[0],
+        art = {"torque": ax_t.plot([], [], lw=1.2)[0],
+               "release": ax_t.axvline(0.0, ls=":", c="0.4", lw=1),
+               "release_label": ax_t.text(0.0, 0.98, "", ha="left", va="top", transform=ax_t.get_xaxis_transform(),
+                                          fontsize=8, color="0.3"),
+               "cycle": ax_c.plot([], [], lw=1.0)[0],
                "ax_t": ax_t, "ax_c": ax_c}
-        ax_t.axhline(target, ls="--", c=NOK_COLOUR, lw=1, label="target")
+        ax_t.axhline(target, ls="--", c=NOK_COLOUR, lw=1)
+        ax_t.text(0.02, target, "target", transform=ax_t.get_yaxis_transform(), ha="left", va="bottom",
+                  fontsize=8, color=NOK_COLOUR)
         ax_t.set_xlabel(label("Time after the crossing", "ms"))
-        ax_t.set_ylabel(label("Joint torque", "N·m"))
-        ax_t.legend(fontsize=8, loc="lower right")
-        ax_c.axhline(1.0, ls="--", c="0.5", lw=0.8, label="±1 count")
+        ax_t.set_ylabel(label("Joint torque (exact)", "N·m"))
+        ax_c.axhline(1.0, ls="--", c="0.5", lw=0.8)
         ax_c.axhline(-1.0, ls="--", c="0.5", lw=0.8)
+        ax_c.text(0.01, 1.0, "±1 count", transform=ax_c.get_yaxis_transform(), ha="left", va="bottom",
+                  fontsize=8, color="0.4")
         ax_c.set_xlabel(label("Time", "ms"))
         ax_c.set_ylabel(label("Angle error", "counts"))
         ax_c.set_ylim(-1.5, 1.5)
-        ax_c.legend(fontsize=8, loc="upper right")
-        return fig, art, [art["torque"], art["release"], art["cycle"]]
+        return fig, art, [art["torque"], art["release"], art["release_label"], art["cycle"]]
 
     def _compute(self, values: dict):
         s = self._settings(values)
@@ -80,11 +86,16 @@ class DigitalPanel(LivePanel):
         r = sh["result"]
         t0 = sh["t_cross"]
         art["torque"].set_data(1e3 * (r.t - t0), r["torque_joint"])
-        art["release"].set_xdata([1e3 * sh["wait"]] * 2)
+        x_rel = 1e3 * sh["wait"]
+        art["release"].set_xdata([x_rel] * 2)
         ax = art["ax_t"]
         steady_limits(ax, "x", 1e3 * (r.t[0] - t0), 1e3 * (r.t[-1] - t0), static)
         lo, hi = float(r["torque_joint"].min()), sh["peak"]
         steady_limits(ax, "y", lo - 0.05 * (hi - lo), hi + 0.15 * (hi - lo), static)
+        x0, x1 = ax.get_xlim()
+        right = (x_rel - x0) > 0.6 * (x1 - x0)        # the label on the side of the line with room
+        art["release_label"].set(x=x_rel, ha="right" if right else "left",
+                                 text="drive lets go →" if right else "← drive lets go")
         rc = cy["result"]
         art["cycle"].set_data(1e3 * rc.t, rc["angle_error"] / cy["count"])
         steady_limits(art["ax_c"], "x", 0.0, 1e3 * rc.t[-1], static)
