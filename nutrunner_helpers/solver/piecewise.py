@@ -80,12 +80,31 @@ def powers(Phi, z0, K):
         The highest power.
     """
     Z = z0[:, None]
-    P = Phi
+    squares = _squares(Phi)
+    j = 0
     with np.errstate(over="ignore", invalid="ignore"):
         while Z.shape[1] < K + 1:
-            Z = np.concatenate([Z, P @ Z], axis=1)
-            P = P @ P
+            if j == len(squares):
+                squares.append(squares[-1] @ squares[-1])
+            Z = np.concatenate([Z, squares[j] @ Z], axis=1)
+            j += 1
     return Z[:, : K + 1]
+
+
+_SQUARES: dict = {}
+
+
+def _squares(Phi) -> list:
+    """``[Phi, Phi^2, Phi^4, ...]`` as far as :func:`powers` has needed them, kept per propagator
+    (each square the same product it was when computed first: the powers do not change)."""
+    hit = _SQUARES.get(id(Phi))
+    if hit is not None and hit[0] is Phi:
+        return hit[1]
+    if len(_SQUARES) >= 512:
+        _SQUARES.clear()
+    out = [Phi]
+    _SQUARES[id(Phi)] = (Phi, out)
+    return out
 
 
 def first_beyond(times, Z, events, floors=None):
