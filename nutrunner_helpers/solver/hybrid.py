@@ -526,7 +526,7 @@ def _settle(view, mode, t, z, events, t_end, came_from=None, switches=None):
             return mode, floors, False, None
         M = view.matrix(mode)
         if evs:
-            sign, on, floor = sides(M, np.array([ev.direction * ev.row for ev in evs]), z)
+            sign, on, floor = sides(M, _event_rows(M, evs)[0], z)
             leave = np.flatnonzero(sign > 0)
             if leave.size:
                 fire = evs[int(leave[0])].name          # the first in the system's order
@@ -724,9 +724,9 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     toward the surface that may reach it, an excursion right after the switch,
     a start beyond the surface), vectorised: the others are skipped.
     """
-    R = np.array([e.direction * e.row for e in evs])
+    R, RM = _event_rows(M, evs)
     G = R @ Z
-    D = (R @ M) @ Z
+    D = RM @ Z
     need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, 1:]).any(axis=1)
     if Z.shape[1] > 1:          # a one-step chunk too (a sampled drive's period): its step is a first one
         dts = np.diff(Z[-2])
@@ -740,6 +740,24 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     if early is not None and early[0].size:
         need |= (~on) & ((R @ early[1]) > 0).any(axis=1)
     return need
+
+
+_ROWS: dict = {}
+
+
+def _event_rows(M, evs) -> tuple:
+    """``(R, R M)``: the oriented rows ``direction * row`` of the events ``evs`` stacked, and their
+    derivative rows under ``M``; kept per list of events and matrix (a mode's chunks share both)."""
+    key = (id(M),) + tuple(id(e) for e in evs)
+    hit = _ROWS.get(key)
+    if hit is not None and hit[0] is M and all(a is b for a, b in zip(hit[1], evs)):
+        return hit[2]
+    R = np.array([e.direction * e.row for e in evs])
+    out = (R, R @ M)
+    if len(_ROWS) > 512:
+        _ROWS.clear()
+    _ROWS[key] = (M, list(evs), out)
+    return out
 
 
 def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
@@ -986,10 +1004,11 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
-            finite = np.all(np.isfinite(Z), axis=0) & (np.max(np.abs(Z[:-2]), axis=0) < 1e12)
+            A = np.abs(Z)
+            finite = A[:-2].max(axis=0) < 1e12     # NaN and inf fail it too (t and 1 are finite)
             blown = not finite.all()
             if not blown:
-                zmax = np.maximum(zmax, np.max(np.abs(Z), axis=1))
+                zmax = np.maximum(zmax, A.max(axis=1))
             if blown:            # an unstable mode: look for an event before it blows up
                 K = max(1, int(np.argmin(finite)) - 1)
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])

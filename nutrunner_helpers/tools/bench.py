@@ -115,8 +115,17 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
         cases.append({"name": f"solve_ivp LSODA ({tag})", "median_ms": 1e3 * t_ls,
                       "rel_error": errors(rls, mls), "horizon_s": t_stop, "note": "full run, stop event"})
 
-    # Explicit methods crawl on the -1.2e6 1/s eigenvalue: run a short horizon and scale.
+    # The simulation alone (no read-outs), exact against LSODA at rtol 1e-8: the exact run's exact
+    # peaks and crossings cost it more than reading the LSODA run's samples costs LSODA.
     loop = res.loop
+    t_max = params.tasks["clamping_control"]["t_max"]
+    t_sim, _ = _median_time(lambda: simulate(loop, t_max, n_samples=1500), repeat)
+    t_sim_ls, _ = _median_time(lambda: simulate(loop, t_max, n_samples=1500, method="LSODA", rtol=1e-8, atol=1e-10),
+                               max(3, repeat // 3))
+    simulation_only = {"exact_ms": 1e3 * t_sim, "lsoda_rtol_1e-8_ms": 1e3 * t_sim_ls, "lsoda_over_exact": t_sim_ls / t_sim,
+                       "note": "simulate() alone, same loop and stop event, no read-outs"}
+
+    # Explicit methods crawl on the -1.2e6 1/s eigenvalue: run a short horizon and scale.
     scale = t_stop / short_horizon
     t_rk, _ = _median_time(lambda: simulate(loop, short_horizon, method="RK45", n_samples=50,
                                             rtol=1e-3, atol=1e-6), 3)
@@ -184,7 +193,7 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             f" mu={mu:g}, stop at {target:g} N m")
     return {"case": case,
             "slider_view": "notebook 09 clamping view (3 axes), P moved; simulation + set_data + full Agg redraw",
-            "stop_time_s": t_stop, "cases": cases,
+            "stop_time_s": t_stop, "cases": cases, "simulation_only": simulation_only,
             "slider_update_ms": 1e3 * statistics.median(totals),
             "slider_simulation_ms": 1e3 * statistics.median(sims),
             "slider14_view": "notebook 14 program view (3 axes, steps shaded), final speed moved; "
@@ -311,6 +320,9 @@ def main(argv=None) -> int:
         err = c["rel_error"]
         e = "-" if err is None else " / ".join(f"{err[k]:.1e}" for k in ("final_angle", "peak_current", "stop_time", "speed_out_max"))
         print(f"{c['name']:55s} {c['median_ms']:11.2f} {c['median_ms'] / wb:10.1f}  {e}   {c['note']}")
+    so = out["simulation_only"]
+    print(f"simulation alone (no read-outs): exact {so['exact_ms']:.2f} ms, LSODA rtol 1e-8 {so['lsoda_rtol_1e-8_ms']:.2f} ms "
+          f"({so['lsoda_over_exact']:.1f} x)")
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
     print(f"notebook 14 slider update, simulation + full redraw (median): {out['slider14_update_ms']:.1f} ms "
