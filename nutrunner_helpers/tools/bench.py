@@ -116,14 +116,19 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
                       "rel_error": errors(rls, mls), "horizon_s": t_stop, "note": "full run, stop event"})
 
     # The simulation alone (no read-outs), exact against LSODA at rtol 1e-8: the exact run's exact
-    # peaks and crossings cost it more than reading the LSODA run's samples costs LSODA.
-    loop = res.loop
-    t_max = params.tasks["clamping_control"]["t_max"]
-    t_sim, _ = _median_time(lambda: simulate(loop, t_max, n_samples=1500), repeat)
-    t_sim_ls, _ = _median_time(lambda: simulate(loop, t_max, n_samples=1500, method="LSODA", rtol=1e-8, atol=1e-10),
-                               max(3, repeat // 3))
+    # peaks and crossings cost it more than reading the LSODA run's samples costs LSODA.  Each run
+    # builds its loop anew, as clamping_run does (a loop keeps its modes' propagators).
+    task = params.tasks["clamping_control"]
+
+    def fresh_loop():
+        return T.drivetrain_loop(params, ctrl, task["reference"], k_j=None, mu=mu, stop_torque=target)
+
+    t_sim, _ = _median_time(lambda: simulate(fresh_loop(), task["t_max"], n_samples=1500), repeat)
+    t_sim_ls, _ = _median_time(lambda: simulate(fresh_loop(), task["t_max"], n_samples=1500, method="LSODA",
+                                                rtol=1e-8, atol=1e-10), max(3, repeat // 3))
     simulation_only = {"exact_ms": 1e3 * t_sim, "lsoda_rtol_1e-8_ms": 1e3 * t_sim_ls, "lsoda_over_exact": t_sim_ls / t_sim,
-                       "note": "simulate() alone, same loop and stop event, no read-outs"}
+                       "note": "simulate() alone on a new loop each run, same stop event, no read-outs"}
+    loop = res.loop
 
     # Explicit methods crawl on the -1.2e6 1/s eigenvalue: run a short horizon and scale.
     scale = t_stop / short_horizon
