@@ -256,12 +256,13 @@ class Mode(NamedTuple):
 
 
 class _Modes(Sequence):
-    """The modes after ``m`` samples from the index ``k0`` on: running, the last in ``last`` (a
-    sequence that makes each :class:`Mode` when read, so that a run's ten thousand cost nothing
-    until a read-out asks)."""
+    """The modes after ``m`` samples from the index ``k0`` on, in the phase ``base``, the last in
+    ``last``; ``stopped``: the last sample stopped the run and left its mode as it was.  A sequence
+    that makes each :class:`Mode` when read, so that a run's ten thousand cost nothing until a
+    read-out asks."""
 
-    def __init__(self, k0: int, m: int, last: str):
-        self.k0, self.m, self.last = k0, m, last
+    def __init__(self, k0: int, m: int, base: str, last: str, stopped: bool = False):
+        self.k0, self.m, self.base, self.last, self.stopped = k0, m, base, last, stopped
 
     def __len__(self):
         return self.m
@@ -273,11 +274,13 @@ class _Modes(Sequence):
             j += self.m
         if not 0 <= j < self.m:
             raise IndexError(j)
-        return Mode(self.k0 + j, self.last if j == self.m - 1 else "run")
+        if j < self.m - 1:
+            return Mode(self.k0 + j, self.base)
+        return Mode(self.k0 + j - self.stopped, self.last)
 
     def __iter__(self):
-        yield from map(Mode, range(self.k0, self.k0 + self.m - 1), repeat("run"))
-        yield Mode(self.k0 + self.m - 1, self.last)
+        yield from map(Mode, range(self.k0, self.k0 + self.m - 1), repeat(self.base))
+        yield self[self.m - 1]
 
 
 def _e(name: str) -> np.ndarray:
@@ -303,7 +306,9 @@ class SampledDrive:
         The joint's rate at the output [N m/rad] from ``phi = 0`` on (0: no joint).
     target : float, optional
         Shut off when a torque sample (taken with the speed PI) reaches it [N m]; then the
-        current reference is 0 and the run stops when the rotor stops (the torque's peak).
+        current reference is 0, and the run stops at the first sample at which the rotor stands
+        or turns back (the torque's peak, where the rotor stops, lies before it: the run's exact
+        read-outs find it between the samples).
     saturate : bool
         Limit the current reference to ``+-I_max`` and the voltage to ``+-U`` (False: the linear loop).
     """
@@ -352,7 +357,7 @@ class SampledDrive:
         return self.M
 
     def events(self, mode: Mode) -> list:
-        """The next sample, a clock event; after the shut-off also the rotor's stop (the torque's peak).
+        """The next sample, a clock event (after the shut-off too: the run stops at a sample).
 
         Parameters
         ----------
@@ -361,10 +366,7 @@ class SampledDrive:
         """
         row = self._clock.copy()
         row[I1] = -mode.k * self.s.t_current
-        evs = [hybrid.Event("sample", row, +1, clock=True)]
-        if mode.phase == "off":
-            evs.append(hybrid.Event("rotor_stops", _e("omega"), -1))
-        return evs
+        return [hybrid.Event("sample", row, +1, clock=True)]
 
     def signal_rows(self, mode: Mode) -> dict:
         """Every named signal as a row over ``z`` (the same in every mode).
@@ -390,7 +392,7 @@ class SampledDrive:
         Parameters
         ----------
         name : str
-            ``"sample"`` or ``"rotor_stops"`` (the run ends).
+            ``"sample"``.
         t : float
             The sample's instant [s].
         z : ndarray
@@ -403,11 +405,9 @@ class SampledDrive:
         (Mode, bool)
             The mode after it, and whether the run stops.
         """
-        if name == "rotor_stops":
-            return mode, True
-        posts, k, phase = self._samples(z[:NX].tolist(), mode, t)
+        posts, k, phase, stop = self._samples(z[:NX].tolist(), mode, t)
         z[:NX] = posts
-        return Mode(k, phase), False
+        return Mode(k, phase), stop
 
     def clock_periods(self, Phi: np.ndarray, z: np.ndarray, mode: Mode, h: float, t_end: float):
         """Many sample periods at once, for the engine (its optional protocol method): each the
@@ -417,7 +417,8 @@ class SampledDrive:
         together), in Python's floats: only ``phi, omega, i`` move between samples, so their three
         rows of ``Phi`` are the whole flow.  It stops before a period that is not exactly ``h`` long
         (the engine takes that one), before the horizon, before a state beyond 1e12 (the engine
-        flags the run unstable), and after the shut-off (its mode has a searched event).
+        flags the run unstable), after the shut-off's sample (a stretch has one phase), and at the
+        sample that stops the run.
 
         Parameters
         ----------
@@ -436,12 +437,10 @@ class SampledDrive:
         -------
         (t, pre, post, modes, name, stop) or None
             The samples' instants (m,) [s], the augmented states before and after each sample
-            (N, m), the mode after each (a sequence), the clock event's name, and False (no sample
-            stops a run);
-            None when the mode is not a running one.
+            (N, m), the mode after each (a sequence), the clock event's name, and whether the last
+            sample stops the run; None when no exact period fits, or the plant moves with more
+            than its three states.
         """
-        if mode.phase != "run":
-            return None
         plant = (_PHI, _OMEGA, _CUR)
         cols = (_PHI, _OMEGA, _CUR, _U_H)
         rows = Phi[list(plant)]
@@ -449,7 +448,7 @@ class SampledDrive:
             return None                                   # the plant moves with more than its three states
         flow = [float(rows[r, c]) for r in range(3) for c in cols]
         x0 = z[:NX].tolist()
-        posts, k, phase = self._samples(x0, mode, float(z[IT]), flow=flow, h=h, t_end=t_end)
+        posts, k, phase, stop = self._samples(x0, mode, float(z[IT]), flow=flow, h=h, t_end=t_end)
         m = len(posts) // NX
         if not m:
             return None
@@ -460,7 +459,7 @@ class SampledDrive:
         pre = post.copy()
         pre[_U_H:NX, 0] = x0[_U_H:]                       # before a sample: the memory of the one before
         pre[_U_H:NX, 1:] = post[_U_H:NX, :-1]
-        return t, pre, post, _Modes(mode.k + 1, m, phase), "sample", False
+        return t, pre, post, _Modes(mode.k + 1, m, mode.phase, phase, stopped=stop), "sample", stop
 
     def _samples(self, x: list, mode: Mode, t0: float, flow: list | None = None, h: float = 0.0,
                  t_end: float = math.inf):
@@ -468,8 +467,10 @@ class SampledDrive:
         :meth:`apply`), or period after period, the plant first flowed by ``flow`` (the rows of
         ``phi, omega, i`` over ``phi, omega, i, u_h``), for :meth:`clock_periods`.
 
-        Returns ``(posts, k, phase)``: the NX states after each sample, one after the other in an
-        ``array("d")``, and the mode after the last.
+        Returns ``(posts, k, phase, stop)``: the NX states after each sample, one after the other
+        in an ``array("d")``, the mode after the last, and whether the run stops there (after the
+        shut-off, the first sample at which the rotor stands or turns back: the controller leaves
+        that sample as it is).
         """
         s, tun, q = self.s, self.tun, self._q
         d, div, Tc, Ts = s.delay, s.divider, s.t_current, q.t_speed
@@ -482,6 +483,7 @@ class SampledDrive:
         phase0 = phase
         posts = array("d")
         keep = posts.extend
+        stop = False
         if flow is None:
             n, t = 1, t0
         else:
@@ -499,6 +501,10 @@ class SampledDrive:
                 if not (-1e12 < p1 < 1e12 and -1e12 < o1 < 1e12 and -1e12 < i1 < 1e12):
                     break                                 # blown up (or NaN): the engine flags it
                 phi, om, cur, t = p1, o1, i1, t_p
+            if phase == "off" and om <= 0.0:              # the rotor has stopped: the run ends here
+                keep((phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas))
+                stop = True
+                break
             if k % div == 0:                              # the speed loop's sample
                 phi_m = phi if count is None else floor(phi / count + 1e-12) * count
                 w_meas = (phi_m - phi_prev) / Ts
@@ -534,8 +540,8 @@ class SampledDrive:
             k += 1
             keep((phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas))
             if phase is not phase0:
-                break                                     # shut off: the next mode has a searched event
-        return posts, k, phase
+                break                                     # shut off: a stretch has one phase (its modes, _Modes)
+        return posts, k, phase, stop
 
     # -- a start ---------------------------------------------------------------------------
     def initial(self, phi0: float = 0.0, omega0: float = 0.0) -> tuple[np.ndarray, Mode]:

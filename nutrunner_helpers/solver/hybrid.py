@@ -1438,7 +1438,7 @@ class SimResult:
         """
         return max(abs(self.extremum(signal, "max")[1]), abs(self.extremum(signal, "min")[1]))
 
-    def crossings(self, signal, level: float) -> list:
+    def crossings(self, signal, level: float, t_from: float = -np.inf, t_to: float = np.inf) -> list:
         """Exact instants ``(t, direction)`` where a signal crosses ``level``.
 
         Parameters
@@ -1448,11 +1448,14 @@ class SimResult:
             (``lambda r: r["angle_motor"] - r["speed_motor"]``).
         level : float
             The level [the signal's SI unit].
+        t_from, t_to : float, optional
+            The span searched [s] (default: the whole run); only the pieces that overlap it are
+            looked into.
 
         Returns
         -------
         list of (float, int)
-            ``(t, direction)``: instants [s], sorted; direction +1 upward, -1 downward.
+            ``(t, direction)``: instants [s] in ``[t_from, t_to]``, sorted; direction +1 upward, -1 downward.
         """
         if not self.pieces:
             y = (signal(self.signals_) if callable(signal) else self.signals_[signal]) - level
@@ -1460,16 +1463,18 @@ class SimResult:
             for k in np.flatnonzero(y[:-1] * y[1:] < 0):
                 tc = float(np.interp(0.0, [y[k], y[k + 1]] if y[k] < y[k + 1] else [y[k + 1], y[k]],
                                      [self.t[k], self.t[k + 1]] if y[k] < y[k + 1] else [self.t[k + 1], self.t[k]]))
-                out.append((tc, 1 if y[k + 1] > y[k] else -1))
+                if t_from <= tc <= t_to:
+                    out.append((tc, 1 if y[k + 1] > y[k] else -1))
             return out
         out = []
-        rows = [self._row(signal, p) for p in self.pieces]
-        hi, lo = self._bounds(self.pieces, rows)
-        for p, row, above, below in zip(self.pieces, rows, lo > level, hi < level):
+        pieces = list(self._pieces_in(t_from, t_to))
+        rows = [self._row(signal, p) for p in pieces]
+        hi, lo = self._bounds(pieces, rows)
+        for p, row, above, below in zip(pieces, rows, lo > level, hi < level):
             if above or below:                  # the signal stays on one side of the level
                 continue
             for tc, d in _pw.crossings(p.M, p.t, p.Z, row, level, refined=self._refined(p)):
-                if not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc)):
+                if t_from <= tc <= t_to and (not out or tc > out[-1][0] + 1e-15 * max(1.0, abs(tc))):
                     out.append((tc, d))
         return out
 

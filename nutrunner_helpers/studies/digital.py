@@ -222,7 +222,8 @@ def shutoff(params: Parameters, s: DigitalSettings, tun: CascadeTuning | None = 
     res = D.simulate_drive(drive, 1.0, phi0=START_SHARE * target / j.rate * n, omega0=n * speed)
     if res.status != "stopped" or drive.t_release is None:
         raise ValueError(f"digital shut-off: the run did not shut off and stop ({res.status})")
-    t_cross = res.crossings("torque_joint", target)[0][0]
+    # the sampled torque reached the target at t_detect, so the true torque crossed it before
+    t_cross = res.crossings("torque_joint", target, t_to=drive.t_detect)[0][0]
     w_c = res.at("speed_out", t_cross)
     wait = drive.t_release - t_cross
     peak = res.extremum("torque_joint", "max")[1]
