@@ -62,12 +62,17 @@ class HeatPanel(LivePanel):
         ax_t.set_xlim(0, float(convert(self.horizon, "s", "min")))
         ax_t.legend(fontsize=8, loc="upper left")
         ax_t.grid(alpha=0.3)
-        ulines = {k: ax_u.plot([], [], lw=1.2, label=k)[0] for k in self.pulses}
-        ax_u.axhline(self.pack.cutoff, ls="--", c=NOK_COLOUR, lw=1, label="cut-off")
+        # the right panel's lines are labelled by the left legend and a text, not a second legend:
+        # a legend is laid out again at every full redraw (3 ms each here), a text is one
+        ulines = {k: ax_u.plot([], [], lw=1.2)[0] for k in self.pulses}
+        ax_u.axhline(self.pack.cutoff, ls="--", c=NOK_COLOUR, lw=1)
+        ax_u.text(0.99, self.pack.cutoff, "cut-off", transform=ax_u.get_yaxis_transform(), ha="right", va="bottom",
+                  fontsize=8, color=NOK_COLOUR)
+        ax_u.text(0.01, 0.03, "colours as on the left", transform=ax_u.transAxes, ha="left", va="bottom",
+                  fontsize=8, color="0.4")
         ax_u.set_xlabel(label("Time", "s"))
         ax_u.set_ylabel(label("Terminal voltage", "V"))
         ax_u.set_ylim(0.0, 1.05 * float(self.pack.ocv[-1]))
-        ax_u.legend(fontsize=8, loc="lower right")
         ax_u.grid(alpha=0.3)
         fig.tight_layout()
         art = {"ax_t": ax_t, "ax_u": ax_u, "lines": lines, "ulines": ulines}
