@@ -134,8 +134,10 @@ def test_key_press_to_frame_latency(page, lab, name):
     code = f"print(' '.join(f'{{c * 1e3:.1f}},{{t * 1e3:.1f}}' for c, t in panel.timings[-{PRESSES}:]))"
     pairs = [tuple(map(float, v.split(","))) for v in page.evaluate(KERNEL, code).split()]
     kmed = f"{statistics.median(t for _, t in pairs):.0f} ms" if pairs else "n/a"
+    kworst = f"{max(t for _, t in pairs):.0f} ms" if pairs else "n/a"
     cmed = f"{statistics.median(c for c, _ in pairs):.0f} ms" if pairs else "n/a"
     print(f"\n[latency] {name}: key press to next canvas frame over {PRESSES} presses: "
-          f"median {med:.0f} ms, worst {worst:.0f} ms; kernel update median {kmed}, of which the "
-          f"simulation {cmed}  (all: {', '.join(f'{t:.0f}' for t in times)})")
+          f"median {med:.0f} ms, worst {worst:.0f} ms; kernel update median {kmed} (worst {kworst}), of which "
+          f"the simulation {cmed}  (all: {', '.join(f'{t:.0f}' for t in times)}; kernel: "
+          f"{', '.join(f'{t:.0f}' for _, t in pairs)})")
     assert len(times) == PRESSES
