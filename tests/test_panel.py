@@ -264,3 +264,29 @@ def test_every_notebook_panel_holds_its_defaults_on_its_sliders_grids(params):
         finally:
             plt.close(p.fig)
     assert not off, "; ".join(off)
+
+
+def test_a_panel_freezes_the_kernels_heap_once_and_never_outside_a_kernel(monkeypatch):
+    """LivePanel.show freezes the objects held so far out of later full collections: once per
+    kernel, only in a kernel; what comes after is collected as before."""
+    import gc
+
+    from nutrunner_helpers.views import panel as P
+
+    monkeypatch.setattr(P, "_HEAP_FROZEN", False)
+    assert P.freeze_kernel_heap() is False and gc.get_freeze_count() == 0      # pytest: no kernel
+    monkeypatch.setattr(P, "in_kernel", lambda: True)
+    held = [[k] for k in range(1000)]                    # the kernel's objects so far
+    try:
+        assert P.freeze_kernel_heap() is True and gc.get_freeze_count() >= len(held)
+        assert P.freeze_kernel_heap() is False            # once per kernel
+        later = [[k] for k in range(10)]
+        walked = {id(o) for o in gc.get_objects()}       # what a full collection walks
+        assert id(held[0]) not in walked and id(later[0]) in walked
+        cycle = []
+        cycle.append(cycle)                               # garbage that only a collection frees
+        del cycle
+        assert gc.collect() >= 1                          # made later: still collected
+    finally:
+        gc.unfreeze()
+    assert gc.get_freeze_count() == 0

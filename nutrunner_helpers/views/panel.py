@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from .plots import status_colour
 
 __all__ = ["Slider", "Choice", "Readout", "readout_html", "LivePanel", "COLUMN_PX", "STATIC_NOTE", "in_kernel",
+           "freeze_kernel_heap",
            "PASSING"]
 
 #: Statuses of a run that ended normally: shown as ``ok`` when nothing is flagged, else the
@@ -201,6 +202,36 @@ def readout_html(r: Readout) -> str:
     return ("<div style='font-size:12px;line-height:1.25'>" + head
             + "<table class='nutrunner-metrics' style='border-collapse:collapse'>" + rows + "</table>"
             + foot + "</div>")
+
+
+def freeze_kernel_heap() -> bool:
+    """Keep the garbage collector off the objects the kernel holds so far, once per kernel.
+
+    A notebook's kernel holds some 400 000 objects after its cells have run (notebook 19: the
+    imports, sympy's and the widgets'); CPython's full collection walks all of them, 130 to 145 ms,
+    and it comes, every hundred slider moves or so, in the middle of one: a press that waited
+    173 ms in the browser suite's notebook 19 against 30 ms for the others.  ``gc.freeze``
+    (after one collection, so that no garbage is kept) moves them out of every later
+    collection (0.5 ms then); objects made later, a panel built again included, are collected
+    as before.  Called by :meth:`LivePanel.show`; it does nothing outside a kernel.
+
+    Returns
+    -------
+    bool
+        Whether it froze the heap now (False: not in a kernel, or done before).
+    """
+    global _HEAP_FROZEN
+    if _HEAP_FROZEN or not in_kernel():
+        return False
+    import gc
+
+    gc.collect()
+    gc.freeze()
+    _HEAP_FROZEN = True
+    return True
+
+
+_HEAP_FROZEN = False
 
 
 def in_kernel() -> bool:
@@ -390,6 +421,7 @@ class LivePanel:
         """
         from IPython.display import display
 
+        freeze_kernel_heap()
         display(self.widget)
         display(self.static_bundle(), raw=True)
 
