@@ -89,12 +89,9 @@ _SIDE_ORDERS = 4        # derivatives looked at before a function counts as stay
 #: Grid steps solved per chunk: a mode that lasts long is solved in chunks, so
 #: that an early event does not cost the solution of the whole horizon.  After
 #: an event the first chunk is ``FIRST_WINDOW`` steps (events come in bursts),
-#: and each chunk that finds nothing grows it ``WINDOW_GROWTH`` times, up to ``WINDOW`` (a chunk's
-#: cost is mostly its own, not its samples': four times, not two, takes a long mode in fewer chunks,
-#: 4 % less time for a tightening or the clamping run, measured side by side with 2 and 8).
+#: and each chunk that finds nothing doubles it, up to ``WINDOW``.
 WINDOW = 1024
 FIRST_WINDOW = 16
-WINDOW_GROWTH = 4
 
 
 def _guard_texts() -> dict:
@@ -1004,7 +1001,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             if not t1 > t0:
                 raise SimulationError(f"{describe}: the exact solver made no progress at t = {t0!r} s "
                                       f"(a chunk up to {t1!r} s); this is a bug, please report it")
-            window = min(WINDOW_GROWTH * window, WINDOW)
+            window = min(2 * window, WINDOW)
             with np.errstate(over="ignore", invalid="ignore"):
                 tgrid, Z = _piece(M, z, t0, t1, h, phis)
             A = np.abs(Z)
