@@ -70,3 +70,19 @@ def test_pruned_crossings_are_those_of_every_piece(runs, case):
             got = res.crossings(name, float(level))
             want = _every_piece_crossings(res, name, float(level))
             assert got and got == want, f"{case} {name} at {level:.6g}: pruned {got[:3]}, every piece {want[:3]}"
+
+
+@pytest.mark.parametrize("case", ["cycle", "shutoff", "tightening"])
+def test_crossings_in_a_span_are_those_of_every_piece_in_it(runs, case):
+    """``crossings(..., t_from, t_to)`` looks into the pieces that overlap the span only: the
+    instants are those of every piece that lie in it (notebook 19's shut-off reads its crossing up
+    to the sample that detected it)."""
+    res, names, _ = runs[case]
+    t0, t1 = float(res.t[0]), float(res.t[-1])
+    for name in names:
+        level = float(np.quantile(res[name], 0.5))
+        every = _every_piece_crossings(res, name, level)
+        assert len(every) >= 1, f"{case} {name}: no crossing to look for"
+        for a, b in ((t0 + 0.25 * (t1 - t0), t0 + 0.6 * (t1 - t0)), (every[0][0], every[0][0]), (-np.inf, every[0][0])):
+            got = res.crossings(name, level, t_from=a, t_to=b)
+            assert got == [c for c in every if a <= c[0] <= b], f"{case} {name} in [{a:.6g}, {b:.6g}] s: {got[:3]}"
