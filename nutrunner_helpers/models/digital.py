@@ -245,7 +245,10 @@ def adc_current(i: float, s: DigitalSettings) -> float:
 
 def _adc(i: float, lsb: float | None, half: int) -> float:
     """:func:`adc_current` with its step [A] (None: ideal) and half its codes given, as every sample calls it."""
-    return i if lsb is None else min(max(round(i / lsb), -half), half - 1) * lsb
+    if lsb is None:
+        return i
+    code = round(i / lsb)                               # the nearest code, clipped to the ADC's codes
+    return (code if -half <= code < half else (-half if code < 0 else half - 1)) * lsb
 
 
 class Mode(NamedTuple):
@@ -268,8 +271,6 @@ class _Modes(Sequence):
         return self.m
 
     def __getitem__(self, j):
-        if isinstance(j, slice):
-            return [self[i] for i in range(*j.indices(self.m))]
         if j < 0:
             j += self.m
         if not 0 <= j < self.m:
@@ -489,7 +490,7 @@ class SampledDrive:
         else:
             a0, a1, a2, b0, c0, c1, c2, b1, e0, e1, e2, b2 = flow
             n, t = int(max(0.0, min((t_end - t0) / h + 2.0, 1e9))), t0
-        ulp, floor = math.ulp, math.floor
+        ulp, encoder, adc = math.ulp, _encoder, _adc
         for _ in range(n):
             if flow is not None:
                 t_p = k * Tc
@@ -506,7 +507,7 @@ class SampledDrive:
                 stop = True
                 break
             if k % div == 0:                              # the speed loop's sample
-                phi_m = phi if count is None else floor(phi / count + 1e-12) * count
+                phi_m = encoder(phi, count)
                 w_meas = (phi_m - phi_prev) / Ts
                 phi_prev = phi_m
                 if phase == "run" and target is not None and self.t_detect is None and k_over_n * phi >= target:
@@ -525,11 +526,7 @@ class SampledDrive:
                     iref_h = iref
                 if phase == "off" and self.t_release is None and (not d or iref_h == 0.0):
                     self.t_release = t
-            if lsb is None:
-                e = iref_h - cur
-            else:                                         # the ADC: its LSB, clipped to its codes
-                code = round(cur / lsb)
-                e = iref_h - (code if -half <= code < half else (-half if code < 0 else half - 1)) * lsb
+            e = iref_h - adc(cur, lsb, half)
             u = kp_i * e + x_i + kE * w_meas
             u_sat = (u_max if u > u_max else -u_max if u < -u_max else u) if saturate else u
             x_i = x_i + Tc * (ki_i * e + (u_sat - u) / ti_i)
@@ -539,7 +536,7 @@ class SampledDrive:
                 u_h = u_sat
             k += 1
             keep((phi, om, cur, u_h, u_next, x_i, x_w, iref_h, iref_next, phi_prev, w_meas))
-            if phase is not phase0:
+            if phase != phase0:
                 break                                     # shut off: a stretch has one phase (its modes, _Modes)
         return posts, k, phase, stop
 

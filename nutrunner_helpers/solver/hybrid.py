@@ -1190,26 +1190,14 @@ def assemble(system, pieces):
     system : object
         The hybrid system the pieces come from.
     pieces : list of Piece
-        The pieces of :func:`run`, in order.
+        The pieces of :func:`run`, in order.  A :class:`Periods` stretch joins in one step, as
+        one piece would: its ``t`` and ``Z`` are its pieces' samples joined, and its periods
+        share the signal rows of its first ``mode``.
     """
     pieces = pieces._raw if isinstance(pieces, _Lazy) else pieces
     t_all, parts = [], []
     last_t = -np.inf
-    i, n = 0, len(pieces)
-    while i < n:
-        p = pieces[i]
-        i += 1
-        if isinstance(p, Periods) and p.t[0] >= last_t:
-            k = 1 if p.t[0] == last_t else 0        # a stretch of periods in one step (a sampled run's)
-            t_all.append(p.t[k:])
-            parts.append((p.mode, p.Z[:, k:]))
-            last_t = float(p.t[-1])
-            continue
-        if isinstance(p, Periods):
-            p = p.pieces()                          # not expected: a stretch that overlaps the run before
-            pieces = pieces[: i - 1] + p + pieces[i:]
-            i, n = i - 1, len(pieces)
-            continue
+    for p in pieces:
         t = p.t
         if t[0] > last_t:                               # a piece's times rise: keep those after last_t
             k = 0
