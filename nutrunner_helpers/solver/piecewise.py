@@ -139,16 +139,23 @@ def first_beyond(times, Z, events, floors=None):
 
 
 def log_levels(M, dt: float) -> int:
-    """Log-spaced levels that reach below the fastest time scale of ``M`` (``1/||M||``) from ``dt``.
+    """Log-spaced levels that reach from ``dt`` to 1/64 of the fastest time constant of ``M``.
+
+    The fastest time constant is ``1 / max |lambda|`` over the eigenvalues of the state block
+    ``M[:-2, :-2]`` (the clock coordinates ``t, 1`` add none): every signal of the piece is a sum
+    of ``exp(lambda t)`` times polynomials.  (A norm of ``M`` overstates it by the spread of the
+    states' units: ``||M||_inf`` is 6e8 1/s for a tightening's mode whose fastest eigenvalue is
+    6e5 1/s, which cost ten levels of needless points.)
 
     Parameters
     ----------
     M : (N, N) ndarray
-        The piece's matrix, ``z' = M z`` [1/s].
+        The piece's matrix, ``z' = M z`` [1/s], augmented with ``t, 1``.
     dt : float
         The first step [s].
     """
-    scale = float(np.linalg.norm(M, np.inf)) * dt
+    lam = eigenvalues(M[:-2, :-2]) if M.shape[0] > 2 else np.zeros(1)
+    scale = float(np.abs(lam).max(initial=0.0)) * dt
     return int(min(_LOG_LEVELS, max(4, np.ceil(np.log2(max(scale, 1.0))) + 6)))
 
 
