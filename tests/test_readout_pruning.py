@@ -86,3 +86,31 @@ def test_crossings_in_a_span_are_those_of_every_piece_in_it(runs, case):
         for a, b in ((t0 + 0.25 * (t1 - t0), t0 + 0.6 * (t1 - t0)), (every[0][0], every[0][0]), (-np.inf, every[0][0])):
             got = res.crossings(name, level, t_from=a, t_to=b)
             assert got == [c for c in every if a <= c[0] <= b], f"{case} {name} in [{a:.6g}, {b:.6g}] s: {got[:3]}"
+
+
+def test_an_extremum_in_a_span_reads_only_the_steps_of_the_long_piece_in_it(params):
+    """A read-out over the last moments of a long piece cuts the piece to its steps in the span
+    (a tightening's reported torque, from a sample before the shut-off, lies in a piece of
+    thousands of steps): the same value as the whole piece solved by ``piecewise.extrema``, and
+    no lower than the signal at 4000 instants of the span from ``SimResult.at``."""
+    res = tighten(params, joint="soft").sim
+    long = max(res.pieces, key=lambda p: p.t.size)
+    assert long.t.size > 1000, f"the longest piece has {long.t.size} samples"
+    t_from = float(long.t[-1] - 40 * (long.t[1] - long.t[0]) - 1e-7)      # inside, 40 steps from its end
+    for name, kind in (("torque_measured", "max"), ("current", "max"), ("current", "min")):
+        fresh = type(res)(**{k: getattr(res, k) for k in res.__dataclass_fields__})    # no caches
+        t_c, y_c = fresh.extremum(name, kind, t_from=t_from)
+        cut = [c for _, c in fresh._cuts.values() if c.t.size < long.t.size and c.M is long.M]
+        assert cut and cut[0].t.size <= 43, f"{name}: the long piece was not cut ({[c.t.size for c in cut]})"
+        assert t_c >= t_from - (long.t[1] - long.t[0]), f"{name} {kind}: at {t_c} s, before the span's first step"
+        ts = np.linspace(t_from, float(res.t[-1]), 4000)
+        dense = np.array([res.at(name, float(t)) for t in ts])
+        sampled = dense.max() if kind == "max" else dense.min()
+        scale = float(np.max(np.abs(dense)))
+        assert (y_c - sampled) * (1 if kind == "max" else -1) >= -1e-12 * scale, \
+            f"{name} {kind}: exact {y_c!r} short of the sampled {sampled!r}"
+        assert abs(y_c - sampled) <= 1e-3 * scale, f"{name} {kind}: exact {y_c!r}, sampled {sampled!r}"
+        whole = _every_piece_extremum(res, name, kind, t_from)
+        if whole[0] >= t_from:              # the whole pieces' extremum lies in the span: the same
+            assert abs(whole[1] - y_c) <= 1e-12 * scale and abs(whole[0] - t_c) <= 1e-9, \
+                f"{name} {kind}: cut {(t_c, y_c)}, whole pieces {whole}"

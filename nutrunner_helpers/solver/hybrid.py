@@ -1274,11 +1274,37 @@ class SimResult:
             self._hmax = _pw.fine_step(M[:n, :n])
         return self._hmax
 
-    def _pieces_in(self, t_from, t_to):
+    def _pieces_in(self, t_from, t_to, cut: bool = False):
+        """The pieces that overlap ``[t_from, t_to]``; ``cut``: each cut to its grid steps that
+        overlap it (:meth:`_cut`)."""
         for p in self.pieces:
             if p.t[-1] < t_from or p.t[0] > t_to:
                 continue
-            yield p
+            yield self._cut(p, t_from, t_to) if cut else p
+
+    def _cut(self, p: Piece, t_from: float, t_to: float) -> Piece:
+        """The piece ``p`` cut to the grid steps that overlap ``[t_from, t_to]``, so that a read-out
+        over the last moments of a run does not refine the whole long piece they end (a
+        tightening's peak after its shut-off, inside a piece of 4623 steps).  A cut that falls
+        within the first ``_FAST_STEPS + 1`` steps keeps the piece's start, and with it the
+        refinement of its switch; the cut pieces are kept, so that their refinements are too."""
+        n = p.t.size
+        k0 = max(0, int(np.searchsorted(p.t, t_from, side="right")) - 1)
+        k1 = min(n - 1, int(np.searchsorted(p.t, t_to, side="left")))
+        if k0 <= _pw._FAST_STEPS + 1:
+            k0 = 0
+        k0 = min(k0, max(0, k1 - 1))
+        if k0 == 0 and k1 == n - 1:
+            return p
+        cuts = self.__dict__.setdefault("_cuts", {})
+        key = (id(p), k0, k1)
+        hit = cuts.get(key)
+        if hit is None or hit[0] is not p:
+            cut = Piece(p.M, p.t[k0:k1 + 1], p.Z[:, k0:k1 + 1], p.mode, p.rest)
+            hit = cuts[key] = (p, cut)
+            if k0 > 0:                  # it starts inside the piece, far from the switch
+                self.__dict__.setdefault("_inside", {})[id(cut)] = cut
+        return hit[1]
 
     def _refined(self, piece: Piece):
         """The piece's samples refined for exact read-outs, computed once per piece."""
@@ -1288,7 +1314,9 @@ class SimResult:
             # the finer of the loop's fine step and the piece's own mode's (a limit's mode may
             # oscillate faster than the reference mode)
             h = min(self._h_max(), _fine(piece.M))
-            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, h)
+            inside = self.__dict__.get("_inside", {}).get(id(piece)) is piece
+            cache[key] = (piece.t, piece.Z) if piece.rest else _pw.refine(piece.M, piece.t, piece.Z, h,
+                                                                         switch=not inside)
         return cache[key]
 
     def _refine_together(self, pieces) -> None:
@@ -1350,7 +1378,8 @@ class SimResult:
         ``signal`` is a signal name or a function of the rows dict (a linear
         combination, e.g. ``lambda r: r["angle_motor"] - r["speed_motor"]``).
         ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to the
-        pieces that overlap ``[t_from, t_to]``.
+        grid steps that overlap ``[t_from, t_to]``: the extremum may lie up to one output step
+        before ``t_from`` or after ``t_to``.
 
         Parameters
         ----------
@@ -1379,7 +1408,7 @@ class SimResult:
         best = None
         cache = self.__dict__.setdefault("_extrema_cache", {})
         sign = 1.0 if kind == "max" else -1.0
-        pieces = list(self._pieces_in(t_from, t_to))
+        pieces = list(self._pieces_in(t_from, t_to, cut=True))
         keys = []
         for p in pieces:
             row = self._row(signal, p)

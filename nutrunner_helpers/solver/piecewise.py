@@ -556,11 +556,13 @@ def fine_step(M, stiff: float = 1e5) -> float:
     return (math.pi / 4.0) / float(np.abs(ev.imag).max()) if ev.size else math.inf
 
 
-def refine(M, times, Z, h_max):
+def refine(M, times, Z, h_max, switch: bool = True):
     """The piece's samples plus sub-samples: the first steps after the piece's
     start at ``_SUB`` sub-steps each (fast modes are excited by the switch), the
     others at no more than ``h_max``.  Exact, by powers of ``expm``; the steps
     of equal length share one set of powers, applied to all of them at once.
+    ``switch=False``: the samples start inside a piece, far from its switch (its fast modes
+    have died out), and every step takes ``h_max``.
 
     Parameters
     ----------
@@ -572,6 +574,8 @@ def refine(M, times, Z, h_max):
         The samples, one column per instant.
     h_max : float
         Largest sub-step [s] (:func:`fine_step`).
+    switch : bool, optional
+        The first sample is the piece's start, right after a switch (default True).
 
     Returns
     -------
@@ -583,7 +587,7 @@ def refine(M, times, Z, h_max):
     K = dts.size
     if K == 0:
         return times, Z
-    if K == 1 and dts[0] > 0:                 # one step (a sampled controller's period): one product
+    if K == 1 and dts[0] > 0 and switch:      # one step (a sampled controller's period): one product
         offsets, order, Q = _one_step_refinement(M, float(dts[0]))
         inner = np.matmul(Q, Z[:, 0]).T
         t_all = np.concatenate([times, times[0] + offsets])
@@ -591,10 +595,10 @@ def refine(M, times, Z, h_max):
             Z_all = np.concatenate([Z, inner], axis=1)
         return t_all[order], Z_all[:, order]
     with np.errstate(divide="ignore", invalid="ignore"):
-        m = np.where(np.arange(K) < _FAST_STEPS, _SUB,
+        m = np.where(np.arange(K) < (_FAST_STEPS if switch else 0), _SUB,
                      np.maximum(1, np.ceil(dts / h_max - 1e-9) if math.isfinite(h_max) else 1)).astype(int)
     t_parts, z_parts = [times], [Z]
-    if dts[0] > 0:
+    if dts[0] > 0 and switch:
         taus, Zl = log_points(M, Z[:, 0], float(dts[0]), levels=log_levels(M, float(dts[0])))
         t_parts.append(times[0] + taus[:-1])
         z_parts.append(Zl[:, :-1])
