@@ -463,6 +463,16 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
                     a, ga = 0.0, G[0]
                 if ga > floor:
                     return k, a
+            if k > _FAST_STEPS and G[k - 1] < -floor and G[k] > floor and D[k - 1] > 0 and D[k] > 0:
+                # Far from the switch a step of the search holds one extremum at most (it is no
+                # longer than the mode's fine step); rising at both ends, the function is monotone
+                # on it and crosses once.  Newton from the cubic Hermite start on the exact values
+                # and slopes at the ends: a few expm, where the sub-step scan takes two rounds.
+                g0, g1, d0, d1 = float(G[k - 1]), float(G[k]), float(D[k - 1]), float(D[k])
+                try:
+                    return k, rtsafe(g, 0.0, dt, g0, g1, x0=_hermite_root(g0, g1, d0, d1, dt))
+                except ValueError:
+                    pass
             return k, _crossing(M, row, sg, fl(a), a, dt, floor=floor, flow=fl, zb=Z[:, k])
         # A possible dip and return inside this step: look closer, at 8 sub-steps.
         sub = dt / 8.0
