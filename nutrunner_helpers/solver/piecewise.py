@@ -614,9 +614,13 @@ def refine(M, times, Z, h_max, switch: bool = True):
         z_parts.append(Zl[:, :-1])
     keys = np.round(dts / max(float(np.max(dts)), 1e-300), 9)
     todo = np.flatnonzero(m > 1)
-    for key_m in sorted({(float(keys[k]), int(m[k])) for k in todo}):
-        idx = todo[(keys[todo] == key_m[0]) & (m[todo] == key_m[1])]
-        mm = key_m[1]
+    kt, mt = keys[todo], m[todo]
+    o = np.lexsort((mt, kt))                              # the (step, sub-steps) classes, sorted
+    kt, mt = kt[o], mt[o]
+    first = np.ones(kt.size, bool)
+    first[1:] = (kt[1:] != kt[:-1]) | (mt[1:] != mt[:-1])
+    for key, mm in zip(kt[first].tolist(), mt[first].tolist()):
+        idx = todo[(keys[todo] == key) & (m[todo] == mm)]
         sub = float(dts[idx[0]]) / mm
         P = _sub_powers(M, sub, mm)                        # (mm-1, N, N)
         Zs = np.einsum("jab,bk->jak", P, Z[:, idx])        # (mm-1, N, len(idx))
