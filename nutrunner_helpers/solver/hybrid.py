@@ -91,7 +91,7 @@ _SIDE_ORDERS = 4        # derivatives looked at before a function counts as stay
 #: an event the first chunk is ``FIRST_WINDOW`` steps (events come in bursts),
 #: and each chunk that finds nothing doubles it, up to ``WINDOW``.
 WINDOW = 1024
-FIRST_WINDOW = 16
+FIRST_WINDOW = 32
 
 
 def _guard_texts() -> dict:
