@@ -334,6 +334,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
     the points for the caller).  ``zb``: the state at ``b``, if known."""
     Mr = row @ M
     ra = np.abs(row)
+    start = None                # a Newton start inside a sub-step on which g rises at both ends
     for _ in range(levels):
         sub = (b - a) / n_sub
         Zs = powers(propagator(M, sub), za, n_sub)
@@ -343,6 +344,12 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
             return b
         i = int(hit[0]) + 1
         a, b, za, zb, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Zs[:, i], Gs[i]
+        ga, da, db = float(Gs[i - 1]), sg * float(Mr @ za), sg * float(Mr @ zb)
+        if ga < -floor and gb > floor and da > 0 and db > 0:
+            # monotone on this sub-step (a 16th of the bracket, the first to cross): it crosses
+            # once, and Newton from the cubic Hermite start needs no further round
+            start = a + _hermite_root(ga, float(gb), da, db, sub)
+            break
     fl = Flow(M, a, za) if flow is None else flow.add(a, za)
     if zb is not None:
         fl.add(b, zb)
@@ -352,7 +359,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
         return sg * float(row @ z), sg * float(Mr @ z), _noise(ra, z)
 
     try:
-        return rtsafe(g, a, b, sg * float(row @ za), gb)
+        return rtsafe(g, a, b, sg * float(row @ za), gb, x0=start)
     except ValueError:          # round-off at a grazing crossing: take the sample
         return b
 
