@@ -854,16 +854,20 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
         return tgrid, Z
     P = _pw._sub_powers(M, sub, m)                                  # (m-1, N, N): j = 1 .. m-1
     N, K = Z.shape
-    pos = np.arange(K) + np.concatenate([[0], np.cumsum(count)])    # where each sample goes
-    tf = np.empty(K + int(count.sum()))
+    # every step's m-1 sub-states in one product, laid out sample, sub-states, sample, ...; the
+    # shorter steps (the chunk's first and last) then keep as many as fit inside them
+    Zs = (P.reshape((m - 1) * N, N) @ Z[:, :-1]).reshape(m - 1, N, K - 1)
+    blocks = np.empty((N, K - 1, m))
+    blocks[:, :, 0] = Z[:, :-1]
+    blocks[:, :, 1:] = Zs.transpose(1, 2, 0)
+    tb = np.empty((K - 1, m))
+    tb[:, 0] = tgrid[:-1]
+    tb[:, 1:] = tgrid[:-1, None] + sub * np.arange(1, m)[None, :]
+    keep = np.arange(m)[None, :] <= count[:, None]                 # the sample and its count sub-states
+    tf = np.append(tb[keep], tgrid[-1])
     Zf = np.empty((N, tf.size))
-    tf[pos], Zf[:, pos] = tgrid, Z
-    for c in np.unique(count[count > 0]):
-        idx = np.flatnonzero(count == c)
-        Zs = (P[:c].reshape(c * N, N) @ Z[:, idx]).reshape(c, N, idx.size)      # (c, N, steps)
-        at = pos[idx][None, :] + np.arange(1, c + 1)[:, None]                   # (c, steps)
-        Zf[:, at.ravel()] = Zs.transpose(1, 0, 2).reshape(N, -1)
-        tf[at.ravel()] = (tgrid[idx][None, :] + sub * np.arange(1, c + 1)[:, None]).ravel()
+    Zf[:, :-1] = blocks[:, keep]
+    Zf[:, -1] = Z[:, -1]
     Zf[-2] = tf                              # t' = 1: the time coordinate is known exactly
     return tf, Zf
 
