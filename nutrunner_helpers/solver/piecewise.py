@@ -464,7 +464,9 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
             a, ga = 0.0, G[k - 1]
             if k == 1 and on_surface:      # first inward, then out through the surface
                 try:
-                    a = rtsafe(dg, 0.0, dt, D[0], D[k])
+                    d0, d1 = float(D[0]), float(D[k])
+                    s0, s1 = sg * float(Mr2 @ Z[:, 0]), sg * float(Mr2 @ Z[:, k])
+                    a = rtsafe(dg, 0.0, dt, d0, d1, x0=_hermite_root(d0, d1, s0, s1, dt) if d0 < 0 < d1 else None)
                     ga = g(a)[0]
                 except ValueError:
                     a, ga = 0.0, G[0]
@@ -494,8 +496,10 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
                 return k, 0.0
             base = (i - 1) * sub
             gi = lambda s, base=base: g(base + s)
+            g0, g1, d0, d1 = float(Gs[i - 1]), float(Gs[i]), float(Ds[i - 1]), float(Ds[i])
             try:
-                return k, base + rtsafe(gi, 0.0, sub, Gs[i - 1], Gs[i])
+                return k, base + rtsafe(gi, 0.0, sub, g0, g1, x0=_hermite_root(g0, g1, d0, d1, sub)
+                                        if g0 < 0 < g1 else None)
             except ValueError:
                 return k, base + sub
         reach = np.minimum(Gs[:-1] + Ds[:-1] * sub, Gs[1:] - Ds[1:] * sub)
