@@ -1345,11 +1345,18 @@ class SimResult:
         :func:`piecewise.extrema` prunes its steps), taken twice, plus 1e-9 of the signal's size:
         the exact extremum of a piece lies within.
         The pieces of one matrix and one row are bounded together, in a few array operations.
+        The bounds are kept per pieces and rows: a signal's maximum, minimum and crossings of
+        several levels share them.
         """
+        keys = tuple(row.tobytes() for row in rows)
+        known = self.__dict__.setdefault("_bounds_cache", {})
+        hit = known.get((tuple(map(id, pieces)), keys))
+        if hit is not None and all(a is b for a, b in zip(hit[0], pieces)):
+            return hit[1], hit[2]
         hi, lo = np.empty(len(pieces)), np.empty(len(pieces))
         groups: dict = {}
-        for i, (p, row) in enumerate(zip(pieces, rows)):
-            groups.setdefault((id(p.M), row.tobytes()), []).append(i)
+        for i, (p, key) in enumerate(zip(pieces, keys)):
+            groups.setdefault((id(p.M), key), []).append(i)
         stacked = self.__dict__.setdefault("_stacked_cache", {})
         for idx in groups.values():
             M, row = pieces[idx[0]].M, rows[idx[0]]
@@ -1374,6 +1381,11 @@ class SimResult:
             g_hi, g_lo = np.maximum.reduceat(G, starts), np.minimum.reduceat(G, starts)
             pad = 2.0 * np.maximum.reduceat(r, starts) + 1e-9 * np.maximum(np.abs(g_hi), np.abs(g_lo)) + 1e-300
             hi[idx], lo[idx] = g_hi + pad, g_lo - pad
+        if len(known) > 64:
+            known.clear()
+        hi.setflags(write=False)
+        lo.setflags(write=False)
+        known[(tuple(map(id, pieces)), keys)] = (list(pieces), hi, lo)
         return hi, lo
 
     def extremum(self, signal, kind: str = "max", t_from: float = -np.inf, t_to: float = np.inf):
