@@ -345,9 +345,10 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
         i = int(hit[0]) + 1
         a, b, za, zb, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Zs[:, i], Gs[i]
         ga, da, db = float(Gs[i - 1]), sg * float(Mr @ za), sg * float(Mr @ zb)
-        if ga < -floor and gb > floor and da > 0 and db > 0:
-            # monotone on this sub-step (a 16th of the bracket, the first to cross): it crosses
-            # once, and Newton from the cubic Hermite start needs no further round
+        if ga < -floor and gb > floor and da > -_noise(np.abs(Mr), za) and db > 0:
+            # monotone on this sub-step (a 16th of the bracket, the first to cross; it may start
+            # at a turn, with a slope of round-off): it crosses once, and Newton from the cubic
+            # Hermite start needs no further round
             start = a + _hermite_root(ga, float(gb), da, db, sub)
             break
     fl = Flow(M, a, za) if flow is None else flow.add(a, za)
