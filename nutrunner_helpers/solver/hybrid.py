@@ -729,12 +729,13 @@ def _candidates(M, Z, evs, on, floors, early) -> np.ndarray:
     D = RM @ Z
     need = (~on & (G[:, 0] > 0)) | (G[:, 1:] > floors[:, 1:]).any(axis=1)
     if Z.shape[1] > 1:          # a one-step chunk too (a sampled drive's period): its step is a first one
-        dts = np.diff(Z[-2])
         toward = D > 0
-        turn = toward[:, :-1] & ~toward[:, 1:]
-        reach = np.minimum(G[:, :-1] + D[:, :-1] * dts, G[:, 1:] - D[:, 1:] * dts)
-        first_two = np.arange(turn.shape[1]) < 2
-        need |= (turn & (first_two | (reach > np.maximum(floors[:, :-1], floors[:, 1:])))).any(axis=1)
+        e, j = np.nonzero(toward[:, :-1] & ~toward[:, 1:])    # the turns toward the surface, few
+        if e.size:
+            dts = Z[-2, j + 1] - Z[-2, j]
+            reach = np.minimum(G[e, j] + D[e, j] * dts, G[e, j + 1] - D[e, j + 1] * dts)
+            hit = (j < 2) | (reach > np.maximum(floors[e, j], floors[e, j + 1]))
+            need[e[hit]] = True
     else:
         need |= True
     if early is not None and early[0].size:
@@ -774,8 +775,10 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
     if not evs:
         return clock
     on = np.array([entered and e.name in floors for e in evs])
-    fl = np.array([np.maximum(floors[e.name], _floor(e.row, Z)) if e.name in floors else np.zeros(Z.shape[1])
-                   for e in evs])                          # (events, samples): each sample's round-off
+    fl = np.zeros((len(evs), Z.shape[1]))                  # (events, samples): each sample's round-off
+    for i, e in enumerate(evs):
+        if e.name in floors:
+            fl[i] = np.maximum(floors[e.name], _floor(e.row, Z))
     need = _candidates(M, Z, evs, on, fl, early)
     keep = [i for i in range(len(evs)) if need[i]]
     if not keep:
