@@ -328,16 +328,16 @@ def sides(M, R, z, orders: int = _SIDE_ORDERS):
         Highest order of the Taylor series looked at (default 4).
     """
     aM, tau = _scales(M)
-    r, a, az = R, np.abs(R), np.abs(z)
-    terms = np.empty((orders + 1, R.shape[0]))
-    scale = np.zeros(R.shape[0])
-    w = 1.0
-    for k in range(orders + 1):
-        if k:
-            r, a = r @ M, a @ aM
-            w *= tau / k
-        terms[k] = w * (r @ z)
-        scale = np.maximum(scale, w * (a @ az))
+    K, N = R.shape
+    rows, arows = np.empty((orders + 1, K, N)), np.empty((orders + 1, K, N))
+    rows[0], arows[0] = R, np.abs(R)
+    ws = [1.0]
+    for k in range(1, orders + 1):
+        rows[k], arows[k] = rows[k - 1] @ M, arows[k - 1] @ aM
+        ws.append(ws[-1] * (tau / k))
+    w = np.array(ws)[:, None]
+    terms = w * (rows @ z)                                # (orders + 1, K): the Taylor terms
+    scale = (w * (arows @ np.abs(z))).max(axis=0)         # the magnitudes they are summed from
     floor = _SIDE_TOL * scale
     sig = np.abs(terms) > floor                       # the significant terms of each function
     first = np.argmax(sig, axis=0)
