@@ -1533,6 +1533,8 @@ class SimResult:
         for p in self.pieces:
             if p.t[0] <= t <= p.t[-1]:
                 k = max(0, int(np.searchsorted(p.t, t, side="right")) - 1)
-                z = expm(p.M * (t - p.t[k])) @ p.Z[:, k]
+                # on a sample (an event's instant, the run's end) the state is the sample itself:
+                # expm of the zero matrix is the identity exactly
+                z = p.Z[:, k] if t == p.t[k] else expm(p.M * (t - p.t[k])) @ p.Z[:, k]
                 return float(self._row(signal, p) @ z)
         raise ValueError(f"at: t = {t} s lies outside the run [{self.t[0]}, {self.t[-1]}] s")
