@@ -1295,6 +1295,8 @@ class SimResult:
         tightening's peak after its shut-off, inside a piece of 4623 steps).  A cut that falls
         within the first ``_FAST_STEPS + 1`` steps keeps the piece's start, and with it the
         refinement of its switch; the cut pieces are kept, so that their refinements are too."""
+        if p.t[0] >= t_from and p.t[-1] <= t_to:          # inside the span: nothing to cut
+            return p
         n = p.t.size
         k0 = max(0, int(np.searchsorted(p.t, t_from, side="right")) - 1)
         k1 = min(n - 1, int(np.searchsorted(p.t, t_to, side="left")))
