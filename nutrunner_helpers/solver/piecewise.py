@@ -854,14 +854,18 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
     DD = rMM @ Zf
     dts = np.diff(tf)
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
-    change = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _floors(rMa, Zf, d_scale))
     reach = _tangent_reach(G, D, dts)                 # no extremum inside a step goes further
-    change &= ((np.maximum(G[:-1], G[1:]) + reach >= G.max()) & (D[:-1] > 0)) | \
-              ((np.minimum(G[:-1], G[1:]) - reach <= G.min()) & (D[:-1] < 0))
+    change = (D[:-1] * D[1:] < 0) & (
+        ((np.maximum(G[:-1], G[1:]) + reach >= G.max()) & (D[:-1] > 0)) |
+        ((np.minimum(G[:-1], G[1:]) - reach <= G.min()) & (D[:-1] < 0)))
+    cand = np.flatnonzero(change)                     # few: a slope's round-off is tested on those alone
+    big = np.maximum(np.abs(D[cand]), np.abs(D[cand + 1]))
+    noise = _ULPS * _EPS * np.maximum(rMa @ np.abs(Zf[:, cand]), rMa @ np.abs(Zf[:, cand + 1]))
+    cand = cand[big > np.maximum(_NOISE * d_scale, noise)]
     margin = 1e-3 * (float(G.max() - G.min()) + 1e-300)
     best = {"max": (float(tf[np.argmax(G)]), float(G.max())), "min": (float(tf[np.argmin(G)]), float(G.min()))}
     est = {}
-    for j in np.flatnonzero(change):
+    for j in cand:
         s_h = _hermite_root(float(D[j]), float(D[j + 1]), float(DD[j]), float(DD[j + 1]), float(dts[j]))
         est[j] = (s_h, _hermite_value(float(G[j]), float(G[j + 1]), float(D[j]), float(D[j + 1]), float(dts[j]), s_h))
     if est:
