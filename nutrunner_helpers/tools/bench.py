@@ -211,6 +211,61 @@ def run(repeat: int = 15, short_horizon: float = 0.02) -> dict:
             "ratios": ratios}
 
 
+def equal_accuracy(repeat: int = 5, rtols=(1e-8, 1e-9, 1e-10, 1e-11, 1e-12)) -> dict:
+    """The exact clamping run against LSODA tightened until it is as accurate, not at one tolerance.
+
+    The errors are taken against Radau at rtol 1e-12 (:func:`run`'s reference, rtol 1e-10, is itself
+    good to about 1e-10 only, no finer than what is compared here), in two measures: the largest
+    error of the output-speed trace over the run as a share of its peak (on the common output
+    grid), and the relative error of the stop time.  The exact run's errors set the levels;
+    LSODA's tolerance goes down a decade at a time (``atol`` is ``rtol / 100``) until both of its
+    errors are no larger, and the tolerance at which each is reached is reported.
+
+    Parameters
+    ----------
+    repeat : int, optional
+        Runs per timing; the median is taken (default 5).
+    rtols : sequence of float, optional
+        LSODA's relative tolerances tried, loosest first [-] (default 1e-8 to 1e-12).
+
+    Returns
+    -------
+    dict
+        ``reference_ms``; ``exact`` (``median_ms``, ``speed_error``, ``stop_time_error``);
+        ``lsoda`` (one dict a tolerance: ``rtol`` and the same keys); ``matched`` (per measure,
+        ``rtol`` and ``lsoda_over_exact`` at the loosest tolerance that reaches the exact run's
+        error, or ``None`` if none does).
+    """
+    from ..loading.parameters import load_parameters
+    from ..studies import tasks as T
+
+    params = load_parameters()
+    ctrl = T.clamping_controller(params, "PI+prefilter")
+    target = params.tasks["stress_friction"]["target_torque_final"]
+    clamp = lambda **kw: T.clamping_run(params, ctrl, target, mu=params.screw.mu, **kw)
+    t0 = time.perf_counter()
+    ref, _ = clamp(method="Radau", rtol=1e-12, atol=1e-14)
+    t_ref = time.perf_counter() - t0
+
+    def errors(res):
+        w = np.interp(ref.t, res.t, res["speed_out"])
+        return {"speed_error": float(np.max(np.abs(w - ref["speed_out"])) / np.max(ref["speed_out"])),
+                "stop_time_error": abs(res.stop_time - ref.stop_time) / ref.stop_time}
+
+    t_ex, (res, _) = _median_time(lambda: clamp(), max(repeat, 15))
+    exact = {"median_ms": 1e3 * t_ex, **errors(res)}
+    rows, matched = [], {"speed_error": None, "stop_time_error": None}
+    for rtol in rtols:
+        t_ls, (rls, _) = _median_time(lambda: clamp(method="LSODA", rtol=rtol, atol=rtol * 1e-2), repeat)
+        rows.append({"rtol": rtol, "median_ms": 1e3 * t_ls, **errors(rls)})
+        for key in matched:
+            if matched[key] is None and rows[-1][key] <= exact[key]:
+                matched[key] = {"rtol": rtol, "lsoda_over_exact": rows[-1]["median_ms"] / exact["median_ms"]}
+        if all(matched.values()):
+            break
+    return {"reference_ms": 1e3 * t_ref, "exact": exact, "lsoda": rows, "matched": matched}
+
+
 def tightening_cases(repeat: int = 15) -> dict:
     """One full tightening (rundown, snug, final step, shut-off, brake) with the cascade,
     exact against Radau at rtol 1e-10, on each joint; medians of this run.
@@ -312,6 +367,7 @@ def main(argv=None) -> int:
     if args.repeat < 1:
         ap.error(f"--repeat must be at least 1 (a median needs one run), got {args.repeat}")
     out = run(args.repeat)
+    out["equal_accuracy"] = equal_accuracy(max(1, min(args.repeat, 5)))
     out["tightening"] = tightening_cases(args.repeat)
     out["capability"] = capability_timing()
     out["digital"] = digital_cases(max(1, min(args.repeat, 5)))
@@ -328,6 +384,17 @@ def main(argv=None) -> int:
     so = out["simulation_only"]
     print(f"simulation alone (no read-outs): exact {so['exact_ms']:.2f} ms, LSODA rtol 1e-8 {so['lsoda_rtol_1e-8_ms']:.2f} ms "
           f"({so['lsoda_over_exact']:.1f} x)")
+    ea = out["equal_accuracy"]
+    print(f"at equal accuracy, errors against Radau rtol 1e-12 ({ea['reference_ms']:.0f} ms): exact run "
+          f"{ea['exact']['median_ms']:.2f} ms, speed trace {ea['exact']['speed_error']:.1e}, stop time "
+          f"{ea['exact']['stop_time_error']:.1e}")
+    for r in ea["lsoda"]:
+        print(f"  LSODA rtol {r['rtol']:g}: {r['median_ms']:.2f} ms, speed trace {r['speed_error']:.1e}, "
+              f"stop time {r['stop_time_error']:.1e}")
+    for key, what in (("speed_error", "speed trace"), ("stop_time_error", "stop time")):
+        m = ea["matched"][key]
+        print(f"  as accurate in the {what}: " + (f"LSODA at rtol {m['rtol']:g}, x{m['lsoda_over_exact']:.1f} the exact run"
+                                                  if m else "no tolerance tried"))
     print(f"slider update, simulation + full redraw (median): {out['slider_update_ms']:.1f} ms "
           f"(simulation alone {out['slider_simulation_ms']:.1f} ms)")
     print(f"notebook 14 slider update, simulation + full redraw (median): {out['slider14_update_ms']:.1f} ms "
