@@ -200,7 +200,10 @@ def _log_propagators(M, dt: float, levels: int, anchor: int):
     P = np.empty((levels + 1,) + M.shape)
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(levels + 1):
-            P[i] = expm(M * taus[i]) if i % anchor == 0 else P[i - 1] @ P[i - 1]
+            if i % anchor == 0:
+                P[i] = expm(M * taus[i])
+            else:
+                np.matmul(P[i - 1], P[i - 1], out=P[i])
     _remember(key, M, (taus, P), _REFINEMENTS)
     return taus, P
 
@@ -709,10 +712,10 @@ def _sub_powers(M, sub: float, mm: int):
     if hit is not None and hit[0] is M:
         return hit[1]
     Phi = propagator(M, sub)
-    P = [Phi]
-    for _ in range(mm - 2):
-        P.append(Phi @ P[-1])
-    P = np.stack(P)
+    P = np.empty((max(mm - 1, 1),) + M.shape)      # (as before: Phi alone for mm < 2)
+    P[0] = Phi
+    for j in range(1, mm - 1):
+        np.matmul(Phi, P[j - 1], out=P[j])
     _remember(key, M, P, _REFINEMENTS)
     return P
 
