@@ -855,7 +855,10 @@ def tighten(params: Parameters, program: Program | str | None = None, joint: Joi
     if ctx.t_shutoff is None and not nok:
         nok.append("no shut-off")
     t_off = ctx.t_shutoff
-    t_from = t_off if t_off is not None else (ctx.t_brake if ctx.t_brake is not None else 0.0)
+    # after a shut-off the joint's torque overshoots, and its peak comes after it; a run that never
+    # shut off (a step that timed out, a stalled drive) may have given the bolt its most before the
+    # brake: then the whole run
+    t_from = t_off if t_off is not None else 0.0
     # the joint's torque peaks before the nut sticks for good: while it sticks, the transmission
     # torque it holds stays inside the friction capacity, the joint torque where it stopped
     t_to = np.inf
