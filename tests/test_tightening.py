@@ -300,3 +300,18 @@ def test_a_long_quiet_step_costs_nothing(params):
     assert long_brake.final_torque == pytest.approx(normal.final_torque, rel=1e-9)
     assert long_brake.peak_torque == pytest.approx(normal.peak_torque, rel=1e-9)
     assert len(long_brake.sim.t) < 20 * len(normal.sim.t)
+
+
+def test_a_run_that_never_shuts_off_reports_the_largest_torque_the_bolt_got(params):
+    """A drive that stalls short of its target never shuts off; the joint's torque peaks while it
+    pushes and falls under the brake.  The peak is the run's largest joint torque (against 20 001
+    instants of ``SimResult.at``), not the brake's."""
+    prog = load_program(None, params=params).with_final(max_time=2.0, target_torque=60.0)
+    r = tightening.tighten(params, prog, joint="hard")
+    assert r.verdict == "NOK" and r.shutoff_time is None and any("not done within" in x for x in r.nok)
+    sim = r.sim
+    dense = max(sim.at("torque_joint", float(t)) for t in np.linspace(0.0, float(sim.t[-1]), 20001))
+    assert dense <= r.peak_torque * (1 + 1e-12) and r.peak_torque == pytest.approx(dense, rel=1e-4)
+    t_brake = next(t for t, name, mode in sim.events if getattr(mode, "phase", None) == "brake")
+    under_brake = sim.extremum("torque_joint", "max", t_from=t_brake)[1]
+    assert under_brake < 0.95 * r.peak_torque, (under_brake, r.peak_torque)
