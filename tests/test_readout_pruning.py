@@ -102,7 +102,7 @@ def test_an_extremum_in_a_span_reads_only_the_steps_of_the_long_piece_in_it(para
         t_c, y_c = fresh.extremum(name, kind, t_from=t_from)
         cut = [c for _, c in fresh._cuts.values() if c.t.size < long.t.size and c.M is long.M]
         assert cut and cut[0].t.size <= 43, f"{name}: the long piece was not cut ({[c.t.size for c in cut]})"
-        assert t_c >= t_from - (long.t[1] - long.t[0]), f"{name} {kind}: at {t_c} s, before the span's first step"
+        assert t_c >= t_from, f"{name} {kind}: at {t_c} s, before the span"
         ts = np.linspace(t_from, float(res.t[-1]), 4000)
         dense = np.array([res.at(name, float(t)) for t in ts])
         sampled = dense.max() if kind == "max" else dense.min()
@@ -114,3 +114,24 @@ def test_an_extremum_in_a_span_reads_only_the_steps_of_the_long_piece_in_it(para
         if whole[0] >= t_from:              # the whole pieces' extremum lies in the span: the same
             assert abs(whole[1] - y_c) <= 1e-12 * scale and abs(whole[0] - t_c) <= 1e-9, \
                 f"{name} {kind}: cut {(t_c, y_c)}, whole pieces {whole}"
+
+
+def test_an_extremum_over_a_span_inside_a_piece_is_the_closed_form_at_its_ends_on_any_grid(params):
+    """Over a span inside one piece where the measured torque rises (the last steps before the
+    shut-off), its minimum is the torque at the span's start and its maximum the torque at its
+    end, from the closed form, and both are the same on a 1 ms output grid as on the default
+    0.2 ms: the span is cut where it starts and ends, not at the grid steps around it."""
+    got = {}
+    for dt in (None, 1e-3):
+        r = tighten(params, joint="soft") if dt is None else tighten(params, joint="soft", dt=dt)
+        sim = r.sim
+        t_off = r.shutoff_time
+        a, b = t_off - 7.3e-3, t_off - 1.9e-3                 # inside the final step's long piece
+        assert any(p.t[0] < a and b < p.t[-1] for p in sim.pieces), "the span is not inside one piece"
+        lo, hi = sim.extremum("torque_measured", "min", a, b), sim.extremum("torque_measured", "max", a, b)
+        ya, yb = sim.at("torque_measured", a), sim.at("torque_measured", b)
+        assert ya < yb, "the measured torque does not rise over the span"
+        assert lo == (pytest.approx(a, abs=1e-15), pytest.approx(ya, rel=1e-12)), (dt, lo, (a, ya))
+        assert hi == (pytest.approx(b, abs=1e-15), pytest.approx(yb, rel=1e-12)), (dt, hi, (b, yb))
+        got[dt] = (lo[1], hi[1])
+    assert got[1e-3] == pytest.approx(got[None], rel=1e-7), got

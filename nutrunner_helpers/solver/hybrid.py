@@ -1290,30 +1290,43 @@ class SimResult:
             yield self._cut(p, t_from, t_to) if cut else p
 
     def _cut(self, p: Piece, t_from: float, t_to: float) -> Piece:
-        """The piece ``p`` cut to the grid steps that overlap ``[t_from, t_to]``, so that a read-out
-        over the last moments of a run does not refine the whole long piece they end (a
-        tightening's peak after its shut-off, inside a piece of 4623 steps).  A cut that falls
-        within the first ``_FAST_STEPS + 1`` steps keeps the piece's start, and with it the
-        refinement of its switch; the cut pieces are kept, so that their refinements are too."""
-        if p.t[0] >= t_from and p.t[-1] <= t_to:          # inside the span: nothing to cut
+        """The piece ``p`` cut to exactly ``[t_from, t_to]``: its samples inside, and at each end
+        that falls inside the piece the state there from the closed form (one ``expm`` from the
+        sample before).  A read-out over the last moments of a run then neither refines the whole
+        long piece they end (a tightening's reported torque, inside a piece of 4623 steps) nor
+        looks before the span, and it does not depend on the output grid.  A cut that starts
+        within the first ``_FAST_STEPS + 1`` steps of the piece, where the switch's fast modes
+        may still ring, is refined as if it started on a switch; the cut pieces are kept, so that
+        their refinements are too."""
+        t = p.t
+        if t[0] >= t_from and t[-1] <= t_to:              # inside the span: nothing to cut
             return p
-        n = p.t.size
-        k0 = max(0, int(np.searchsorted(p.t, t_from, side="right")) - 1)
-        k1 = min(n - 1, int(np.searchsorted(p.t, t_to, side="left")))
-        if k0 <= _pw._FAST_STEPS + 1:
-            k0 = 0
-        k0 = min(k0, max(0, k1 - 1))
-        if k0 == 0 and k1 == n - 1:
-            return p
+        a, b = max(float(t_from), float(t[0])), min(float(t_to), float(t[-1]))
         cuts = self.__dict__.setdefault("_cuts", {})
-        key = (id(p), k0, k1)
+        key = (id(p), a, b)
         hit = cuts.get(key)
-        if hit is None or hit[0] is not p:
-            cut = Piece(p.M, p.t[k0:k1 + 1], p.Z[:, k0:k1 + 1], p.mode, p.rest)
-            hit = cuts[key] = (p, cut)
-            if k0 > 0:                  # it starts inside the piece, far from the switch
-                self.__dict__.setdefault("_inside", {})[id(cut)] = cut
-        return hit[1]
+        if hit is not None and hit[0] is p:
+            return hit[1]
+        k0 = int(np.searchsorted(t, a, side="right")) - 1     # the last sample at or before a
+        k1 = int(np.searchsorted(t, b, side="left"))          # the first sample at or after b
+        inner = np.arange(k0 + 1, k1)
+
+        def state(x, k):                                       # z(x) from the sample k at or before x
+            z = p.Z[:, k] if x == t[k] else expm(p.M * (x - t[k])) @ p.Z[:, k]
+            z = z.copy()
+            z[-2] = x
+            return z
+
+        if a == b:
+            times, Z = np.array([a]), state(a, k0)[:, None]
+        else:
+            times = np.concatenate([[a], t[inner], [b]])
+            Z = np.column_stack([state(a, k0), p.Z[:, inner], state(b, k1 - 1 if t[k1] != b else k1)])
+        cut = Piece(p.M, times, Z, p.mode, p.rest)
+        cuts[key] = (p, cut)
+        if k0 > _pw._FAST_STEPS + 1:    # it starts inside the piece, far from the switch
+            self.__dict__.setdefault("_inside", {})[id(cut)] = cut
+        return cut
 
     def _refined(self, piece: Piece):
         """The piece's samples refined for exact read-outs, computed once per piece."""
@@ -1398,9 +1411,9 @@ class SimResult:
 
         ``signal`` is a signal name or a function of the rows dict (a linear
         combination, e.g. ``lambda r: r["angle_motor"] - r["speed_motor"]``).
-        ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to the
-        grid steps that overlap ``[t_from, t_to]``: the extremum may lie up to one output step
-        before ``t_from`` or after ``t_to``.
+        ``kind`` is ``"max"`` or ``"min"``.  The search is restricted to
+        ``[t_from, t_to]`` exactly: a piece that overlaps an end of the span is cut there, from
+        its closed form.
 
         Parameters
         ----------
