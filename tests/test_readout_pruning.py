@@ -135,3 +135,17 @@ def test_an_extremum_over_a_span_inside_a_piece_is_the_closed_form_at_its_ends_o
         assert hi == (pytest.approx(b, abs=1e-15), pytest.approx(yb, rel=1e-12)), (dt, hi, (b, yb))
         got[dt] = (lo[1], hi[1])
     assert got[1e-3] == pytest.approx(got[None], rel=1e-7), got
+
+
+def test_an_extremum_over_an_empty_span_is_an_error_and_over_an_instant_the_value_there(runs):
+    """A span whose start is after its end (or NaN) is refused in one line; a span of one
+    instant inside a piece gives the signal's value there (``SimResult.at``)."""
+    res, names, _ = runs["tightening"]
+    t_mid = float(res.t[len(res.t) // 3])
+    for a, b in ((t_mid, t_mid / 2), (float("nan"), t_mid)):
+        with pytest.raises(ValueError, match="span .* is empty"):
+            res.extremum("current", "max", t_from=a, t_to=b)
+    t_in = t_mid + 0.37 * float(res.t[1] - res.t[0])
+    for kind in ("max", "min"):
+        t_c, y_c = res.extremum("current", kind, t_from=t_in, t_to=t_in)
+        assert t_c == t_in and y_c == pytest.approx(res.at("current", t_in), rel=1e-12, abs=1e-12)

@@ -1434,6 +1434,8 @@ class SimResult:
         """
         if kind not in ("max", "min"):
             raise ValueError(f"extremum: kind must be 'max' or 'min', got {kind!r}")
+        if not t_from <= t_to:          # NaN fails it too
+            raise ValueError(f"extremum: the span [{t_from}, {t_to}] s is empty (t_from must not exceed t_to)")
         if not self.pieces:
             y = signal(self.signals_) if callable(signal) else self.signals_[signal]
             mask = (self.t >= t_from) & (self.t <= t_to)
