@@ -337,7 +337,6 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
     the points for the caller).  ``zb``: the state at ``b``, if known."""
     Mr = row @ M
     ra = np.abs(row)
-    start = None                # a Newton start inside a sub-step on which g rises at both ends
     for _ in range(levels):
         sub = (b - a) / n_sub
         Zs = powers(propagator(M, sub), za, n_sub)
@@ -347,13 +346,10 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
             return b
         i = int(hit[0]) + 1
         a, b, za, zb, gb = a + (i - 1) * sub, a + i * sub, Zs[:, i - 1], Zs[:, i], Gs[i]
-        ga, da, db = float(Gs[i - 1]), sg * float(Mr @ za), sg * float(Mr @ zb)
-        if ga < -floor and gb > floor and da > -_noise(np.abs(Mr), za) and db > 0:
-            # monotone on this sub-step (a 16th of the bracket, the first to cross; it may start
-            # at a turn, with a slope of round-off): it crosses once, and Newton from the cubic
-            # Hermite start needs no further round
-            start = a + _hermite_root(ga, float(gb), da, db, sub)
-            break
+    # Newton inside the last bracket starts from the cubic Hermite root of its exact ends and slopes
+    # (the rounds' resolution decides which crossing is the first; the start only saves steps)
+    ga, da, db = sg * float(row @ za), sg * float(Mr @ za), sg * float(Mr @ zb)
+    start = a + _hermite_root(ga, float(gb), da, db, b - a) if ga < 0.0 < gb else None
     fl = Flow(M, a, za) if flow is None else flow.add(a, za)
     if zb is not None:
         fl.add(b, zb)
@@ -363,7 +359,7 @@ def _crossing(M, row, sg, za, a, b, levels=2, n_sub=16, gb=None, floor=0.0, flow
         return sg * float(row @ z), sg * float(Mr @ z), _noise(ra, z)
 
     try:
-        return rtsafe(g, a, b, sg * float(row @ za), gb, x0=start)
+        return rtsafe(g, a, b, ga, gb, x0=start)
     except ValueError:          # round-off at a grazing crossing: take the sample
         return b
 
@@ -476,16 +472,6 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
                     a, ga = 0.0, G[0]
                 if ga > floor:
                     return k, a
-            if k > _FAST_STEPS and G[k - 1] < -floor and G[k] > floor and D[k - 1] > 0 and D[k] > 0:
-                # Far from the switch a step of the search holds one extremum at most (it is no
-                # longer than the mode's fine step); rising at both ends, the function is monotone
-                # on it and crosses once.  Newton from the cubic Hermite start on the exact values
-                # and slopes at the ends: a few expm, where the sub-step scan takes two rounds.
-                g0, g1, d0, d1 = float(G[k - 1]), float(G[k]), float(D[k - 1]), float(D[k])
-                try:
-                    return k, rtsafe(g, 0.0, dt, g0, g1, x0=_hermite_root(g0, g1, d0, d1, dt))
-                except ValueError:
-                    pass
             return k, _crossing(M, row, sg, fl(a), a, dt, floor=floor, flow=fl, zb=Z[:, k])
         # A possible dip and return inside this step: look closer, at 8 sub-steps.
         sub = dt / 8.0
