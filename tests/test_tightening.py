@@ -315,3 +315,18 @@ def test_a_run_that_never_shuts_off_reports_the_largest_torque_the_bolt_got(para
     t_brake = next(t for t, name, mode in sim.events if getattr(mode, "phase", None) == "brake")
     under_brake = sim.extremum("torque_joint", "max", t_from=t_brake)[1]
     assert under_brake < 0.95 * r.peak_torque, (under_brake, r.peak_torque)
+
+
+def test_every_joint_reads_the_same_on_a_fine_and_a_coarse_output_grid(params):
+    """The output grid moves no result by more than 1.5e-8 (0.05 ms against 1 ms, all three joints).
+
+    The augmented state's constant coordinate is 1 exactly: the last row of ``expm(M h)`` is the
+    unit row only to 4e-13, and its powers let the "1" of the samples drift by 1.4e-8 over a
+    tightening, more on a finer grid.  Every constant term of an event function rode on it: the
+    shut-off fired where the measured torque was 25 - 3.5e-7 N m, and the soft joint's peak moved
+    by 4.3e-8 between these grids (2.1e-8 for m8).  The samples' "1" is now reset, as their time is."""
+    for joint in ("hard", "soft", "m8"):
+        fine = tightening.tighten(params, joint=joint, dt=5e-5)
+        coarse = tightening.tighten(params, joint=joint, dt=1e-3)
+        for key in ("peak_torque", "final_torque", "shutoff_torque", "final_angle"):
+            assert getattr(coarse, key) == pytest.approx(getattr(fine, key), rel=1.5e-8), (joint, key)

@@ -578,6 +578,7 @@ def _piece(M, z0, t0, t1, h, phis: dict):
         Z[:, 0] = z0
         Z[:, 1] = step(t1 - t0) @ z0
         Z[-2] = (t0, t1)
+        Z[-1] = 1.0
         return np.array([t0, t1]), Z
     inner = h * np.arange(k0, k1 + 1)
     times = np.concatenate([[t0], inner, [t1]])
@@ -585,7 +586,8 @@ def _piece(M, z0, t0, t1, h, phis: dict):
     Z_in = _pw.powers(Phi, z_first, inner.size - 1)
     z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
     Z = np.column_stack([z0, Z_in, z_last])
-    Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift)
+    Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift),
+    Z[-1] = 1.0              # and the constant is 1 (the last row of expm(M h) is e_N only to 4e-13)
     return times, Z
 
 
@@ -872,6 +874,7 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
     Zf[:, :-1] = blocks[:, keep]
     Zf[:, -1] = Z[:, -1]
     Zf[-2] = tf                              # t' = 1: the time coordinate is known exactly
+    Zf[-1] = 1.0                             # and the constant is 1
     return tf, Zf
 
 
@@ -1314,7 +1317,7 @@ class SimResult:
         def state(x, k):                                       # z(x) from the sample k at or before x
             z = p.Z[:, k] if x == t[k] else expm(p.M * (x - t[k])) @ p.Z[:, k]
             z = z.copy()
-            z[-2] = x
+            z[-2], z[-1] = x, 1.0
             return z
 
         if a == b:
