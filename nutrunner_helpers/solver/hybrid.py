@@ -561,6 +561,16 @@ def _settle(view, mode, t, z, events, t_end, came_from=None, switches=None):
 
 
 # -- the exact piece and its events ---------------------------------------------------------------
+def _clock(Z, times):
+    """Set the clock rows of the samples ``Z`` (N, K) at ``times`` (K,) [s] to their exact values:
+    ``t`` itself, and the constant 1.  Powers of a propagator would let both drift (the last rows
+    of ``expm(M h)`` are ``t' = 1`` and ``1' = 0`` only to 4e-13), and every constant term of an
+    event function rides on the 1."""
+    Z[-2] = times
+    Z[-1] = 1.0
+    return Z
+
+
 def _piece(M, z0, t0, t1, h, phis: dict):
     """:func:`piecewise.piece` with ``expm(M h)`` computed once per mode matrix."""
     key = id(M)
@@ -577,18 +587,14 @@ def _piece(M, z0, t0, t1, h, phis: dict):
         Z = np.empty((z0.shape[0], 2))
         Z[:, 0] = z0
         Z[:, 1] = step(t1 - t0) @ z0
-        Z[-2] = (t0, t1)
-        Z[-1] = 1.0
-        return np.array([t0, t1]), Z
+        times = np.array([t0, t1])
+        return times, _clock(Z, times)
     inner = h * np.arange(k0, k1 + 1)
     times = np.concatenate([[t0], inner, [t1]])
     z_first = step(inner[0] - t0) @ z0
     Z_in = _pw.powers(Phi, z_first, inner.size - 1)
     z_last = step(t1 - inner[-1]) @ Z_in[:, -1]
-    Z = np.column_stack([z0, Z_in, z_last])
-    Z[-2] = times            # t' = 1: the time coordinate is known exactly (powers would drift),
-    Z[-1] = 1.0              # and the constant is 1 (the last row of expm(M h) is e_N only to 4e-13)
-    return times, Z
+    return times, _clock(np.column_stack([z0, Z_in, z_last]), times)
 
 
 def _one_step(t0: float, evs, h: float, t_end: float) -> bool:
@@ -873,9 +879,7 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
     Zf = np.empty((N, tf.size))
     Zf[:, :-1] = blocks[:, keep]
     Zf[:, -1] = Z[:, -1]
-    Zf[-2] = tf                              # t' = 1: the time coordinate is known exactly
-    Zf[-1] = 1.0                             # and the constant is 1
-    return tf, Zf
+    return tf, _clock(Zf, tf)
 
 
 def _at_rest(M, z, zmax) -> bool:
@@ -1224,6 +1228,14 @@ def assemble(system, pieces):
     return np.concatenate(t_all), Z, _Signals(system, parts)
 
 
+def _state_at(p: Piece, t: float):
+    """The state of the piece ``p`` at ``t`` [s] (inside it), from the sample at or before ``t`` by
+    ``expm``; on a sample (an event's instant, the run's end) the sample itself, as ``expm`` of the
+    zero matrix is the identity exactly."""
+    k = max(0, int(np.searchsorted(p.t, t, side="right")) - 1)
+    return p.Z[:, k] if t == p.t[k] else expm(p.M * (t - p.t[k])) @ p.Z[:, k]
+
+
 @dataclass
 class SimResult:
     """A simulated time series with named signals, one type for every system.
@@ -1285,8 +1297,8 @@ class SimResult:
         return self._hmax
 
     def _pieces_in(self, t_from, t_to, cut: bool = False):
-        """The pieces that overlap ``[t_from, t_to]``; ``cut``: each cut to its grid steps that
-        overlap it (:meth:`_cut`)."""
+        """The pieces that overlap ``[t_from, t_to]``; ``cut``: each cut to the span exactly
+        (:meth:`_cut`)."""
         for p in self.pieces:
             if p.t[-1] < t_from or p.t[0] > t_to:
                 continue
@@ -1312,19 +1324,12 @@ class SimResult:
             return hit[1]
         k0 = int(np.searchsorted(t, a, side="right")) - 1     # the last sample at or before a
         k1 = int(np.searchsorted(t, b, side="left"))          # the first sample at or after b
-        inner = np.arange(k0 + 1, k1)
-
-        def state(x, k):                                       # z(x) from the sample k at or before x
-            z = p.Z[:, k] if x == t[k] else expm(p.M * (x - t[k])) @ p.Z[:, k]
-            z = z.copy()
-            z[-2], z[-1] = x, 1.0
-            return z
-
         if a == b:
-            times, Z = np.array([a]), state(a, k0)[:, None]
+            times, Z = np.array([a]), _state_at(p, a)[:, None].copy()
         else:
-            times = np.concatenate([[a], t[inner], [b]])
-            Z = np.column_stack([state(a, k0), p.Z[:, inner], state(b, k1 - 1 if t[k1] != b else k1)])
+            times = np.concatenate([[a], t[k0 + 1:k1], [b]])
+            Z = np.column_stack([_state_at(p, a), p.Z[:, k0 + 1:k1], _state_at(p, b)])
+        _clock(Z, times)
         cut = Piece(p.M, times, Z, p.mode, p.rest)
         cuts[key] = (p, cut)
         if k0 > _pw._FAST_STEPS + 1:    # it starts inside the piece, far from the switch
@@ -1552,9 +1557,5 @@ class SimResult:
             return float(np.interp(t, self.t, y))
         for p in self.pieces:
             if p.t[0] <= t <= p.t[-1]:
-                k = max(0, int(np.searchsorted(p.t, t, side="right")) - 1)
-                # on a sample (an event's instant, the run's end) the state is the sample itself:
-                # expm of the zero matrix is the identity exactly
-                z = p.Z[:, k] if t == p.t[k] else expm(p.M * (t - p.t[k])) @ p.Z[:, k]
-                return float(self._row(signal, p) @ z)
+                return float(self._row(signal, p) @ _state_at(p, t))
         raise ValueError(f"at: t = {t} s lies outside the run [{self.t[0]}, {self.t[-1]}] s")

@@ -786,12 +786,16 @@ def _critical_points(M, tf, Zf, row, select=None):
     return out
 
 
-def _floors(row_abs, Zf, d_scale: float):
+def _floors(row_abs, Zf, d_scale: float, steps=None):
     """Per step of a refined piece, the level below which a derivative ``row @ z`` is round-off:
     ``_NOISE`` of its largest magnitude on the piece, or :func:`_noise` at either end of the step
-    if that is higher (a derivative summed from terms far larger than itself)."""
-    A = _ULPS * _EPS * (row_abs @ np.abs(Zf))
-    return np.maximum(_NOISE * d_scale, np.maximum(A[:-1], A[1:]))
+    if that is higher (a derivative summed from terms far larger than itself).  ``steps``: the
+    indices of the steps wanted (default: every step)."""
+    if steps is None:
+        A = _ULPS * _EPS * (row_abs @ np.abs(Zf))
+        return np.maximum(_NOISE * d_scale, np.maximum(A[:-1], A[1:]))
+    ends = _ULPS * _EPS * np.maximum(row_abs @ np.abs(Zf[:, steps]), row_abs @ np.abs(Zf[:, steps + 1]))
+    return np.maximum(_NOISE * d_scale, ends)
 
 
 def _tangent_reach(G, D, dt):
@@ -848,9 +852,7 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
         ((np.maximum(G[:-1], G[1:]) + reach >= G.max()) & (D[:-1] > 0)) |
         ((np.minimum(G[:-1], G[1:]) - reach <= G.min()) & (D[:-1] < 0)))
     cand = np.flatnonzero(change)                     # few: a slope's round-off is tested on those alone
-    big = np.maximum(np.abs(D[cand]), np.abs(D[cand + 1]))
-    noise = _ULPS * _EPS * np.maximum(rMa @ np.abs(Zf[:, cand]), rMa @ np.abs(Zf[:, cand + 1]))
-    cand = cand[big > np.maximum(_NOISE * d_scale, noise)]
+    cand = cand[np.maximum(np.abs(D[cand]), np.abs(D[cand + 1])) > _floors(rMa, Zf, d_scale, cand)]
     margin = 1e-3 * (float(G.max() - G.min()) + 1e-300)
     best = {"max": (float(tf[np.argmax(G)]), float(G.max())), "min": (float(tf[np.argmin(G)]), float(G.min()))}
     est = {}
