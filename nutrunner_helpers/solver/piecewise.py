@@ -608,11 +608,26 @@ def refine(M, times, Z, h_max, switch: bool = True):
     with np.errstate(divide="ignore", invalid="ignore"):
         m = np.where(np.arange(K) < (_FAST_STEPS if switch else 0), _SUB,
                      np.maximum(1, np.ceil(dts / h_max - 1e-9) if math.isfinite(h_max) else 1)).astype(int)
-    t_parts, z_parts = [times], [Z]
+    N = Z.shape[0]
+    taus = np.empty(0)
     if dts[0] > 0 and switch:
         taus, Zl = log_points(M, Z[:, 0], float(dts[0]), levels=log_levels(M, float(dts[0])))
-        t_parts.append(times[0] + taus[:-1])
-        z_parts.append(Zl[:, :-1])
+        taus, Zl = taus[:-1], Zl[:, :-1]
+    # The output in time order, laid out directly: each sample, then its step's sub-samples; the
+    # first step holds the log-spaced points too (before its sub-samples, which some coincide with).
+    inner = m - 1
+    L = taus.size
+    start = np.empty(K + 1, dtype=int)
+    start[0] = 0
+    np.cumsum(inner + 1, out=start[1:])
+    start[1:] += L
+    off = start[:-1] + 1
+    off[0] += L
+    tf = np.empty(int(start[-1]) + 1)
+    Zf = np.empty((N, tf.size))
+    tf[start], Zf[:, start] = times, Z
+    if L:
+        tf[1:L + 1], Zf[:, 1:L + 1] = times[0] + taus, Zl
     keys = np.round(dts / max(float(np.max(dts)), 1e-300), 9)
     todo = np.flatnonzero(m > 1)
     kt, mt = keys[todo], m[todo]
@@ -624,14 +639,22 @@ def refine(M, times, Z, h_max, switch: bool = True):
         idx = todo[(keys[todo] == key) & (m[todo] == mm)]
         sub = float(dts[idx[0]]) / mm
         P = _sub_powers(M, sub, mm)                        # (mm-1, N, N)
-        Zs = np.einsum("jab,bk->jak", P, Z[:, idx])        # (mm-1, N, len(idx))
-        ts = times[idx][None, :] + sub * np.arange(1, mm)[:, None]
-        t_parts.append(ts.ravel())
-        z_parts.append(Zs.transpose(1, 0, 2).reshape(Z.shape[0], -1))
-    t_all = np.concatenate(t_parts)
-    Z_all = np.concatenate(z_parts, axis=1)
-    order = np.argsort(t_all, kind="stable")
-    return t_all[order], Z_all[:, order]
+        Zs = (P.reshape(-1, N) @ Z[:, idx]).reshape(-1, N, idx.size)    # (mm-1, N, len(idx)): one product
+        j = np.arange(1, mm)
+        ts = times[idx][:, None] + sub * j[None, :]        # (len(idx), mm-1)
+        a, n = int(off[idx[0]]), idx.size
+        if int(idx[-1]) - int(idx[0]) == n - 1:            # consecutive steps: a strided block
+            tf[a:a + n * mm].reshape(n, mm)[:, :mm - 1] = ts
+            Zf[:, a:a + n * mm].reshape(N, n, mm)[:, :, :mm - 1] = Zs.transpose(1, 2, 0)
+        else:
+            pos = (off[idx][:, None] + (j[None, :] - 1)).ravel()
+            tf[pos] = ts.ravel()
+            Zf[:, pos] = Zs.transpose(1, 2, 0).reshape(N, -1)
+    if L:                                                 # the first step's points in time order
+        n0 = int(start[1])
+        o0 = np.argsort(tf[:n0], kind="stable")
+        tf[:n0], Zf[:, :n0] = tf[:n0][o0], Zf[:, :n0][:, o0]
+    return tf, Zf
 
 
 def refine_one_steps(M, dt: float, times, Zs):
