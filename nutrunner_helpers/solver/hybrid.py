@@ -868,6 +868,24 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
     # every step's m-1 sub-states in one product, laid out sample, sub-states, sample, ...; the
     # shorter steps (the chunk's first and last) then keep as many as fit inside them
     Zs = (P.reshape((m - 1) * N, N) @ Z[:, :-1]).reshape(m - 1, N, K - 1)
+    if K >= 3 and (count[1:-1] == m - 1).all():
+        # the usual chunk: only its first and last steps are short; the steps between are laid
+        # out as one strided block (sample, its m-1 sub-states, next sample, ...)
+        c0, cl, n_mid = int(count[0]), int(count[-1]), K - 3
+        a = 1 + c0
+        b = a + n_mid * m
+        tf = np.empty(b + cl + 2)
+        Zf = np.empty((N, tf.size))
+        tf[0], Zf[:, 0] = tgrid[0], Z[:, 0]
+        tf[1:a], Zf[:, 1:a] = tgrid[0] + sub * np.arange(1, c0 + 1), Zs[:c0, :, 0].T
+        tf[a:b] = (tgrid[1:K - 2, None] + sub * np.arange(m)[None, :]).ravel()
+        V = Zf[:, a:b].reshape(N, n_mid, m)
+        V[:, :, 0] = Z[:, 1:K - 2]
+        V[:, :, 1:] = Zs[:, :, 1:K - 2].transpose(1, 2, 0)
+        tf[b], Zf[:, b] = tgrid[K - 2], Z[:, K - 2]
+        tf[b + 1:b + 1 + cl], Zf[:, b + 1:b + 1 + cl] = tgrid[K - 2] + sub * np.arange(1, cl + 1), Zs[:cl, :, K - 2].T
+        tf[-1], Zf[:, -1] = tgrid[-1], Z[:, -1]
+        return tf, _clock(Zf, tf)
     blocks = np.empty((N, K - 1, m))
     blocks[:, :, 0] = Z[:, :-1]
     blocks[:, :, 1:] = Zs.transpose(1, 2, 0)

@@ -410,7 +410,9 @@ def locate(M, times, Z, row, direction, on_surface, concave_filter=False, t_limi
     Mr2 = Mr @ M
     ra, Mra = np.abs(row), np.abs(Mr)
     G = sg * (row @ Z)          # > 0 means beyond
-    F = np.broadcast_to(np.asarray(floor, dtype=float), G.shape)     # each sample's round-off level
+    F = np.asarray(floor, dtype=float)                               # each sample's round-off level
+    if F.shape != G.shape:
+        F = np.full(G.shape, float(F))
     if F.any():
         G = np.where(G <= F, np.minimum(G, 0.0), G)
     floor = float(F[: 2].max())                                      # the first step's, for its inside
@@ -871,13 +873,16 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
     dts = np.diff(tf)
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
     reach = _tangent_reach(G, D, dts)                 # no extremum inside a step goes further
+    k_hi, k_lo = int(np.argmax(G)), int(np.argmin(G))
+    g_hi, g_lo = float(G[k_hi]), float(G[k_lo])
     change = (D[:-1] * D[1:] < 0) & (
-        ((np.maximum(G[:-1], G[1:]) + reach >= G.max()) & (D[:-1] > 0)) |
-        ((np.minimum(G[:-1], G[1:]) - reach <= G.min()) & (D[:-1] < 0)))
+        ((np.maximum(G[:-1], G[1:]) + reach >= g_hi) & (D[:-1] > 0)) |
+        ((np.minimum(G[:-1], G[1:]) - reach <= g_lo) & (D[:-1] < 0)))
     cand = np.flatnonzero(change)                     # few: a slope's round-off is tested on those alone
-    cand = cand[np.maximum(np.abs(D[cand]), np.abs(D[cand + 1])) > _floors(rMa, Zf, d_scale, cand)]
-    margin = 1e-3 * (float(G.max() - G.min()) + 1e-300)
-    best = {"max": (float(tf[np.argmax(G)]), float(G.max())), "min": (float(tf[np.argmin(G)]), float(G.min()))}
+    if cand.size:
+        cand = cand[np.maximum(np.abs(D[cand]), np.abs(D[cand + 1])) > _floors(rMa, Zf, d_scale, cand)]
+    margin = 1e-3 * ((g_hi - g_lo) + 1e-300)
+    best = {"max": (float(tf[k_hi]), g_hi), "min": (float(tf[k_lo]), g_lo)}
     est = {}
     for j in cand:
         s_h = _hermite_root(float(D[j]), float(D[j + 1]), float(DD[j]), float(DD[j + 1]), float(dts[j]))
