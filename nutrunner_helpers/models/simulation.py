@@ -217,52 +217,89 @@ class ClosedLoop:
         """
         cache = self.__dict__.setdefault("_rows", {})
         if mode not in cache:
-            cache[mode] = self._signal_rows(mode.sat, mode.fric, *self.segment(mode.seg))
+            cache[mode] = self._signal_rows(mode.sat, mode.fric, *self.segment(mode.seg), parts=self._parts(mode))
         return cache[mode]
 
-    def _signal_rows(self, sat: int, fric: float, a: float, b: float) -> dict:
+    def _parts(self, mode: LoopMode) -> tuple:
+        """``_mode_matrix`` of a mode, ``(M, u_row, us_row)``, built once: its matrix, events and
+        signal rows all start from it."""
+        cache = self.__dict__.setdefault("_mode_parts", {})
+        hit = cache.get(mode)
+        if hit is None:
+            hit = cache[mode] = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))
+            for a in hit:
+                a.setflags(write=False)
+        return hit
+
+    def _signal_rows(self, sat: int, fric: float, a: float, b: float, parts=None) -> dict:
         n = self.nx
         N = n + 3
-        _, u_row, us_row = _mode_matrix(self, sat, fric, a, b)
+        _, u_row, us_row = _mode_matrix(self, sat, fric, a, b) if parts is None else parts
+        C = self._constant_rows()
+        ref = np.zeros(N)
+        ref[n + 2], ref[n + 1] = a, b
+        rows = {"time": C["time"], "voltage": us_row, "controller_output": u_row,
+                "integral": C["integral"], "reference": ref}
+        if self.kind == "motor":
+            rows.update(speed_motor=C["speed_motor"], current=C["current"])
+            if "acceleration" in C:
+                rows["acceleration"] = C["acceleration"]
+            return rows
+        md: DrivetrainModel = self.model
+        current = C["current_plant"] + md.d_current * us_row
+        friction = (self.friction_gain * fric) * C["unit_phi"]
+        spring = C["torque_spring"]
+        rows.update(
+            angle_motor=C["angle_motor"], angle_out=C["angle_out"], speed_motor=C["speed_motor"],
+            speed_out=C["speed_out"], current=current, torque_motor=md.kM * current,
+            torque_transmission=C["torque_transmission"], torque_spring=spring,
+            torque_friction=friction, torque_screw=spring + friction,
+            torque_joint=spring + friction + C["damping_out"],
+            twist_out=C["twist_out"], twist_motor=C["twist_motor"],
+            reference_out=ref / md.n,
+        )
+        if "stress" in C:
+            rows["stress"] = C["stress"]
+        return rows
+
+    def _constant_rows(self) -> dict:
+        """The signal rows that are the same in every mode, built once per loop (read-only)."""
+        C = self.__dict__.get("_const_rows")
+        if C is not None:
+            return C
+        n = self.nx
+        N = n + 3
 
         def unit(i):
             r = np.zeros(N)
             r[i] = 1.0
             return r
 
-        ref = np.zeros(N)
-        ref[n + 2], ref[n + 1] = a, b
-        rows = {"time": unit(n + 1), "voltage": us_row, "controller_output": u_row,
-                "integral": unit(n), "reference": ref}
+        C = {"time": unit(n + 1), "integral": unit(n)}
         if self.kind == "motor":
-            rows.update(speed_motor=unit(0), current=unit(1))
+            C.update(speed_motor=unit(0), current=unit(1))
             if self.params is not None:
                 m = self.params.motor
-                rows["acceleration"] = (m.kM * unit(1) - m.Cv * unit(0)) / m.J
-            return rows
-        md: DrivetrainModel = self.model
+                C["acceleration"] = (m.kM * unit(1) - m.Cv * unit(0)) / m.J
+        else:
+            md: DrivetrainModel = self.model
 
-        def pad(r4):
-            r = np.zeros(N)
-            r[:n] = r4
-            return r
+            def pad(r4):
+                r = np.zeros(N)
+                r[:n] = r4
+                return r
 
-        current = pad(md.row_current) + md.d_current * us_row
-        friction = (self.friction_gain * fric) * unit(1)
-        spring = md.k_j * unit(1)
-        d_j = self.params.drivetrain.d_j if self.params is not None else 0.0
-        rows.update(
-            angle_motor=unit(0), angle_out=unit(1), speed_motor=unit(2), speed_out=unit(3),
-            current=current, torque_motor=md.kM * current,
-            torque_transmission=pad(md.row_transmission), torque_spring=spring,
-            torque_friction=friction, torque_screw=spring + friction,
-            torque_joint=spring + friction + d_j * unit(3),
-            twist_out=unit(0) / md.n - unit(1), twist_motor=unit(0) - md.n * unit(1),
-            reference_out=ref / md.n,
-        )
-        if self.params is not None:
-            rows["stress"] = float(_screw.stress(self.params.screw, 1.0)) * unit(1)
-        return rows
+            d_j = self.params.drivetrain.d_j if self.params is not None else 0.0
+            C.update(angle_motor=unit(0), angle_out=unit(1), speed_motor=unit(2), speed_out=unit(3),
+                     current_plant=pad(md.row_current), unit_phi=unit(1), torque_spring=md.k_j * unit(1),
+                     damping_out=d_j * unit(3), torque_transmission=pad(md.row_transmission),
+                     twist_out=unit(0) / md.n - unit(1), twist_motor=unit(0) - md.n * unit(1))
+            if self.params is not None:
+                C["stress"] = float(_screw.stress(self.params.screw, 1.0)) * unit(1)
+        for r in C.values():
+            r.setflags(write=False)
+        self.__dict__["_const_rows"] = C
+        return C
 
     def signal_names(self) -> tuple:
         return tuple(self._signal_rows(0, 1.0, 0.0, 0.0))
@@ -312,8 +349,7 @@ class ClosedLoop:
         """
         cache = self.__dict__.setdefault("_matrices", {})
         if mode not in cache:
-            M = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))[0]
-            M.setflags(write=False)
+            M = self._parts(mode)[0]
             cache[mode] = M
         return cache[mode]
 
@@ -333,7 +369,7 @@ class ClosedLoop:
         cache = self.__dict__.setdefault("_events", {})
         if mode not in cache:
             N = self.nx + 3
-            _, u_row, us_row = _mode_matrix(self, mode.sat, mode.fric, *self.segment(mode.seg))
+            _, u_row, us_row = self._parts(mode)
             evs = _events(self, mode.sat, mode.fric, u_row, us_row, N)
             times = self.reference.times
             if mode.seg + 1 < len(times):            # the reference's next breakpoint: a clock event
