@@ -303,6 +303,34 @@ def _scales(M):
     return aM, tau
 
 
+_SIDE_ROWS: dict = {}
+
+
+def _side_rows(M, R, orders: int):
+    """``(rows, arows, w)`` of :func:`sides`: ``R M^k``, ``|R| |M|^k`` and ``tau^k / k!`` for
+    k = 0 .. orders, kept per matrix and rows (a mode's events are judged at each of its
+    switches with the same ones)."""
+    key = (id(M), id(R), orders)
+    hit = _SIDE_ROWS.get(key)
+    if hit is not None and hit[0] is M and hit[1] is R:
+        return hit[2]
+    aM, tau = _scales(M)
+    K, N = R.shape
+    rows, arows = np.empty((orders + 1, K, N)), np.empty((orders + 1, K, N))
+    rows[0], arows[0] = R, np.abs(R)
+    ws = [1.0]
+    for k in range(1, orders + 1):
+        rows[k], arows[k] = rows[k - 1] @ M, arows[k - 1] @ aM
+        ws.append(ws[-1] * (tau / k))
+    w = np.array(ws)[:, None]
+    for a in (rows, arows, w):
+        a.setflags(write=False)
+    if len(_SIDE_ROWS) > 512:
+        _SIDE_ROWS.clear()
+    _SIDE_ROWS[key] = (M, R, (rows, arows, w))
+    return rows, arows, w
+
+
 def sides(M, R, z, orders: int = _SIDE_ORDERS):
     """``(sign, on_surface, floor)`` of the event functions ``g = R @ z`` (one per row) under ``z' = M z``.
 
@@ -327,15 +355,7 @@ def sides(M, R, z, orders: int = _SIDE_ORDERS):
     orders : int, optional
         Highest order of the Taylor series looked at (default 4).
     """
-    aM, tau = _scales(M)
-    K, N = R.shape
-    rows, arows = np.empty((orders + 1, K, N)), np.empty((orders + 1, K, N))
-    rows[0], arows[0] = R, np.abs(R)
-    ws = [1.0]
-    for k in range(1, orders + 1):
-        rows[k], arows[k] = rows[k - 1] @ M, arows[k - 1] @ aM
-        ws.append(ws[-1] * (tau / k))
-    w = np.array(ws)[:, None]
+    rows, arows, w = _side_rows(M, R, orders)
     terms = w * (rows @ z)                                # (orders + 1, K): the Taylor terms
     scale = (w * (arows @ np.abs(z))).max(axis=0)         # the magnitudes they are summed from
     floor = _SIDE_TOL * scale
@@ -366,14 +386,15 @@ def side(M, row, z, orders: int = _SIDE_ORDERS) -> tuple[int, bool, float]:
     return int(sign[0]), bool(on[0]), float(floor[0])
 
 
-def _floor(row, Z) -> np.ndarray:
-    """``_SIDE_TOL`` of the magnitudes an event function is summed from, at each sample of ``Z``.
+def _floor(row, aZ) -> np.ndarray:
+    """``_SIDE_TOL`` of the magnitudes an event function is summed from, at each sample; ``aZ`` is
+    ``|Z|`` of the samples (taken once for all the functions of a chunk).
 
     Per sample, not the chunk's largest: an unstable mode that blows the chunk's end up to 1e10
     must not raise the round-off level of its start (the speed PI at P = 0, I = 500 V/rad took
     its floor on 0 V as 12 V, and found the limit at 5.56 ms instead of Radau's 1.776 ms).
     """
-    return _SIDE_TOL * (np.abs(row) @ np.abs(Z))
+    return _SIDE_TOL * (np.abs(row) @ aZ)
 
 
 # -- sliding modes ------------------------------------------------------------------------------
@@ -784,9 +805,11 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
         return clock
     on = np.array([entered and e.name in floors for e in evs])
     fl = np.zeros((len(evs), Z.shape[1]))                  # (events, samples): each sample's round-off
+    aZ = None
     for i, e in enumerate(evs):
         if e.name in floors:
-            fl[i] = np.maximum(floors[e.name], _floor(e.row, Z))
+            aZ = np.abs(Z) if aZ is None else aZ
+            fl[i] = np.maximum(floors[e.name], _floor(e.row, aZ))
     need = _candidates(M, Z, evs, on, fl, early)
     keep = [i for i in range(len(evs)) if need[i]]
     if not keep:

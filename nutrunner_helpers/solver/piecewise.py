@@ -79,14 +79,19 @@ def powers(Phi, z0, K):
     K : int
         The highest power.
     """
-    Z = z0[:, None]
     squares = _squares(Phi)
-    j = 0
+    W = 1                       # the columns doubled into one buffer, not concatenated anew each time
+    while W < K + 1:
+        W *= 2
+    Z = np.empty((z0.shape[0], W))
+    Z[:, 0] = z0
+    n, j = 1, 0
     with np.errstate(over="ignore", invalid="ignore"):
-        while Z.shape[1] < K + 1:
+        while n < K + 1:
             if j == len(squares):
                 squares.append(squares[-1] @ squares[-1])
-            Z = np.concatenate([Z, squares[j] @ Z], axis=1)
+            np.matmul(squares[j], Z[:, :n], out=Z[:, n:2 * n])
+            n *= 2
             j += 1
     return Z[:, : K + 1]
 
