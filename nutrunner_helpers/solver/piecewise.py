@@ -730,8 +730,11 @@ def _sub_powers(M, sub: float, mm: int):
     Phi = propagator(M, sub)
     P = np.empty((max(mm - 1, 1),) + M.shape)      # (as before: Phi alone for mm < 2)
     P[0] = Phi
-    for j in range(1, mm - 1):
-        np.matmul(Phi, P[j - 1], out=P[j])
+    n = 1                   # doubling: P[n:2n] = Phi^n P[0:n], one stacked product a round
+    while n < mm - 1:
+        k = min(n, mm - 1 - n)
+        np.matmul(P[n - 1], P[:k], out=P[n:n + k])
+        n += k
     _remember(key, M, P, _REFINEMENTS)
     return P
 
