@@ -790,6 +790,21 @@ def _event_rows(M, evs) -> tuple:
     return out
 
 
+def _beyond_sample(M, evs, floors, Z, aZ):
+    """The first output sample (index >= 1) of a chunk where an event function lies beyond its
+    surface, as :func:`_first_event` judges a sample (above its round-off floor), or None.
+    ``aZ`` is ``|Z|``."""
+    evs = [e for e in evs if not e.clock]
+    if not evs:
+        return None
+    G = _event_rows(M, evs)[0] @ Z
+    for i, e in enumerate(evs):
+        if e.name in floors:
+            G[i] -= np.maximum(floors[e.name], _floor(e.row, aZ))
+    beyond = (G[:, 1:] > 0).any(axis=0)
+    return int(np.argmax(beyond)) + 1 if beyond.any() else None
+
+
 def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
     """The earliest event of a chunk: ``(t, k, tau, name)`` or None.  ``flows``
     receives the steps' flows (:func:`piecewise.locate`), by event name."""
@@ -1067,16 +1082,26 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             if blown:            # an unstable mode: look for an event before it blows up
                 K = max(1, int(np.argmin(finite)) - 1)
                 tgrid, Z, t1 = tgrid[: K + 1], Z[:, : K + 1], float(tgrid[K])
-            # the search's grid: the output grid, with sub-samples where its steps are longer
-            # than the mode's fine step (events do not depend on the number of samples)
-            tg_e, Z_e = _event_grid(M, tgrid, Z, h, _fine(M)) if evs and len(tgrid) > 1 else (tgrid, Z)
-            if entered and len(tg_e) > 1 and tg_e[1] > tg_e[0]:
-                dt0 = float(tg_e[1] - tg_e[0])
-                early = _pw.log_points(M, Z_e[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
-            else:                       # a chunk that continues a mode: no switch to resolve
-                early = (np.empty(0), np.empty((Z.shape[0], 0)))
-            flows: dict = {}
-            best = _first_event(M, tg_e, Z_e, evs, floors, entered, early, flows) if evs else None
+            # The search looks no further than the first output sample where an event function is
+            # beyond its surface: the event lies at or before it.  Should that search find nothing
+            # (a sample judged beyond at its round-off), the whole chunk is searched.
+            spans = [(tgrid, Z)]
+            kb = _beyond_sample(M, evs, floors, Z, A) if evs and not blown and len(tgrid) > 2 else None
+            if kb is not None and kb < len(tgrid) - 1:
+                spans.insert(0, (tgrid[:kb + 1], Z[:, :kb + 1]))
+            for tg_c, Z_c in spans:
+                # the search's grid: the output grid, with sub-samples where its steps are longer
+                # than the mode's fine step (events do not depend on the number of samples)
+                tg_e, Z_e = _event_grid(M, tg_c, Z_c, h, _fine(M)) if evs and len(tg_c) > 1 else (tg_c, Z_c)
+                if entered and len(tg_e) > 1 and tg_e[1] > tg_e[0]:
+                    dt0 = float(tg_e[1] - tg_e[0])
+                    early = _pw.log_points(M, Z_e[:, 0], dt0, levels=_pw.log_levels(M, dt0), anchor=20)
+                else:                       # a chunk that continues a mode: no switch to resolve
+                    early = (np.empty(0), np.empty((Z.shape[0], 0)))
+                flows: dict = {}
+                best = _first_event(M, tg_e, Z_e, evs, floors, entered, early, flows) if evs else None
+                if best is not None:
+                    break
             if best is None:
                 _add(pieces, Piece(M, tgrid, Z, mode), entered)
                 entered = False
@@ -1092,7 +1117,7 @@ def run(system, z0, mode, t_end: float, h: float, method: str = "exact",
             else:
                 ze = (fl(tau) if fl is not None else expm(M * tau) @ Z_e[:, k - 1]).copy()
             ze[-2] = te
-            if tg_e is not tgrid:                   # the piece keeps the output grid's samples before te
+            if tg_e is not tg_c:                    # the piece keeps the output grid's samples before te
                 k = max(1, int(np.searchsorted(tgrid, te, side="left")))
             _add(pieces, Piece(M, np.append(tgrid[:k], te), np.column_stack([Z[:, :k], ze]), mode), entered)
             entered = False
