@@ -782,8 +782,9 @@ def _hermite_root(d0, d1, s0, s1, h):
     return h * u
 
 
-def _critical_points(M, tf, Zf, row, select=None):
-    """Roots of the derivative ``row @ M @ z`` inside the refined steps chosen by ``select``.
+def _critical_points(M, tf, Zf, row, steps, D):
+    """Roots of the derivative ``D = row @ M @ Zf`` inside the refined steps ``steps`` (indices,
+    rising, where ``D`` changes sign).
 
     Each root starts from the cubic Hermite interpolant of the derivative
     (values and slopes at both ends are exact) and is polished by Newton steps
@@ -792,15 +793,13 @@ def _critical_points(M, tf, Zf, row, select=None):
     rM = row @ M
     rMM = rM @ M
     rMa = np.abs(rM)
-    D = rM @ Zf
     DD = rMM @ Zf
     out = []
     # A sign change of a derivative that is round-off (a settled signal) is no extremum.
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
-    mask = (D[:-1] * D[1:] < 0) & (np.maximum(np.abs(D[:-1]), np.abs(D[1:])) > _floors(rMa, Zf, d_scale))
-    if select is not None:
-        mask &= select
-    for j in np.flatnonzero(mask):
+    if steps.size:
+        steps = steps[np.maximum(np.abs(D[steps]), np.abs(D[steps + 1])) > _floors(rMa, Zf, d_scale, steps)]
+    for j in steps:
         z0, dt = Zf[:, j], float(tf[j + 1] - tf[j])
 
         fl = Flow(M, 0.0, z0).add(dt, Zf[:, j + 1])
@@ -831,10 +830,11 @@ def _floors(row_abs, Zf, d_scale: float, steps=None):
     return np.maximum(_NOISE * d_scale, ends)
 
 
-def _tangent_reach(G, D, dt):
+def _tangent_reach(D0, D1, dt):
     """An upper bound of how far a signal can rise above the larger end value of
-    each step (tangent lines from both ends), for pruning the extremum search."""
-    return 0.5 * dt * np.maximum(np.abs(D[:-1]), np.abs(D[1:]))
+    each step (tangent lines from both ends), for pruning the extremum search: the slopes ``D0,
+    D1`` at the steps' ends, the steps ``dt`` [s]."""
+    return 0.5 * dt * np.maximum(np.abs(D0), np.abs(D1))
 
 
 def _hermite_value(g0, g1, d0, d1, h, s):
@@ -878,17 +878,18 @@ def extrema(M, times, Z, row, h_max: float = math.inf, refined=None):
     rMa = np.abs(rM)
     D = rM @ Zf
     DD = rMM @ Zf
-    dts = np.diff(tf)
     d_scale = float(np.max(np.abs(D))) if D.size else 0.0
-    reach = _tangent_reach(G, D, dts)                 # no extremum inside a step goes further
     k_hi, k_lo = int(np.argmax(G)), int(np.argmin(G))
     g_hi, g_lo = float(G[k_hi]), float(G[k_lo])
-    change = (D[:-1] * D[1:] < 0) & (
-        ((np.maximum(G[:-1], G[1:]) + reach >= g_hi) & (D[:-1] > 0)) |
-        ((np.minimum(G[:-1], G[1:]) - reach <= g_lo) & (D[:-1] < 0)))
-    cand = np.flatnonzero(change)                     # few: a slope's round-off is tested on those alone
-    if cand.size:
+    # the steps where the slope changes sign (few), and of those the ones whose extremum could come
+    # within the tangents' reach of the largest (smallest) sample: the rest cannot hold the extremum
+    sc = np.flatnonzero(D[:-1] * D[1:] < 0)
+    G0, G1, D0, D1 = G[sc], G[sc + 1], D[sc], D[sc + 1]
+    reach = _tangent_reach(D0, D1, tf[sc + 1] - tf[sc])
+    cand = sc[((np.maximum(G0, G1) + reach >= g_hi) & (D0 > 0)) | ((np.minimum(G0, G1) - reach <= g_lo) & (D0 < 0))]
+    if cand.size:                                     # a slope's round-off is tested on those alone
         cand = cand[np.maximum(np.abs(D[cand]), np.abs(D[cand + 1])) > _floors(rMa, Zf, d_scale, cand)]
+    dts = {int(j): float(tf[j + 1] - tf[j]) for j in cand}
     margin = 1e-3 * ((g_hi - g_lo) + 1e-300)
     best = {"max": (float(tf[k_hi]), g_hi), "min": (float(tf[k_lo]), g_lo)}
     est = {}
@@ -956,11 +957,14 @@ def crossings(M, times, Z, row, level: float, h_max: float = math.inf, refined=N
         sorted by time.
     """
     tf, Zf = refined if refined is not None else refine(M, times, Z, h_max)
-    G = row @ Zf - level
+    Gr = row @ Zf
+    G = Gr - level
     D = (row @ M) @ Zf
-    near = np.minimum(np.abs(G[:-1]), np.abs(G[1:])) <= _tangent_reach(G, D, np.diff(tf))
-    crit = {j: (t_c, s) for t_c, j, s in _critical_points(M, tf, Zf, row, near)}
-    g_scale = float(np.max(np.abs(row @ Zf))) + abs(level)
+    # the steps where the slope changes sign within the tangents' reach of the level (few)
+    sc = np.flatnonzero(D[:-1] * D[1:] < 0)
+    near = np.minimum(np.abs(G[sc]), np.abs(G[sc + 1])) <= _tangent_reach(D[sc], D[sc + 1], tf[sc + 1] - tf[sc])
+    crit = {j: (t_c, s) for t_c, j, s in _critical_points(M, tf, Zf, row, sc[near], D)}
+    g_scale = float(np.max(np.abs(Gr))) + abs(level)
     rM = row @ M
     ra = np.abs(row)
     cand = set(np.flatnonzero(G[:-1] * G[1:] < 0).tolist()) | set(crit) | set(np.flatnonzero(G[:-1] == 0).tolist())
