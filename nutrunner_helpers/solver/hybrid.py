@@ -906,7 +906,7 @@ def _event_grid(M, tgrid, Z, h: float, hf: float):
     # every step's m-1 sub-states in one product, laid out sample, sub-states, sample, ...; the
     # shorter steps (the chunk's first and last) then keep as many as fit inside them
     Zs = (P.reshape((m - 1) * N, N) @ Z[:, :-1]).reshape(m - 1, N, K - 1)
-    if K >= 3 and (count[1:-1] == m - 1).all():
+    if K >= 3 and (count[1:-1] == m - 1).all() and count[0] >= 0 and count[-1] >= 0:
         # the usual chunk: only its first and last steps are short; the steps between are laid
         # out as one strided block (sample, its m-1 sub-states, next sample, ...)
         c0, cl, n_mid = int(count[0]), int(count[-1]), K - 3

@@ -661,6 +661,11 @@ def refine(M, times, Z, h_max, switch: bool = True):
         n0 = int(start[1])
         o0 = np.argsort(tf[:n0], kind="stable")
         tf[:n0], Zf[:, :n0] = tf[:n0][o0], Zf[:, :n0][:, o0]
+    if tf.size > 1 and not (tf[1:] >= tf[:-1]).all():
+        # steps of very different lengths in one class (all far shorter than the longest step round
+        # to one key), whose sub-samples then run past their step's end: sort them all, as before
+        o = np.argsort(tf, kind="stable")
+        tf, Zf = tf[o], Zf[:, o]
     return tf, Zf
 
 
