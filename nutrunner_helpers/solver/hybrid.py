@@ -790,6 +790,18 @@ def _event_rows(M, evs) -> tuple:
     return out
 
 
+def _sample_floors(evs, floors, Z, aZ=None):
+    """``(events, samples)``: each sample's round-off level of each event function, the larger of
+    the floor it started on its surface with and :func:`_floor` there (0 for one not on its
+    surface).  ``aZ`` is ``|Z|``, if the caller has it."""
+    fl = np.zeros((len(evs), Z.shape[1]))
+    for i, e in enumerate(evs):
+        if e.name in floors:
+            aZ = np.abs(Z) if aZ is None else aZ
+            fl[i] = np.maximum(floors[e.name], _floor(e.row, aZ))
+    return fl
+
+
 def _beyond_sample(M, evs, floors, Z, aZ):
     """The first output sample (index >= 1) of a chunk where an event function lies beyond its
     surface, as :func:`_first_event` judges a sample (above its round-off floor), or None.
@@ -797,11 +809,7 @@ def _beyond_sample(M, evs, floors, Z, aZ):
     evs = [e for e in evs if not e.clock]
     if not evs:
         return None
-    G = _event_rows(M, evs)[0] @ Z
-    for i, e in enumerate(evs):
-        if e.name in floors:
-            G[i] -= np.maximum(floors[e.name], _floor(e.row, aZ))
-    beyond = (G[:, 1:] > 0).any(axis=0)
+    beyond = ((_event_rows(M, evs)[0] @ Z)[:, 1:] > _sample_floors(evs, floors, Z, aZ)[:, 1:]).any(axis=0)
     return int(np.argmax(beyond)) + 1 if beyond.any() else None
 
 
@@ -819,12 +827,7 @@ def _first_event(M, tgrid, Z, evs, floors, entered, early, flows=None):
     if not evs:
         return clock
     on = np.array([entered and e.name in floors for e in evs])
-    fl = np.zeros((len(evs), Z.shape[1]))                  # (events, samples): each sample's round-off
-    aZ = None
-    for i, e in enumerate(evs):
-        if e.name in floors:
-            aZ = np.abs(Z) if aZ is None else aZ
-            fl[i] = np.maximum(floors[e.name], _floor(e.row, aZ))
+    fl = _sample_floors(evs, floors, Z)                    # (events, samples): each sample's round-off
     need = _candidates(M, Z, evs, on, fl, early)
     keep = [i for i in range(len(evs)) if need[i]]
     if not keep:
@@ -1468,7 +1471,7 @@ class SimResult:
             G = row @ Zc
             D = np.abs((row @ M) @ Zc)
             r = np.zeros(tc.size)
-            r[:-1] = 0.5 * np.diff(tc) * np.maximum(D[:-1], D[1:])
+            r[:-1] = _pw._tangent_reach(D[:-1], D[1:], np.diff(tc))
             r[starts + sizes - 1] = 0.0                      # no step from one piece into the next
             g_hi, g_lo = np.maximum.reduceat(G, starts), np.minimum.reduceat(G, starts)
             pad = 2.0 * np.maximum.reduceat(r, starts) + 1e-9 * np.maximum(np.abs(g_hi), np.abs(g_lo)) + 1e-300
